@@ -1,0 +1,11 @@
+"""Final estimators of a sksiam pipeline, all following the window protocol."""
+
+from ._base import BaseWindowClassifier, aggregate_rows
+from ._window import WindowClassifier, window_summary_features
+
+__all__ = [
+    "BaseWindowClassifier",
+    "WindowClassifier",
+    "aggregate_rows",
+    "window_summary_features",
+]

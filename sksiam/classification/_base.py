@@ -1,0 +1,232 @@
+"""The window protocol shared by every final estimator of a sksiam pipeline."""
+
+from abc import abstractmethod
+
+import numpy as np
+import pandas as pd
+from sklearn.base import BaseEstimator, ClassifierMixin
+from sklearn.preprocessing import LabelEncoder
+from sklearn.utils._param_validation import StrOptions
+from sklearn.utils.multiclass import check_classification_targets
+from sklearn.utils.validation import check_is_fitted, column_or_1d, validate_data
+
+from ..utils import KINEMATICS, check_windows
+
+__all__ = ["BaseWindowClassifier", "aggregate_rows"]
+
+
+def aggregate_rows(proba, rows, n_rows, how="mean"):
+    """Aggregate per-window class probabilities into per-row probabilities.
+
+    Parameters
+    ----------
+    proba : ndarray of shape (n_windows, n_classes)
+        Window probabilities.
+    rows : ndarray of shape (n_windows,)
+        Non-decreasing row position of every window; every row has a window.
+    n_rows : int
+        Number of rows.
+    how : {"mean", "majority", "any"}, default="mean"
+        ``"mean"`` averages the window probabilities; ``"majority"`` returns
+        the fraction of windows voting for each class (a tie goes to the first
+        class, ``classes_[0]``, through ``argmax``); ``"any"`` (binary only)
+        flags a row as positive as soon as one window is: its positive
+        probability is the largest window probability.
+
+    Returns
+    -------
+    row_proba : ndarray of shape (n_rows, n_classes)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksiam.classification import aggregate_rows
+    >>> p = np.array([[0.9, 0.1], [0.3, 0.7], [0.2, 0.8]])
+    >>> aggregate_rows(p, np.array([0, 0, 1]), 2, "any")
+    array([[0.3, 0.7],
+           [0.2, 0.8]])
+    """
+    starts = np.searchsorted(rows, np.arange(n_rows))
+    counts = np.bincount(rows, minlength=n_rows)
+    if how == "mean":
+        return np.add.reduceat(proba, starts, axis=0) / counts[:, None]
+    if how == "majority":
+        votes = np.zeros_like(proba)
+        votes[np.arange(len(proba)), proba.argmax(axis=1)] = 1.0
+        return np.add.reduceat(votes, starts, axis=0) / counts[:, None]
+    if how == "any":
+        if proba.shape[1] != 2:
+            raise ValueError(
+                f"aggregate='any' needs a binary problem; got {proba.shape[1]} classes."
+            )
+        pos = np.maximum.reduceat(proba[:, 1], starts)
+        return np.column_stack([1.0 - pos, pos])
+    raise ValueError(f"Unknown aggregation {how!r}; use 'mean', 'majority' or 'any'.")
+
+
+def _holds_stacks(X):
+    """Whether `X` is a container of per-row window stacks."""
+    if isinstance(X, pd.DataFrame):
+        return KINEMATICS in X.columns
+    if isinstance(X, (list, tuple)) or (
+        isinstance(X, np.ndarray) and X.dtype == object and X.ndim == 1
+    ):
+        return len(X) > 0 and all(np.ndim(x) == 3 for x in X)
+    return False
+
+
+class BaseWindowClassifier(ClassifierMixin, BaseEstimator):
+    """Base class of the window protocol.
+
+    Rows (gesture instances) hold stacks of windows. ``fit`` trains on every
+    window, each inheriting its row's label; ``predict`` and ``predict_proba``
+    answer per row, aggregating its windows as ``aggregate`` says;
+    ``predict_windows`` and ``predict_proba_windows`` answer per window, row
+    after row (:func:`sksiam.utils.window_rows` tells which row each window
+    came from).
+
+    Subclasses implement ``_fit_windows(windows, y, rows)`` with integer-encoded
+    labels and ``_predict_proba_windows(windows)``, and must have an
+    ``aggregate`` parameter.
+    """
+
+    _parameter_constraints: dict = {
+        "aggregate": [StrOptions({"mean", "majority", "any"})],
+    }
+
+    def _validate_windows(self, X, *, reset):
+        if not _holds_stacks(X):
+            # Plain feature matrices (what scikit-learn's tools pass): one window
+            # per row; validate_data gives the usual errors and n_features_in_.
+            X = validate_data(self, X, reset=reset, allow_nd=True, dtype=np.float32)
+        elif reset and hasattr(self, "n_features_in_"):
+            del self.n_features_in_
+        if reset:
+            windows, rows, n_rows = check_windows(X)
+            self.n_channels_, self.window_length_ = windows.shape[1:]
+        else:
+            windows, rows, n_rows = check_windows(
+                X, n_channels=self.n_channels_, window=self.window_length_
+            )
+        return windows, rows, n_rows
+
+    def _fit_prepare(self, X, y):
+        """Validate and expand `X`, `y` to windows; set ``classes_``."""
+        windows, rows, n_rows = self._validate_windows(X, reset=True)
+        if y is None:
+            raise ValueError(
+                f"{type(self).__name__} requires y to be passed, but the target y "
+                "is None."
+            )
+        y = column_or_1d(np.asarray(y), warn=True)
+        if len(y) != n_rows:
+            raise ValueError(
+                f"X has {n_rows} rows but y has {len(y)} labels; give one label per "
+                "row (gesture instance)."
+            )
+        check_classification_targets(y)
+        self._label_encoder = LabelEncoder().fit(y)
+        self.classes_ = self._label_encoder.classes_
+        y_enc = self._label_encoder.transform(y)
+        return windows, y_enc[rows], rows
+
+    def fit(self, X, y):
+        """Fit on every window of `X`, each labelled with its row's label.
+
+        Parameters
+        ----------
+        X : window-protocol input
+            Rows of window stacks (DataFrame with a ``kinematics`` column,
+            list of 3-D arrays, or a 2-D / 3-D numeric array).
+        y : array-like of shape (n_rows,)
+            One label per row.
+
+        Returns
+        -------
+        self : object
+            Fitted estimator.
+        """
+        self._validate_params()
+        windows, y_windows, rows = self._fit_prepare(X, y)
+        self._fit_windows(windows, y_windows, rows)
+        return self
+
+    @abstractmethod
+    def _fit_windows(self, windows, y, rows):
+        """Fit on windows with integer labels in ``range(len(classes_))``."""
+
+    @abstractmethod
+    def _predict_proba_windows(self, windows):
+        """Return (n_windows, n_classes) probabilities."""
+
+    def predict_proba_windows(self, X):
+        """Class probabilities of every window.
+
+        Parameters
+        ----------
+        X : window-protocol input
+            Rows of window stacks.
+
+        Returns
+        -------
+        proba : ndarray of shape (n_windows, n_classes)
+            Window probabilities, row after row.
+        """
+        check_is_fitted(self)
+        windows, _, _ = self._validate_windows(X, reset=False)
+        return self._predict_proba_windows(windows)
+
+    def predict_windows(self, X):
+        """Class label of every window.
+
+        Parameters
+        ----------
+        X : window-protocol input
+            Rows of window stacks.
+
+        Returns
+        -------
+        y_windows : ndarray of shape (n_windows,)
+            Predicted label of every window, row after row.
+        """
+        proba = self.predict_proba_windows(X)
+        return self.classes_[proba.argmax(axis=1)]
+
+    def predict_proba(self, X):
+        """Class probabilities of every row, aggregated over its windows.
+
+        Parameters
+        ----------
+        X : window-protocol input
+            Rows of window stacks.
+
+        Returns
+        -------
+        proba : ndarray of shape (n_rows, n_classes)
+            Row probabilities (see ``aggregate``).
+        """
+        check_is_fitted(self)
+        windows, rows, n_rows = self._validate_windows(X, reset=False)
+        proba = self._predict_proba_windows(windows)
+        return aggregate_rows(proba, rows, n_rows, self.aggregate)
+
+    def predict(self, X):
+        """Class label of every row.
+
+        Parameters
+        ----------
+        X : window-protocol input
+            Rows of window stacks.
+
+        Returns
+        -------
+        y_pred : ndarray of shape (n_rows,)
+            Predicted row labels.
+        """
+        proba = self.predict_proba(X)
+        return self.classes_[proba.argmax(axis=1)]
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.input_tags.three_d_array = True
+        return tags

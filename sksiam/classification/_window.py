@@ -1,0 +1,127 @@
+"""Any scikit-learn classifier as a window-protocol error detector."""
+
+import numpy as np
+from sklearn.base import clone
+from sklearn.linear_model import LogisticRegression
+from sklearn.utils._param_validation import HasMethods, StrOptions
+
+from ._base import BaseWindowClassifier
+
+__all__ = ["WindowClassifier", "window_summary_features"]
+
+
+def window_summary_features(windows):
+    """Simple per-window features: per-channel mean, std, min, max and net change.
+
+    Parameters
+    ----------
+    windows : ndarray of shape (n_windows, n_channels, window)
+        Windows.
+
+    Returns
+    -------
+    features : ndarray of shape (n_windows, 5 * n_channels)
+        Per-channel statistics, grouped by statistic.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksiam.classification import window_summary_features
+    >>> window_summary_features(np.arange(6.0).reshape(1, 2, 3)).tolist()
+    [[1.0, 4.0, 0.816..., 0.816..., 0.0, 3.0, 2.0, 5.0, 2.0, 2.0]]
+    """
+    return np.concatenate(
+        [
+            windows.mean(axis=2),
+            windows.std(axis=2),
+            windows.min(axis=2),
+            windows.max(axis=2),
+            windows[:, :, -1] - windows[:, :, 0],
+        ],
+        axis=1,
+    )
+
+
+class WindowClassifier(BaseWindowClassifier):
+    """Turn any scikit-learn classifier into a window-protocol detector.
+
+    Each window becomes one sample: either its flattened values or a few
+    per-channel summary statistics. Every window inherits its row's label in
+    ``fit``; ``predict`` aggregates a row's windows.
+
+    Parameters
+    ----------
+    estimator : classifier, default=None
+        Any scikit-learn classifier with ``predict_proba``. ``None`` means
+        ``LogisticRegression(max_iter=1000)``. It is cloned in ``fit``.
+    features : {"flatten", "summary"} or callable, default="flatten"
+        How a window becomes a feature vector: ``"flatten"`` uses all
+        ``n_channels * window`` values, ``"summary"`` uses
+        :func:`window_summary_features`, a callable maps
+        ``(n_windows, n_channels, window)`` to ``(n_windows, n_features)``.
+    aggregate : {"mean", "majority", "any"}, default="mean"
+        How window probabilities become a row probability; see
+        :func:`~sksiam.classification.aggregate_rows`.
+
+    Attributes
+    ----------
+    estimator_ : classifier
+        The fitted clone of `estimator`.
+    classes_ : ndarray of shape (n_classes,)
+        Class labels.
+    n_channels_ : int
+        Channels of the windows seen in ``fit``.
+    window_length_ : int
+        Length of the windows seen in ``fit``.
+
+    See Also
+    --------
+    sksiam.transformations.SlidingWindows : Makes the window stacks.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksiam.classification import WindowClassifier
+    >>> rng = np.random.RandomState(0)
+    >>> X = [rng.normal(size=(3, 2, 5)) + i % 2 for i in range(20)]
+    >>> y = np.arange(20) % 2
+    >>> clf = WindowClassifier().fit(X, y)
+    >>> clf.predict(X[:4])
+    array([0, 1, 0, 1])
+    >>> clf.predict_windows(X[:1]).shape
+    (3,)
+    """
+
+    _parameter_constraints: dict = {
+        **BaseWindowClassifier._parameter_constraints,
+        "estimator": [HasMethods(["fit", "predict_proba"]), None],
+        "features": [StrOptions({"flatten", "summary"}), callable],
+    }
+
+    def __init__(self, estimator=None, *, features="flatten", aggregate="mean"):
+        self.estimator = estimator
+        self.features = features
+        self.aggregate = aggregate
+
+    def _featurize(self, windows):
+        if self.features == "flatten":
+            return windows.reshape(len(windows), -1)
+        if self.features == "summary":
+            return window_summary_features(windows)
+        return np.asarray(self.features(windows))
+
+    def _fit_windows(self, windows, y, rows):
+        est = (
+            LogisticRegression(max_iter=1000)
+            if self.estimator is None
+            else clone(self.estimator)
+        )
+        self.estimator_ = est.fit(self._featurize(windows), y)
+
+    def _predict_proba_windows(self, windows):
+        proba = self.estimator_.predict_proba(self._featurize(windows))
+        # The inner model may have seen a subset of the encoded classes only.
+        out = np.zeros((len(windows), len(self.classes_)))
+        out[:, self.estimator_.classes_.astype(int)] = proba
+        return out
+

@@ -1,0 +1,236 @@
+"""The data containers that travel through a sksiam pipeline.
+
+A sksiam pipeline moves *rows* (gesture instances) from step to step. Each row
+carries one numeric array in the ``kinematics`` column of a pandas DataFrame:
+
+* before windowing, a sequence of shape ``(n_frames, n_channels)``;
+* after :class:`~sksiam.transformations.SlidingWindows`, a stack of windows of
+  shape ``(n_windows, n_channels, window)``.
+
+The other columns (``trial``, ``task``, ``gesture``, ``supertrial``, ...) pass
+through every transformer untouched, so that splitters and the
+:class:`~sksiam.compose.GestureRouter` can read them at the end of a pipeline.
+
+Plain containers are accepted as well:
+
+* a list (or 1-D object array) of such arrays, one per row;
+* for window consumers, a 3-D numeric array ``(n_rows, n_channels, window)``
+  (one window per row) or a 2-D numeric array ``(n_rows, n_features)`` (one
+  single-channel window per row), which is what scikit-learn's own tools pass.
+"""
+
+import numpy as np
+import pandas as pd
+
+__all__ = [
+    "KINEMATICS",
+    "get_sequences",
+    "replace_sequences",
+    "check_windows",
+    "window_rows",
+]
+
+KINEMATICS = "kinematics"
+
+
+def get_sequences(X, *, name="X"):
+    """Return the per-row arrays of `X` as a list.
+
+    Parameters
+    ----------
+    X : DataFrame with a ``kinematics`` column, or list of arrays
+        The rows.
+    name : str, default="X"
+        Name used in error messages.
+
+    Returns
+    -------
+    sequences : list of ndarray
+        One array per row, in row order.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksiam.utils import get_sequences
+    >>> [s.shape for s in get_sequences([np.zeros((4, 2)), np.zeros((3, 2))])]
+    [(4, 2), (3, 2)]
+    """
+    if isinstance(X, pd.DataFrame):
+        if KINEMATICS not in X.columns:
+            raise ValueError(
+                f"{name} is a DataFrame without a {KINEMATICS!r} column; got columns "
+                f"{list(X.columns)[:10]}. Load data with sksiam.datasets.load_jigsaws "
+                "or make_surgical_kinematics."
+            )
+        seqs = list(X[KINEMATICS].to_numpy())
+    elif isinstance(X, np.ndarray) and X.dtype != object:
+        raise TypeError(
+            f"{name} is a numeric array of shape {X.shape}; expected a DataFrame with a "
+            f"{KINEMATICS!r} column or a list of per-row arrays."
+        )
+    elif isinstance(X, (list, tuple, np.ndarray)):
+        seqs = list(X)
+    else:
+        raise TypeError(
+            f"{name} must be a DataFrame with a {KINEMATICS!r} column or a list of "
+            f"arrays; got {type(X).__name__}."
+        )
+    out = []
+    for i, s in enumerate(seqs):
+        try:
+            a = np.asarray(s, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{name}: row {i} does not hold a numeric array.") from exc
+        out.append(a)
+    return out
+
+
+def replace_sequences(X, sequences):
+    """Return a container like `X` whose rows hold `sequences`.
+
+    A DataFrame keeps its index and every other column; anything else becomes a
+    list of arrays.
+
+    Parameters
+    ----------
+    X : DataFrame or list of arrays
+        The input container.
+    sequences : list of ndarray
+        One new array per row of `X`.
+
+    Returns
+    -------
+    X_new : DataFrame or list of ndarray
+        Same kind of container as `X`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksiam.utils import replace_sequences
+    >>> out = replace_sequences([np.zeros((4, 2))], [np.ones((2, 2))])
+    >>> out[0].shape
+    (2, 2)
+    """
+    if isinstance(X, pd.DataFrame):
+        X_new = X.copy(deep=False)
+        col = pd.Series(list(sequences), index=X.index, dtype=object)
+        X_new[KINEMATICS] = col
+        return X_new
+    return list(sequences)
+
+
+def _is_numeric_array(X):
+    return isinstance(X, np.ndarray) and X.dtype != object and X.ndim in (2, 3)
+
+
+def check_windows(X, *, n_channels=None, window=None, name="X", dtype=np.float32):
+    """Validate window-protocol input and flatten it into one array of windows.
+
+    Parameters
+    ----------
+    X : DataFrame, list of 3-D arrays, or 2-D / 3-D numeric array
+        Rows of window stacks (see the module docstring).
+    n_channels, window : int, default=None
+        Expected channel count and window length (from a fitted model); a
+        mismatch raises a ``ValueError`` saying what was expected and what came.
+    name : str, default="X"
+        Name used in error messages.
+    dtype : numpy dtype, default=np.float32
+        dtype of the returned windows.
+
+    Returns
+    -------
+    windows : ndarray of shape (n_windows, n_channels, window)
+        All windows, row after row.
+    rows : ndarray of shape (n_windows,)
+        Index (0-based position) of the row each window came from;
+        non-decreasing.
+    n_rows : int
+        Number of rows.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksiam.utils import check_windows
+    >>> W, rows, n = check_windows([np.zeros((2, 3, 5)), np.zeros((1, 3, 5))])
+    >>> W.shape, rows.tolist(), n
+    ((3, 3, 5), [0, 0, 1], 2)
+    """
+    if hasattr(X, "__array__") and not isinstance(X, (pd.DataFrame, list, tuple)):
+        X = np.asarray(X)
+    if _is_numeric_array(X):
+        W = X[:, None, :] if X.ndim == 2 else X
+        W = np.asarray(W, dtype=dtype)
+        rows = np.arange(W.shape[0])
+        n_rows = W.shape[0]
+        if n_rows == 0:
+            raise ValueError(f"{name} holds no rows (shape {X.shape}).")
+    else:
+        stacks = get_sequences(X, name=name)
+        if len(stacks) == 0:
+            raise ValueError(f"{name} holds no rows.")
+        for i, s in enumerate(stacks):
+            if s.ndim != 3:
+                raise ValueError(
+                    f"{name}: row {i} holds an array of shape {s.shape}; the window "
+                    "protocol expects a stack of shape (n_windows, n_channels, window). "
+                    "Put sksiam.transformations.SlidingWindows before this estimator."
+                )
+            if s.shape[0] == 0:
+                raise ValueError(f"{name}: row {i} holds no window.")
+        shapes = {s.shape[1:] for s in stacks}
+        if len(shapes) > 1:
+            raise ValueError(
+                f"{name}: rows hold windows of different shapes {sorted(shapes)}; "
+                "every window must have the same (n_channels, window)."
+            )
+        W = np.concatenate(stacks, axis=0).astype(dtype, copy=False)
+        counts = np.array([s.shape[0] for s in stacks])
+        rows = np.repeat(np.arange(len(stacks)), counts)
+        n_rows = len(stacks)
+    if n_channels is not None and W.shape[1] != n_channels:
+        raise ValueError(
+            f"{name} has windows with {W.shape[1]} channels, but this model was "
+            f"fitted on windows with {n_channels} channels."
+        )
+    if window is not None and W.shape[2] != window:
+        raise ValueError(
+            f"{name} has windows of length {W.shape[2]}, but this model was fitted "
+            f"on windows of length {window}."
+        )
+    if not np.isfinite(W).all():
+        bad = int(rows[np.flatnonzero(~np.isfinite(W).reshape(len(W), -1).all(1))[0]])
+        raise ValueError(
+            f"{name} contains NaN or infinity (first in row {bad}); clean or impute "
+            "the kinematics first."
+        )
+    return W, rows, n_rows
+
+
+def window_rows(X):
+    """Return, for each window of `X`, the position of the row it came from.
+
+    Parameters
+    ----------
+    X : window-protocol input
+        See :func:`check_windows`.
+
+    Returns
+    -------
+    rows : ndarray of shape (n_windows,)
+        Row position (0-based) of every window, in the order that
+        ``predict_windows`` answers.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksiam.utils import window_rows
+    >>> window_rows([np.zeros((2, 3, 5)), np.zeros((1, 3, 5))]).tolist()
+    [0, 0, 1]
+    """
+    if _is_numeric_array(X):
+        return np.arange(np.asarray(X).shape[0])
+    stacks = get_sequences(X)
+    counts = np.array([np.asarray(s).shape[0] for s in stacks], dtype=int)
+    return np.repeat(np.arange(len(stacks)), counts)
+
