@@ -1,0 +1,20 @@
+"""Shared fixtures: the real JIGSAWS copy and a small synthetic dataset."""
+
+import os
+from pathlib import Path
+
+import pytest
+
+SKIP_REASON = (
+    "real JIGSAWS data not found: set SKSIAM_DATA_HOME to a JIGSAWS copy "
+    "(e.g. SKSIAM_DATA_HOME=../shared/jigsaws) to run this test"
+)
+
+
+@pytest.fixture(scope="session")
+def data_home():
+    """Path of the real JIGSAWS copy named by ``SKSIAM_DATA_HOME``, else skip."""
+    home = os.environ.get("SKSIAM_DATA_HOME")
+    if not home or not Path(home).is_dir():
+        pytest.skip(SKIP_REASON)
+    return Path(home)
