@@ -1,5 +1,12 @@
 """Validation helpers and the data containers shared by every sksiam step."""
 
+from ._layout import (
+    BLOCK_FIELDS,
+    BLOCK_SIZE,
+    KINEMATICS_FEATURE_NAMES,
+    MANIPULATORS,
+    block_slice,
+)
 from ._windows import (
     KINEMATICS,
     check_windows,
@@ -9,6 +16,11 @@ from ._windows import (
 )
 
 __all__ = [
+    "BLOCK_FIELDS",
+    "BLOCK_SIZE",
+    "KINEMATICS_FEATURE_NAMES",
+    "MANIPULATORS",
+    "block_slice",
     "KINEMATICS",
     "check_windows",
     "get_sequences",
