@@ -16,5 +16,7 @@ def data_home():
     """Path of the real JIGSAWS copy named by ``SKSIAM_DATA_HOME``, else skip."""
     home = os.environ.get("SKSIAM_DATA_HOME")
     if not home or not Path(home).is_dir():
+        if os.environ.get("SKSIAM_REQUIRE_DATA"):
+            pytest.fail("SKSIAM_REQUIRE_DATA is set but " + SKIP_REASON)
         pytest.skip(SKIP_REASON)
     return Path(home)
