@@ -1,10 +1,12 @@
 """Final estimators of a sksiam pipeline, all following the window protocol."""
 
 from ._base import BaseWindowClassifier, aggregate_rows
+from ._siamese import SiameseVotingClassifier
 from ._window import WindowClassifier, window_summary_features
 
 __all__ = [
     "BaseWindowClassifier",
+    "SiameseVotingClassifier",
     "WindowClassifier",
     "aggregate_rows",
     "window_summary_features",

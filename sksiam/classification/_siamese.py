@@ -1,0 +1,570 @@
+"""Dual Siamese networks that vote against the normal training windows."""
+
+import copy
+import io
+import math
+import warnings
+from numbers import Integral, Real
+
+import numpy as np
+import torch
+from sklearn.utils import check_random_state
+from sklearn.utils._param_validation import Interval, StrOptions
+from torch import nn
+
+from ..networks import CNNEncoder, LSTMEncoder, SiameseNet
+from ._base import BaseWindowClassifier
+
+__all__ = ["SiameseVotingClassifier"]
+
+_ENCODERS = {"cnn": CNNEncoder, "lstm": LSTMEncoder}
+
+# Fitted attributes holding torch objects; they are pickled through torch.save
+# and always unpickled onto the CPU, so a model fitted on a GPU loads anywhere.
+_TORCH_ATTRIBUTES = ("module_", "reference_embeddings_")
+
+
+def _votes(logits):
+    """Erroneous votes: a pair votes 1 when ``sigmoid(logit) > 0.5``."""
+    return (torch.sigmoid(logits) > 0.5).sum(dim=-1)
+
+
+def _sample_pairs(y, n_pairs, pair_balance, generator):
+    """Draw one epoch of training pairs of window indices.
+
+    Normal-normal pairs (target 0) join two *different* normal windows, which
+    may come from the same row; erroneous-normal pairs (target 1) join an
+    erroneous window (first) with a normal window (second). Indices are drawn
+    uniformly with replacement, then the pairs are shuffled together.
+
+    Parameters
+    ----------
+    y : tensor of shape (n_windows,)
+        Window labels, 0 (normal) or 1 (erroneous).
+    n_pairs : int
+        Number of pairs.
+    pair_balance : float
+        Fraction of erroneous-normal pairs; their count is
+        ``floor(pair_balance * n_pairs + 0.5)``.
+    generator : torch.Generator
+        Source of randomness (CPU).
+
+    Returns
+    -------
+    first, second : int64 tensors of shape (n_pairs,)
+        Window indices of the two sides of each pair.
+    target : float32 tensor of shape (n_pairs,)
+        0.0 for normal-normal, 1.0 for erroneous-normal.
+    """
+    y = torch.as_tensor(y)
+    normal = torch.nonzero(y == 0).flatten()
+    erroneous = torch.nonzero(y == 1).flatten()
+    n_en = math.floor(pair_balance * n_pairs + 0.5)
+    n_nn = n_pairs - n_en
+    if n_nn and len(normal) < 2:
+        raise ValueError(
+            f"{n_nn} normal-normal pairs were asked for (n_pairs={n_pairs}, "
+            f"pair_balance={pair_balance}), but the training data hold "
+            f"{len(normal)} normal window(s); at least 2 are needed."
+        )
+    if n_en and (len(normal) == 0 or len(erroneous) == 0):
+        raise ValueError(
+            f"{n_en} erroneous-normal pairs were asked for, but the training data "
+            f"hold {len(erroneous)} erroneous and {len(normal)} normal windows."
+        )
+    parts_first, parts_second = [], []
+    if n_nn:
+        i = torch.randint(len(normal), (n_nn,), generator=generator)
+        # A non-zero shift modulo the count makes j uniform over the other windows.
+        shift = torch.randint(1, len(normal), (n_nn,), generator=generator)
+        parts_first.append(normal[i])
+        parts_second.append(normal[(i + shift) % len(normal)])
+    if n_en:
+        parts_first.append(
+            erroneous[torch.randint(len(erroneous), (n_en,), generator=generator)]
+        )
+        parts_second.append(
+            normal[torch.randint(len(normal), (n_en,), generator=generator)]
+        )
+    first, second = torch.cat(parts_first), torch.cat(parts_second)
+    target = torch.cat([torch.zeros(n_nn), torch.ones(n_en)])
+    perm = torch.randperm(n_pairs, generator=generator)
+    return first[perm], second[perm], target[perm]
+
+
+@torch.no_grad()
+def _encode(net, windows, batch_size):
+    """Encode windows in batches of `batch_size`."""
+    return torch.cat(
+        [
+            net.encode(windows[start : start + batch_size])
+            for start in range(0, len(windows), batch_size)
+        ]
+    )
+
+
+@torch.no_grad()
+def _cached_votes(net, windows, reference_embeddings, batch_size):
+    """Erroneous votes of each window against pre-encoded references.
+
+    Each window is encoded once; a chunk of ``max(1, batch_size // n_refs)``
+    windows is compared with every reference in one head pass over the
+    ``(chunk, n_refs, d)`` tensor of ``|e_i - r_j|``.
+
+    Parameters
+    ----------
+    net : SiameseNet
+        In eval mode, on the device of `windows`.
+    windows : tensor of shape (n_windows, n_channels, window)
+        Input windows.
+    reference_embeddings : tensor of shape (n_refs, d)
+        ``net.encode(references)``.
+    batch_size : int
+        Pairs per head pass (at least one window per pass).
+
+    Returns
+    -------
+    votes : int64 tensor of shape (n_windows,)
+        Number of references each window was judged different from.
+    """
+    step = max(1, batch_size // len(reference_embeddings))
+    refs = reference_embeddings[None, :, :]
+    out = []
+    for start in range(0, len(windows), step):
+        e = net.encode(windows[start : start + step])
+        out.append(_votes(net.compare(e[:, None, :], refs)))
+    return torch.cat(out)
+
+
+@torch.no_grad()
+def _naive_votes(net, windows, references):
+    """Erroneous votes computed the original way, re-encoding every pair.
+
+    For each window ``x_i``: ``net(x_i repeated n_refs times, references)``.
+    Kept as the reference implementation for tests and benchmarks.
+
+    Parameters
+    ----------
+    net : SiameseNet
+        In eval mode, on the device of `windows`.
+    windows : tensor of shape (n_windows, n_channels, window)
+        Input windows.
+    references : tensor of shape (n_refs, n_channels, window)
+        Reference windows.
+
+    Returns
+    -------
+    votes : int64 tensor of shape (n_windows,)
+    """
+    n_refs = len(references)
+    return torch.stack(
+        [_votes(net(x.expand(n_refs, -1, -1), references)) for x in windows]
+    )
+
+
+def _fork_rng(device):
+    """Fork the global torch RNG (and the device's) so seeding leaks nowhere."""
+    if device.type == "cuda":
+        index = torch.cuda.current_device() if device.index is None else device.index
+        return torch.random.fork_rng(devices=[index])
+    return torch.random.fork_rng(devices=[])
+
+
+class SiameseVotingClassifier(BaseWindowClassifier):
+    """Dual Siamese network that votes each window against normal references.
+
+    Binary error detector of Li, Hutchinson & Alemzadeh (ICRA 2022). A shared
+    encoder (the paper's CNN or LSTM encoder, or your own) maps both windows of
+    a pair to embeddings ``e1, e2``; a fully connected head maps ``|e1 - e2|``
+    to the logit that the two windows belong to different classes.
+
+    Training draws, afresh at every epoch, `n_pairs` pairs of training windows:
+    normal-normal pairs (target 0) and erroneous-normal pairs (target 1), in
+    the proportion `pair_balance`. A normal-normal pair never joins a window
+    with itself, but may join two windows of the same row (gesture instance).
+    Loss is binary cross-entropy on the logits, optimised with Adam.
+
+    Prediction pairs every input window with each normal training window (the
+    *references*, all of them unless `max_references` caps them); each pair
+    votes "erroneous" when ``sigmoid(logit) > 0.5``. The window probabilities
+    are ``[1 - f, f]`` with ``f`` the fraction of erroneous votes, and rows
+    aggregate their windows as `aggregate` says. A tie (``f == 0.5``) predicts
+    the normal class, as ``argmax`` picks the first. The references are encoded
+    once at the end of ``fit`` (``reference_embeddings_``) and every input
+    window once per call, so a prediction costs one encoder pass per input
+    window and one head pass per (window, reference) pair, batched.
+
+    The problem must be binary: the **normal** class is ``classes_[0]`` (the
+    smaller label once sorted, e.g. 0 or ``False``) and the **erroneous** class
+    ``classes_[1]``.
+
+    Parameters
+    ----------
+    encoder : {"cnn", "lstm"}, nn.Module or callable, default="cnn"
+        ``"cnn"``: :class:`~sksiam.networks.CNNEncoder`; ``"lstm"``:
+        :class:`~sksiam.networks.LSTMEncoder`, both sized from the training
+        windows. A callable is called as ``encoder(n_channels, window,
+        **encoder_params)`` and must return a module with an integer
+        ``output_dim``. A module instance (with ``output_dim``) is copied at
+        each ``fit`` and trained from its current weights (`random_state` then
+        does not control its initialisation).
+    encoder_params : dict, default=None
+        Keyword arguments of the encoder, e.g. ``{"conv_channels": (64, 128),
+        "kernel_size": 5}`` for ``"cnn"`` or ``{"hidden_sizes": (512, 128, 64)}``
+        for ``"lstm"``. ``None`` uses the paper's sizes.
+    head_hidden : tuple of int, default=(256, 32, 16)
+        Hidden layer sizes of the head.
+    head_dropout : float, default=0.0
+        Dropout in the head.
+    n_pairs : int or float, default=2000
+        Training pairs drawn per epoch. A float is a multiple of the number of
+        training windows (rounded up).
+    pair_balance : float, default=0.5
+        Fraction of erroneous-normal pairs among the `n_pairs`.
+    max_references : int, default=None
+        Cap on the number of normal training windows used as references; when
+        there are more, this many are drawn without replacement (seeded by
+        `random_state`). ``None`` uses them all.
+    lr : float, default=1e-3
+        Adam learning rate.
+    batch_size : int, default=64
+        Training pairs per optimisation step.
+    max_epochs : int, default=10
+        Training epochs.
+    predict_batch_size : int, default=16384
+        Pairs compared in one head pass when voting: inputs are encoded and
+        compared in chunks of ``max(1, predict_batch_size // n_references)``
+        windows. Memory grows with it (about ``predict_batch_size * d`` floats,
+        ``d`` the embedding size); results do not depend on it.
+    device : str or torch.device, default="cpu"
+        Where to train and predict. A model whose device is CUDA predicts on
+        the CPU, with a warning, where CUDA is not available (e.g. after
+        loading it on a CPU-only machine).
+    random_state : int, RandomState instance or None, default=None
+        Seeds the initial weights, dropout, the pair sampling and the
+        reference subsampling. With an int, fits on the CPU are repeatable to
+        the bit.
+    verbose : int, default=0
+        Print the mean training loss of every epoch when positive.
+    aggregate : {"mean", "majority", "any"}, default="mean"
+        How window probabilities become a row probability; see
+        :func:`~sksiam.classification.aggregate_rows`.
+
+    Attributes
+    ----------
+    classes_ : ndarray of shape (2,)
+        Class labels: ``classes_[0]`` normal, ``classes_[1]`` erroneous.
+    module_ : sksiam.networks.SiameseNet
+        The trained network (in eval mode).
+    references_ : ndarray of shape (n_references, n_channels, window)
+        The normal training windows used as references.
+    reference_indices_ : ndarray of shape (n_references,)
+        Their positions among the training windows (row after row).
+    reference_embeddings_ : torch.Tensor of shape (n_references, d)
+        ``module_.encode(references_)``, computed once at the end of ``fit``.
+    loss_curve_ : list of float
+        Mean training loss of each epoch.
+    n_pairs_ : int
+        Training pairs drawn per epoch.
+    n_channels_ : int
+        Channels of the windows seen in ``fit``.
+    window_length_ : int
+        Length of the windows seen in ``fit``.
+    n_features_in_ : int
+        Number of features, only when ``fit`` got a 2-D array.
+
+    See Also
+    --------
+    sksiam.networks.SiameseNet : The torch module trained here.
+    sksiam.classification.WindowClassifier : Single-input window detector.
+
+    Notes
+    -----
+    The original implementation enumerated every pair of instances times every
+    pair of their windows, and re-encoded both windows of each pair at
+    prediction; here pairs are sampled, and prediction reuses the cached
+    reference embeddings, which gives the same votes.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksiam.classification import SiameseVotingClassifier
+    >>> rng = np.random.RandomState(0)
+    >>> y = np.arange(20) % 2
+    >>> X = [rng.normal(size=(3, 2, 12)) + 2 * label for label in y]
+    >>> clf = SiameseVotingClassifier(
+    ...     encoder_params={"conv_channels": (8,), "kernel_size": 3},
+    ...     head_hidden=(16,), n_pairs=200, lr=0.01, max_epochs=5, random_state=0,
+    ... ).fit(X, y)
+    >>> clf.predict(X[:4])
+    array([0, 1, 0, 1])
+    >>> clf.references_.shape  # 10 normal rows of 3 windows
+    (30, 2, 12)
+    """
+
+    _parameter_constraints: dict = {
+        **BaseWindowClassifier._parameter_constraints,
+        "encoder": [StrOptions(set(_ENCODERS)), callable],
+        "encoder_params": [dict, None],
+        "head_hidden": ["array-like"],
+        "head_dropout": [Interval(Real, 0, 1, closed="left")],
+        "n_pairs": [
+            Interval(Integral, 1, None, closed="left"),
+            Interval(Real, 0, None, closed="neither"),
+        ],
+        "pair_balance": [Interval(Real, 0, 1, closed="both")],
+        "max_references": [Interval(Integral, 1, None, closed="left"), None],
+        "lr": [Interval(Real, 0, None, closed="neither")],
+        "batch_size": [Interval(Integral, 1, None, closed="left")],
+        "max_epochs": [Interval(Integral, 1, None, closed="left")],
+        "predict_batch_size": [Interval(Integral, 1, None, closed="left")],
+        "device": [str, torch.device],
+        "random_state": ["random_state"],
+        "verbose": ["verbose"],
+    }
+
+    def __init__(
+        self,
+        encoder="cnn",
+        *,
+        encoder_params=None,
+        head_hidden=(256, 32, 16),
+        head_dropout=0.0,
+        n_pairs=2000,
+        pair_balance=0.5,
+        max_references=None,
+        lr=1e-3,
+        batch_size=64,
+        max_epochs=10,
+        predict_batch_size=16384,
+        device="cpu",
+        random_state=None,
+        verbose=0,
+        aggregate="mean",
+    ):
+        self.encoder = encoder
+        self.encoder_params = encoder_params
+        self.head_hidden = head_hidden
+        self.head_dropout = head_dropout
+        self.n_pairs = n_pairs
+        self.pair_balance = pair_balance
+        self.max_references = max_references
+        self.lr = lr
+        self.batch_size = batch_size
+        self.max_epochs = max_epochs
+        self.predict_batch_size = predict_batch_size
+        self.device = device
+        self.random_state = random_state
+        self.verbose = verbose
+        self.aggregate = aggregate
+
+    def _build_encoder(self, n_channels, window):
+        params = {} if self.encoder_params is None else dict(self.encoder_params)
+        if isinstance(self.encoder, nn.Module):
+            if params:
+                raise ValueError(
+                    "encoder_params only applies when encoder is 'cnn', 'lstm' or a "
+                    f"callable; got a module instance and encoder_params={params}."
+                )
+            enc = copy.deepcopy(self.encoder)
+        else:
+            factory = (
+                _ENCODERS[self.encoder]
+                if isinstance(self.encoder, str)
+                else self.encoder
+            )
+            try:
+                enc = factory(n_channels, window, **params)
+            except TypeError as exc:
+                raise TypeError(
+                    f"Could not build the encoder {self.encoder!r} for windows of "
+                    f"{n_channels} channels x {window} samples with encoder_params="
+                    f"{params}: {exc}"
+                ) from exc
+            if not isinstance(enc, nn.Module):
+                raise TypeError(
+                    f"The encoder callable {self.encoder!r} returned "
+                    f"{type(enc).__name__}; expected a torch.nn.Module."
+                )
+        dim = getattr(enc, "output_dim", None)
+        if not isinstance(dim, Integral) or isinstance(dim, bool) or dim < 1:
+            raise ValueError(
+                f"The encoder {type(enc).__name__} needs a positive integer "
+                f"`output_dim` attribute (its embedding size); got {dim!r}."
+            )
+        # One window through the encoder: a wrong output size fails here with
+        # the shapes, not deep inside the head.
+        was_training = enc.training
+        enc.eval()
+        try:
+            with torch.no_grad():
+                param = next(enc.parameters(), None)
+                probe = torch.zeros(
+                    1,
+                    n_channels,
+                    window,
+                    device=None if param is None else param.device,
+                )
+                out_shape = tuple(enc(probe).shape)
+        except RuntimeError as exc:
+            raise ValueError(
+                f"The encoder {type(enc).__name__} failed on a window of "
+                f"{n_channels} channels x {window} samples: {exc}"
+            ) from exc
+        finally:
+            enc.train(was_training)
+        if out_shape != (1, dim):
+            raise ValueError(
+                f"The encoder {type(enc).__name__} maps a window of {n_channels} "
+                f"channels x {window} samples to shape {out_shape}; its output_dim "
+                f"says (1, {dim})."
+            )
+        return enc
+
+    def _head_hidden(self):
+        sizes = tuple(self.head_hidden)
+        if not all(
+            isinstance(h, Integral) and not isinstance(h, bool) and h >= 1
+            for h in sizes
+        ):
+            raise ValueError(
+                f"head_hidden must be a sequence of positive integers; got "
+                f"{self.head_hidden!r}."
+            )
+        return sizes
+
+    def _device(self, *, fitting):
+        try:
+            device = torch.device(self.device)
+        except (RuntimeError, TypeError) as exc:
+            raise ValueError(
+                f"device={self.device!r} is not a torch device; use 'cpu', 'cuda' or "
+                "'cuda:<index>'."
+            ) from exc
+        if device.type == "cuda" and not torch.cuda.is_available():
+            if fitting:
+                raise ValueError(
+                    f"device={self.device!r} but CUDA is not available on this "
+                    "machine; use device='cpu'."
+                )
+            warnings.warn(
+                f"{type(self).__name__} has device={self.device!r} but CUDA is not "
+                "available on this machine; predicting on the CPU.",
+                UserWarning,
+                stacklevel=5,
+            )
+            device = torch.device("cpu")
+        return device
+
+    def _fit_windows(self, windows, y, rows):
+        if len(self.classes_) != 2:
+            n = len(self.classes_)
+            raise ValueError(
+                "Only binary classification is supported. "
+                f"{type(self).__name__} needs exactly 2 classes (normal = classes_[0], "
+                f"erroneous = classes_[1]); got {n} class{'es' if n != 1 else ''}: "
+                f"{list(self.classes_)}."
+            )
+        head_hidden = self._head_hidden()
+        device = self._device(fitting=True)
+        rng = check_random_state(self.random_state)
+        seed = int(rng.randint(np.iinfo(np.int32).max))
+        n_windows = len(windows)
+        if isinstance(self.n_pairs, Integral):
+            n_pairs = int(self.n_pairs)
+        else:
+            n_pairs = max(1, math.ceil(self.n_pairs * n_windows))
+
+        X = torch.tensor(windows, device=device)
+        y_t = torch.as_tensor(y, dtype=torch.int64)
+        generator = torch.Generator().manual_seed(seed)
+        losses = []
+        with _fork_rng(device):
+            # Seeded inside the fork: initial weights and dropout masks are
+            # reproducible without touching the caller's global RNG.
+            torch.manual_seed(seed)
+            net = SiameseNet(
+                self._build_encoder(*windows.shape[1:]), head_hidden, self.head_dropout
+            ).to(device)
+            optimizer = torch.optim.Adam(net.parameters(), lr=self.lr)
+            loss_fn = nn.BCEWithLogitsLoss()
+            for epoch in range(self.max_epochs):
+                net.train()
+                first, second, target = _sample_pairs(
+                    y_t, n_pairs, self.pair_balance, generator
+                )
+                first, second = first.to(device), second.to(device)
+                target = target.to(device)
+                total = 0.0
+                for start in range(0, n_pairs, self.batch_size):
+                    stop = start + self.batch_size
+                    xa, xb = X[first[start:stop]], X[second[start:stop]]
+                    # Both sides in one pass: batch-norm statistics cover both.
+                    e = net.encode(torch.cat([xa, xb]))
+                    logits = net.compare(e[: len(xa)], e[len(xa) :])
+                    loss = loss_fn(logits, target[start:stop])
+                    optimizer.zero_grad()
+                    loss.backward()
+                    optimizer.step()
+                    total += loss.item() * len(xa)
+                losses.append(total / n_pairs)
+                if self.verbose:
+                    print(
+                        f"epoch {epoch + 1}/{self.max_epochs}  "
+                        f"train loss {losses[-1]:.4f}"
+                    )
+        net.eval()
+
+        ref_idx = np.flatnonzero(y == 0)
+        if self.max_references is not None and self.max_references < len(ref_idx):
+            ref_idx = np.sort(rng.choice(ref_idx, self.max_references, replace=False))
+        self.module_ = net
+        self.references_ = windows[ref_idx].copy()
+        self.reference_indices_ = ref_idx
+        self.reference_embeddings_ = _encode(
+            net, X[torch.as_tensor(ref_idx, device=device)], self.predict_batch_size
+        )
+        self.loss_curve_ = losses
+        self.n_pairs_ = n_pairs
+        return self
+
+    def _vote_counts(self, windows):
+        """Erroneous votes of every window (an int64 ndarray)."""
+        device = self._device(fitting=False)
+        self.module_.to(device).eval()
+        if self.reference_embeddings_.device != device:
+            self.reference_embeddings_ = self.reference_embeddings_.to(device)
+        X = torch.tensor(windows, device=device)
+        votes = _cached_votes(
+            self.module_, X, self.reference_embeddings_, self.predict_batch_size
+        )
+        return votes.cpu().numpy()
+
+    def _predict_proba_windows(self, windows):
+        f = self._vote_counts(windows) / len(self.reference_embeddings_)
+        return np.column_stack([1.0 - f, f])
+
+    def __getstate__(self):
+        # object.__getstate__ may hand back the live __dict__: copy before editing.
+        state = dict(super().__getstate__())
+        for key in _TORCH_ATTRIBUTES:
+            if key in state:
+                buffer = io.BytesIO()
+                torch.save(state[key], buffer)
+                state[key] = buffer.getvalue()
+        return state
+
+    def __setstate__(self, state):
+        state = dict(state)
+        for key in _TORCH_ATTRIBUTES:
+            if isinstance(state.get(key), bytes):
+                # Always onto the CPU: prediction moves them to `device` if it can.
+                state[key] = torch.load(
+                    io.BytesIO(state[key]), map_location="cpu", weights_only=False
+                )
+        super().__setstate__(state)
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.classifier_tags.multi_class = False
+        return tags
