@@ -1,11 +1,14 @@
 """Final estimators of a sksiam pipeline, all following the window protocol."""
 
 from ._base import BaseWindowClassifier, aggregate_rows
+from ._neural import CNNClassifier, LSTMClassifier
 from ._siamese import SiameseVotingClassifier
 from ._window import WindowClassifier, window_summary_features
 
 __all__ = [
     "BaseWindowClassifier",
+    "CNNClassifier",
+    "LSTMClassifier",
     "SiameseVotingClassifier",
     "WindowClassifier",
     "aggregate_rows",

@@ -1,0 +1,445 @@
+"""The paper's single-input CNN and LSTM error detectors, trained with skorch."""
+
+from numbers import Integral, Real
+
+import numpy as np
+import torch
+from sklearn.utils._param_validation import Interval, StrOptions
+from sklearn.utils.class_weight import compute_class_weight
+from sklearn.utils.validation import check_is_fitted
+from skorch import NeuralNetBinaryClassifier, NeuralNetClassifier
+
+from ..networks import CNNNet, LSTMNet
+from ._base import BaseWindowClassifier
+from ._torch_utils import (
+    check_device,
+    eval_mode,
+    move_skorch_net,
+    run_batched,
+    seed_from_random_state,
+    seeded_torch,
+)
+
+__all__ = ["CNNClassifier", "LSTMClassifier"]
+
+
+def _check_sizes(name, sizes, *, allow_empty):
+    """Validate a tuple of layer sizes; return it as a tuple of int."""
+    sizes = tuple(sizes)
+    if (not sizes and not allow_empty) or not all(
+        isinstance(s, Integral) and not isinstance(s, bool) and s >= 1 for s in sizes
+    ):
+        what = "a tuple of" if allow_empty else "a non-empty tuple of"
+        raise ValueError(f"{name} must be {what} positive ints; got {sizes!r}.")
+    return tuple(int(s) for s in sizes)
+
+
+class _NeuralWindowClassifier(BaseWindowClassifier):
+    """Shared training and inference of the skorch-based window classifiers.
+
+    Subclasses set ``_module_class`` and implement ``_module_kwargs()``.
+    """
+
+    _module_class = None
+
+    _parameter_constraints: dict = {
+        **BaseWindowClassifier._parameter_constraints,
+        "head_hidden": [tuple, list],
+        "head_dropout": [Interval(Real, 0, 1, closed="left")],
+        "lr": [Interval(Real, 0, None, closed="neither")],
+        "batch_size": [Interval(Integral, 1, None, closed="left")],
+        "max_epochs": [Interval(Integral, 1, None, closed="left")],
+        "optimizer": [callable],
+        "pos_weight": [
+            StrOptions({"auto"}),
+            Interval(Real, 0, None, closed="neither"),
+            None,
+        ],
+        "device": [str, torch.device],
+        "random_state": ["random_state"],
+        "verbose": ["verbose"],
+    }
+
+    def _module_kwargs(self):
+        raise NotImplementedError
+
+    def _loss_weights(self, y, n_classes):
+        """Set ``pos_weight_`` / ``class_weight_`` from the training windows."""
+        self.pos_weight_, self.class_weight_ = None, None
+        if n_classes == 2:
+            if self.pos_weight == "auto":
+                n_pos = np.count_nonzero(y == 1)
+                self.pos_weight_ = float((len(y) - n_pos) / n_pos)
+            elif self.pos_weight is not None:
+                self.pos_weight_ = float(self.pos_weight)
+            return (
+                {}
+                if self.pos_weight_ is None
+                else {"criterion__pos_weight": torch.tensor(self.pos_weight_)}
+            )
+        if self.pos_weight == "auto":
+            self.class_weight_ = compute_class_weight(
+                "balanced", classes=np.arange(n_classes), y=y
+            )
+            return {
+                "criterion__weight": torch.tensor(
+                    self.class_weight_, dtype=torch.float32
+                )
+            }
+        if self.pos_weight is not None:
+            raise ValueError(
+                f"pos_weight={self.pos_weight!r} weighs the positive class of a binary "
+                f"problem, but y has {n_classes} classes; use pos_weight='auto' "
+                "(balanced class weights) or None."
+            )
+        return {}
+
+    def _fit_windows(self, windows, y, rows):
+        n_classes = len(self.classes_)
+        if n_classes < 2:
+            raise ValueError(
+                f"{type(self).__name__} needs at least 2 classes to fit; y holds 1 "
+                f"class ({self.classes_[0]!r})."
+            )
+        device = check_device(self.device)
+        module_kwargs = {f"module__{k}": v for k, v in self._module_kwargs().items()}
+        binary = n_classes == 2
+        loss_kwargs = self._loss_weights(y, n_classes)
+        if binary:
+            net_class, criterion, target = (
+                NeuralNetBinaryClassifier,
+                torch.nn.BCEWithLogitsLoss,
+                y.astype(np.float32),
+            )
+        else:
+            net_class, criterion, target = (
+                NeuralNetClassifier,
+                torch.nn.CrossEntropyLoss,
+                y.astype(np.int64),
+            )
+        net = net_class(
+            module=self._module_class,
+            module__n_channels=self.n_channels_,
+            module__window=self.window_length_,
+            module__n_outputs=1 if binary else n_classes,
+            **module_kwargs,
+            criterion=criterion,
+            **loss_kwargs,
+            optimizer=self.optimizer,
+            lr=self.lr,
+            batch_size=self.batch_size,
+            max_epochs=self.max_epochs,
+            # skorch's default split is random over windows and would leak
+            # windows of one instance into validation.
+            train_split=None,
+            iterator_train__shuffle=True,
+            iterator_train__drop_last=self._drop_last(len(windows)),
+            device=str(device),
+            verbose=self.verbose,
+        )
+        windows = np.require(windows, dtype=np.float32, requirements=["C", "W"])
+        with seeded_torch(seed_from_random_state(self.random_state), device):
+            net.fit(windows, target)
+        self.net_ = net
+
+    def _drop_last(self, n_windows):
+        return False
+
+    def _predict_proba_windows(self, windows):
+        module = self.net_.module_
+        with eval_mode(module):
+            logits = run_batched(module, windows, self.net_.device).double()
+        if logits.ndim == 1:
+            p = torch.sigmoid(logits).numpy()
+            return np.column_stack([1.0 - p, p])
+        return torch.softmax(logits, dim=1).numpy()
+
+    def to_device(self, device):
+        """Move the fitted network to `device` for prediction.
+
+        Use it to predict on a GPU with a model trained on the CPU, or the
+        reverse. A model trained on CUDA and loaded on a machine without CUDA
+        needs no call: unpickling maps it to the CPU (with a skorch
+        ``DeviceWarning``). The ``device`` parameter is left as is; it says
+        where the next ``fit`` trains.
+
+        Parameters
+        ----------
+        device : str or torch.device
+            For example ``"cpu"`` or ``"cuda"``.
+
+        Returns
+        -------
+        self : object
+            The estimator, its network now on `device`.
+        """
+        check_is_fitted(self)
+        move_skorch_net(self.net_, check_device(device))
+        return self
+
+
+_COMMON_PARAMS_DOC = """\
+    lr : float, default=1e-3
+        Learning rate of `optimizer` (the paper searched 1e-5 to 1e-2).
+    batch_size : int, default=32
+        Training windows per batch (the paper searched 10, 16 and 32).
+    max_epochs : int, default=4
+        Training epochs (the paper searched 2 and 4). There is no early
+        stopping and no validation split: skorch's random split of windows
+        would put windows of one gesture instance on both sides, so
+        ``train_split`` is ``None``; tune epochs with a grouped
+        cross-validation instead.
+    optimizer : torch optimizer class, default=torch.optim.Adam
+        Called as ``optimizer(params, lr=lr)``.
+    pos_weight : "auto", float or None, default="auto"
+        Binary problems train a single logit with ``BCEWithLogitsLoss``;
+        ``"auto"`` weighs the positive (erroneous, ``classes_[1]``) windows
+        by the ratio of negative to positive training windows, as the paper;
+        a float uses that weight; ``None`` weighs nothing. Multi-class
+        problems train ``CrossEntropyLoss``; ``"auto"`` uses balanced class
+        weights ``n_windows / (n_classes * count)``, ``None`` none, and a
+        float is an error.
+    device : str or torch.device, default="cpu"
+        Where the network trains (``"cuda"`` needs a GPU). Prediction runs
+        where the fitted network is; see :meth:`to_device`.
+    random_state : int, RandomState instance or None, default=None
+        Seeds module initialisation, dropout and the shuffling of training
+        windows; an int makes a fit on the CPU repeatable to the bit (CUDA
+        kernels may not be). torch's global RNG state is restored after
+        ``fit``. ``None`` draws the seed from numpy's global RNG.
+    verbose : int, default=0
+        skorch's per-epoch log when positive.
+    aggregate : {"mean", "majority", "any"}, default="mean"
+        How window probabilities become a row probability; see
+        :func:`~sksiam.classification.aggregate_rows`.
+
+    Attributes
+    ----------
+    net_ : skorch.NeuralNetBinaryClassifier or skorch.NeuralNetClassifier
+        The fitted skorch net; ``net_.module_`` is the torch module.
+    classes_ : ndarray of shape (n_classes,)
+        Class labels.
+    pos_weight_ : float or None
+        Positive-class weight used in the loss (binary problems; else None).
+    class_weight_ : ndarray of shape (n_classes,) or None
+        Class weights used in the loss (multi-class problems; else None).
+    n_channels_ : int
+        Channels of the windows seen in ``fit``.
+    window_length_ : int
+        Length of the windows seen in ``fit``.
+    n_features_in_ : int
+        Number of features, when ``fit`` got a 2-D array (one single-channel
+        window per row).
+"""
+
+
+class CNNClassifier(_NeuralWindowClassifier):
+    """The paper's CNN error detector on windows of kinematics.
+
+        Two blocks of Conv1d, ReLU, max-pooling, dropout and batch normalisation,
+        then a fully connected head (:class:`sksiam.networks.CNNNet`), sized from
+        the windows seen in ``fit``. Every window inherits its row's label in
+        ``fit``; ``predict`` aggregates a row's windows. Binary problems (the
+        paper's normal / erroneous) train one logit with a weighted binary cross
+        entropy; more classes train a softmax.
+
+        Parameters
+        ----------
+        conv_channels : tuple of int, default=(64, 128)
+            Output channels of each convolution block.
+        kernel_size : int, default=5
+            Convolution kernel size (no padding).
+        pool : int, default=2
+            Max-pooling size.
+        dropout : float, default=0.2
+            Dropout in the convolution blocks.
+        head_hidden : tuple of int, default=(256, 32, 16)
+            Hidden sizes of the fully connected head.
+        head_dropout : float, default=0.0
+            Dropout in the head.
+    {common}
+        See Also
+        --------
+        LSTMClassifier : The paper's LSTM detector.
+        sksiam.networks.CNNNet : The torch module.
+
+        Notes
+        -----
+        Prediction runs the torch module directly in eval mode under
+        ``torch.inference_mode``, not through skorch. When the number of
+        training windows leaves a last batch of one window, that batch is dropped
+        (a different random window each epoch), because batch normalisation
+        cannot train on one value per channel.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from sksiam.classification import CNNClassifier
+        >>> rng = np.random.RandomState(0)
+        >>> y = np.arange(40) % 2
+        >>> X = [rng.normal(size=(3, 2, 12)) + yi for yi in y]
+        >>> clf = CNNClassifier(conv_channels=(4,), head_hidden=(8,), lr=1e-2,
+        ...                     max_epochs=5, random_state=0).fit(X, y)
+        >>> clf.predict(X[:4])
+        array([0, 1, 0, 1])
+        >>> clf.predict_proba_windows(X[:2]).shape
+        (6, 2)
+    """
+
+    _module_class = CNNNet
+
+    _parameter_constraints: dict = {
+        **_NeuralWindowClassifier._parameter_constraints,
+        "conv_channels": [tuple, list],
+        "kernel_size": [Interval(Integral, 1, None, closed="left")],
+        "pool": [Interval(Integral, 1, None, closed="left")],
+        "dropout": [Interval(Real, 0, 1, closed="left")],
+    }
+
+    def __init__(
+        self,
+        *,
+        conv_channels=(64, 128),
+        kernel_size=5,
+        pool=2,
+        dropout=0.2,
+        head_hidden=(256, 32, 16),
+        head_dropout=0.0,
+        lr=1e-3,
+        batch_size=32,
+        max_epochs=4,
+        optimizer=torch.optim.Adam,
+        pos_weight="auto",
+        device="cpu",
+        random_state=None,
+        verbose=0,
+        aggregate="mean",
+    ):
+        self.conv_channels = conv_channels
+        self.kernel_size = kernel_size
+        self.pool = pool
+        self.dropout = dropout
+        self.head_hidden = head_hidden
+        self.head_dropout = head_dropout
+        self.lr = lr
+        self.batch_size = batch_size
+        self.max_epochs = max_epochs
+        self.optimizer = optimizer
+        self.pos_weight = pos_weight
+        self.device = device
+        self.random_state = random_state
+        self.verbose = verbose
+        self.aggregate = aggregate
+
+    def _module_kwargs(self):
+        return {
+            "conv_channels": _check_sizes(
+                "conv_channels", self.conv_channels, allow_empty=False
+            ),
+            "kernel_size": self.kernel_size,
+            "pool": self.pool,
+            "dropout": self.dropout,
+            "head_hidden": _check_sizes(
+                "head_hidden", self.head_hidden, allow_empty=True
+            ),
+            "head_dropout": self.head_dropout,
+        }
+
+    def _drop_last(self, n_windows):
+        return n_windows > self.batch_size and n_windows % self.batch_size == 1
+
+
+class LSTMClassifier(_NeuralWindowClassifier):
+    """The paper's LSTM error detector on windows of kinematics.
+
+        Three stacked LSTM layers whose last hidden states (every time step) are
+        flattened into a fully connected head with dropout
+        (:class:`sksiam.networks.LSTMNet`), sized from the windows seen in
+        ``fit``. Every window inherits its row's label in ``fit``; ``predict``
+        aggregates a row's windows. Binary problems (the paper's normal /
+        erroneous) train one logit with a weighted binary cross entropy; more
+        classes train a softmax.
+
+        Parameters
+        ----------
+        hidden_sizes : tuple of int, default=(512, 128, 64)
+            Hidden size of each LSTM layer.
+        head_hidden : tuple of int, default=(960, 480, 16)
+            Hidden sizes of the fully connected head.
+        head_dropout : float, default=0.55
+            Dropout in the head.
+    {common}
+        See Also
+        --------
+        CNNClassifier : The paper's CNN detector.
+        sksiam.networks.LSTMNet : The torch module.
+
+        Notes
+        -----
+        Prediction runs the torch module directly in eval mode under
+        ``torch.inference_mode``, not through skorch. The LSTM's initial states
+        are zeros, so predictions are deterministic.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from sksiam.classification import LSTMClassifier
+        >>> rng = np.random.RandomState(0)
+        >>> y = np.arange(40) % 2
+        >>> X = [rng.normal(size=(3, 2, 12)) + yi for yi in y]
+        >>> clf = LSTMClassifier(hidden_sizes=(8,), head_hidden=(8,), head_dropout=0,
+        ...                      lr=1e-2, max_epochs=5, random_state=0).fit(X, y)
+        >>> clf.predict(X[:4])
+        array([0, 1, 0, 1])
+    """
+
+    _module_class = LSTMNet
+
+    _parameter_constraints: dict = {
+        **_NeuralWindowClassifier._parameter_constraints,
+        "hidden_sizes": [tuple, list],
+    }
+
+    def __init__(
+        self,
+        *,
+        hidden_sizes=(512, 128, 64),
+        head_hidden=(960, 480, 16),
+        head_dropout=0.55,
+        lr=1e-3,
+        batch_size=32,
+        max_epochs=4,
+        optimizer=torch.optim.Adam,
+        pos_weight="auto",
+        device="cpu",
+        random_state=None,
+        verbose=0,
+        aggregate="mean",
+    ):
+        self.hidden_sizes = hidden_sizes
+        self.head_hidden = head_hidden
+        self.head_dropout = head_dropout
+        self.lr = lr
+        self.batch_size = batch_size
+        self.max_epochs = max_epochs
+        self.optimizer = optimizer
+        self.pos_weight = pos_weight
+        self.device = device
+        self.random_state = random_state
+        self.verbose = verbose
+        self.aggregate = aggregate
+
+    def _module_kwargs(self):
+        return {
+            "hidden_sizes": _check_sizes(
+                "hidden_sizes", self.hidden_sizes, allow_empty=False
+            ),
+            "head_hidden": _check_sizes(
+                "head_hidden", self.head_hidden, allow_empty=True
+            ),
+            "head_dropout": self.head_dropout,
+        }
+
+
+CNNClassifier.__doc__ = CNNClassifier.__doc__.replace("{common}", _COMMON_PARAMS_DOC)
+LSTMClassifier.__doc__ = LSTMClassifier.__doc__.replace("{common}", _COMMON_PARAMS_DOC)
