@@ -1,0 +1,194 @@
+"""Input handling shared by the sksiam transformers.
+
+Every transformer accepts two kinds of input:
+
+* *rows*: a DataFrame with a ``kinematics`` column, or a list (or 1-D object
+  array) of per-row arrays. Each row is transformed on its own and the output
+  has one row per input row; a DataFrame keeps every other column.
+* *a numeric array* (what scikit-learn's own tools pass): a 2-D array is **one
+  sequence** of shape ``(n_frames, n_channels)``, its rows being frames; a
+  3-D array, where a transformer accepts window stacks, is one stack of shape
+  ``(n_windows, n_channels, window)``. A DataFrame without a ``kinematics``
+  column whose columns are all numeric is such a 2-D array with named
+  channels. The output is a numeric array.
+
+In both shapes the channel axis is axis 1, so "channels" means the same thing
+for sequences and for window stacks.
+"""
+
+import numpy as np
+import pandas as pd
+from scipy import sparse
+from sklearn.base import BaseEstimator, TransformerMixin
+from sklearn.utils.validation import check_is_fitted, validate_data
+
+from ..utils import KINEMATICS, get_sequences, replace_sequences
+
+__all__ = []
+
+_SHAPE_NAMES = {
+    2: "a sequence of shape (n_frames, n_channels)",
+    3: "a stack of windows of shape (n_windows, n_channels, window)",
+}
+
+
+def _is_numeric_input(X):
+    """Whether `X` is a numeric array (one sequence) rather than rows."""
+    if isinstance(X, pd.DataFrame):
+        if KINEMATICS in X.columns:
+            return False
+        if X.shape[1] > 0 and all(pd.api.types.is_numeric_dtype(dt) for dt in X.dtypes):
+            return True
+        # Neither rows nor numbers: let get_sequences say what is expected.
+        get_sequences(X)
+    if sparse.issparse(X):
+        # validate_data will say that sparse input is not supported.
+        return True
+    if isinstance(X, (list, tuple)):
+        # Rows are 2-D or 3-D, so a list of 1-D lists is a nested 2-D array.
+        try:
+            return len(X) > 0 and all(np.ndim(x) == 1 for x in X)
+        except ValueError:
+            return False
+    if hasattr(X, "__array__"):
+        X = np.asarray(X)
+        # A 1-D object array holds rows; a 2-D object array holds numbers.
+        return X.dtype != object or X.ndim >= 2
+    return False
+
+
+def _first_nonfinite(a):
+    """Index along axis 0 of the first non-finite entry of `a`, or None."""
+    bad = ~np.isfinite(a.reshape(len(a), -1)).all(axis=1)
+    return int(np.flatnonzero(bad)[0]) if bad.any() else None
+
+
+class _RowTransformer(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
+    """Base of the transformers that map each row to one new row.
+
+    Subclasses set ``_row_ndims`` (the array dimensions a row may have) and
+    call :meth:`_validate_rows` in ``fit`` and ``transform``.
+
+    Output wrapping by ``set_output`` is disabled on purpose: the output of a
+    transformer is a container of per-row arrays, which
+    ``set_output(transform="pandas")`` would mangle into a feature table.
+    """
+
+    _row_ndims = (2,)
+
+    def _where(self, X, i, kind):
+        if kind == "array":
+            what = "sequence" if np.ndim(X) == 2 else "window stack"
+            return f"X (one {what} of shape {np.shape(X)})"
+        if isinstance(X, pd.DataFrame) and X.index[i] != i:
+            return f"X row {i} (index {X.index[i]!r})"
+        return f"X row {i}"
+
+    def _check_row_channels(self, n_channels, where):
+        """Hook: raise if a row's channel count is not acceptable."""
+
+    def _validate_rows(self, X, *, reset):
+        """Validate `X`; return its arrays, a row describer and the input kind.
+
+        Returns
+        -------
+        arrays : list of ndarray (float64)
+            One array per row (a single one for numeric input).
+        where : callable
+            ``where(i)`` describes row ``i`` for error messages.
+        kind : {"rows", "array"}
+            Kind of input, for :meth:`_wrap`.
+        """
+        name = type(self).__name__
+        if _is_numeric_input(X):
+            kind = "array"
+            X = validate_data(
+                self,
+                X,
+                reset=reset,
+                allow_nd=3 in self._row_ndims,
+                ensure_all_finite=False,
+                dtype=np.float64,
+            )
+            arrays = [X]
+        else:
+            kind = "rows"
+            if reset:
+                # A container of rows has no sklearn feature count: the channel
+                # count is n_channels_in_.
+                for attr in ("n_features_in_", "feature_names_in_"):
+                    if hasattr(self, attr):
+                        delattr(self, attr)
+            arrays = get_sequences(X)
+            if len(arrays) == 0:
+                raise ValueError(f"{name}: X holds no rows.")
+        expected = " or ".join(_SHAPE_NAMES[d] for d in self._row_ndims)
+        for i, a in enumerate(arrays):
+            if a.ndim not in self._row_ndims:
+                hint = ""
+                if a.ndim == 3:
+                    hint = f" Put {name} before SlidingWindows."
+                raise ValueError(
+                    f"{name}: {self._where(X, i, kind)} holds an array of shape "
+                    f"{a.shape}; expected {expected}.{hint}"
+                )
+            if a.shape[0] == 0:
+                raise ValueError(
+                    f"{name}: {self._where(X, i, kind)} holds no "
+                    f"{'frame' if a.ndim == 2 else 'window'} (shape {a.shape})."
+                )
+            self._check_row_channels(a.shape[1], self._where(X, i, kind))
+            n_expected = arrays[0].shape[1] if reset else self.n_channels_in_
+            if a.shape[1] != n_expected:
+                seen = (
+                    f"row 0 has {n_expected}"
+                    if reset
+                    else f"{name} was fitted on {n_expected}"
+                )
+                raise ValueError(
+                    f"{name}: {self._where(X, i, kind)} has {a.shape[1]} channels "
+                    f"(axis 1 of shape {a.shape}), but {seen}; every row must have "
+                    "the same channels."
+                )
+        if reset:
+            self.n_channels_in_ = int(arrays[0].shape[1])
+        return arrays, (lambda i: self._where(X, i, kind)), kind
+
+    def _check_finite(self, arrays, where, columns=None):
+        """Raise naming the first row and frame holding NaN or infinity."""
+        for i, a in enumerate(arrays):
+            sub = a if columns is None else a[:, columns]
+            k = _first_nonfinite(sub)
+            if k is not None:
+                unit = "frame" if a.ndim == 2 else "window"
+                raise ValueError(
+                    f"{type(self).__name__}: {where(i)} contains NaN or infinity "
+                    f"(first at {unit} {k}); clean or impute the kinematics first."
+                )
+
+    @staticmethod
+    def _wrap(X, outputs, kind):
+        """Put `outputs` in a container of the same kind as `X`."""
+        if kind == "array":
+            return outputs[0]
+        return replace_sequences(X, outputs)
+
+    def _channel_names_in(self, input_features):
+        """Validated channel names of the input (sklearn's x0, x1, ... default)."""
+        check_is_fitted(self)
+        n = self.n_channels_in_
+        if input_features is None:
+            if hasattr(self, "feature_names_in_"):
+                return np.asarray(self.feature_names_in_, dtype=object)
+            return np.asarray([f"x{i}" for i in range(n)], dtype=object)
+        names = np.asarray(input_features, dtype=object)
+        if names.ndim != 1 or len(names) != n:
+            raise ValueError(
+                f"input_features should have length equal to the {n} input channels "
+                f"{type(self).__name__} was fitted on; got {len(names)} names."
+            )
+        if hasattr(self, "feature_names_in_") and not np.array_equal(
+            names, self.feature_names_in_
+        ):
+            raise ValueError("input_features is not equal to feature_names_in_")
+        return names
