@@ -1,6 +1,7 @@
 """Final estimators of a sksiam pipeline, all following the window protocol."""
 
 from ._base import BaseWindowClassifier, aggregate_rows
+from ._dummy import TrivialWindowClassifier
 from ._neural import CNNClassifier, LSTMClassifier
 from ._siamese import SiameseVotingClassifier
 from ._window import WindowClassifier, window_summary_features
@@ -10,6 +11,7 @@ __all__ = [
     "CNNClassifier",
     "LSTMClassifier",
     "SiameseVotingClassifier",
+    "TrivialWindowClassifier",
     "WindowClassifier",
     "aggregate_rows",
     "window_summary_features",

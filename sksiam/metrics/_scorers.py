@@ -1,0 +1,440 @@
+"""Window-level scorers for ``cross_val_score``, ``cross_validate`` and searches.
+
+A scorer is called as ``scorer(estimator, X, y)`` with a fitted model, the
+test rows and their labels. The window scorers here get the window
+predictions of the model through :func:`~sksiam.metrics.predict_windows`
+(so the model may be a window-protocol estimator, a Pipeline ending in one,
+or a fitted search), give every window its row's label and compute the
+metric over windows.
+
+Instance-level (one prediction per row) scoring needs nothing from sksiam:
+use scikit-learn's own scorer names, ``"f1"``, ``"roc_auc"``,
+``"average_precision"``, ``"balanced_accuracy"``, ``"matthews_corrcoef"``,
+which call the model's ``predict`` / ``predict_proba`` (rows aggregated
+from their windows as the final estimator's ``aggregate`` says). Both kinds
+mix in one ``scoring`` dict: ``{"f1": "f1", **window_scoring()}``.
+"""
+
+import warnings
+
+import numpy as np
+import pandas as pd
+from sklearn.metrics import (
+    accuracy_score,
+    average_precision_score,
+    balanced_accuracy_score,
+    f1_score,
+    matthews_corrcoef,
+    precision_score,
+    recall_score,
+    roc_auc_score,
+)
+from sklearn.utils.validation import _num_samples
+
+from ..utils import window_rows
+from ._predict import _resolve_window_estimator
+from ._window import _binarize
+
+__all__ = [
+    "make_window_multi_scorer",
+    "make_window_scorer",
+    "window_average_precision_scorer",
+    "window_balanced_accuracy_scorer",
+    "window_f1_scorer",
+    "window_mcc_scorer",
+    "window_precision_scorer",
+    "window_recall_scorer",
+    "window_roc_auc_scorer",
+    "window_scoring",
+]
+
+# name -> (metric function, response it needs, how it uses pos_label):
+# "kwarg" passes pos_label on, "binarize" turns y_true into y_true == pos_label,
+# None ignores it (the metric is symmetric in the classes).
+_METRICS = {
+    "f1": (f1_score, "predict", "kwarg"),
+    "precision": (precision_score, "predict", "kwarg"),
+    "recall": (recall_score, "predict", "kwarg"),
+    "accuracy": (accuracy_score, "predict", None),
+    "balanced_accuracy": (balanced_accuracy_score, "predict", None),
+    "mcc": (matthews_corrcoef, "predict", None),
+    "roc_auc": (roc_auc_score, "proba", "binarize"),
+    "average_precision": (average_precision_score, "proba", "binarize"),
+}
+_ALIASES = {"matthews_corrcoef": "mcc"}
+
+DEFAULT_WINDOW_METRICS = (
+    "f1",
+    "precision",
+    "recall",
+    "roc_auc",
+    "average_precision",
+    "balanced_accuracy",
+    "mcc",
+)
+
+
+class _WindowPredictions:
+    """Window predictions of one model on one `X`, each computed at most once."""
+
+    def __init__(self, estimator, X):
+        self.estimator, self.Xt = _resolve_window_estimator(estimator, X)
+        self.rows = window_rows(self.Xt)
+        self.n_rows = _num_samples(self.Xt)
+        self._labels = self._proba = None
+
+    @property
+    def labels(self):
+        if self._labels is None:
+            self._labels = np.asarray(self.estimator.predict_windows(self.Xt))
+        return self._labels
+
+    def positive_score(self, pos_label):
+        if self._proba is None:
+            self._proba = np.asarray(self.estimator.predict_proba_windows(self.Xt))
+        classes = np.asarray(self.estimator.classes_)
+        col = np.flatnonzero(classes == pos_label)
+        if len(col) != 1:
+            raise ValueError(
+                f"pos_label={pos_label!r} is not among the classes "
+                f"{classes.tolist()} that {type(self.estimator).__name__} learned; "
+                "its probability cannot be scored."
+            )
+        return self._proba[:, col[0]]
+
+
+class _WindowScorer:
+    """Scorer computing a metric over windows; see :func:`make_window_scorer`."""
+
+    def __init__(self, metric, *, response, pos_label, subset, sign, kwargs):
+        self.metric = metric
+        self.response = response
+        self.pos_label = pos_label
+        self.subset = subset
+        self.sign = sign
+        self.kwargs = kwargs
+
+    def __repr__(self):
+        name = self.metric if isinstance(self.metric, str) else self.metric.__name__
+        args = [repr(name), f"response={self.response!r}"]
+        args.append(f"pos_label={self.pos_label!r}")
+        if self.subset:
+            args.append(f"subset={self.subset!r}")
+        if self.sign < 0:
+            args.append("greater_is_better=False")
+        args += [f"{k}={v!r}" for k, v in self.kwargs.items()]
+        return f"make_window_scorer({', '.join(args)})"
+
+    def __call__(self, estimator, X, y):
+        """Score `estimator` on the windows of `X`, labelled by `y` per row.
+
+        Parameters
+        ----------
+        estimator : fitted window-protocol estimator, Pipeline or search
+            The model.
+        X : DataFrame or other window-protocol input
+            The rows to score on.
+        y : array-like of shape (n_rows,)
+            True label of every row.
+
+        Returns
+        -------
+        score : float
+            The metric over the windows (``nan`` when `subset` selects no
+            row of `X`).
+        """
+        return self._score(_WindowPredictions(estimator, X), X, y)
+
+    def _row_mask(self, X, n_rows):
+        if not self.subset:
+            return None
+        if not isinstance(X, pd.DataFrame):
+            raise ValueError(
+                f"{self!r} scores a subset of rows, which needs X as a DataFrame "
+                f"with the columns {sorted(self.subset)}; got {type(X).__name__}."
+            )
+        missing = [c for c in self.subset if c not in X.columns]
+        if missing:
+            raise ValueError(
+                f"{self!r} needs the columns {missing} in X to select its rows; "
+                f"X has columns {list(X.columns)[:10]}."
+            )
+        mask = np.ones(n_rows, dtype=bool)
+        for col, value in self.subset.items():
+            mask &= X[col].to_numpy() == value
+        return mask
+
+    def _score(self, preds, X, y):
+        if y is None:
+            raise ValueError(f"{self!r} needs the true labels y of the rows of X.")
+        y = np.asarray(y)
+        if y.ndim != 1 or len(y) != preds.n_rows:
+            raise ValueError(
+                f"{self!r}: y must hold one label per row of X ({preds.n_rows} "
+                f"rows); got shape {y.shape}."
+            )
+        if self.response == "predict":
+            y_windows = preds.labels
+        else:
+            y_windows = preds.positive_score(self.pos_label)
+        y_true = y[preds.rows]
+        mask = self._row_mask(X, preds.n_rows)
+        if mask is not None:
+            window_mask = mask[preds.rows]
+            if not window_mask.any():
+                return np.nan
+            y_true, y_windows = y_true[window_mask], y_windows[window_mask]
+        return self.sign * float(self._metric(y_true, y_windows))
+
+    def _metric(self, y_true, y_windows):
+        if callable(self.metric):
+            return self.metric(y_true, y_windows, **self.kwargs)
+        func, _, pos_mode = _METRICS[self.metric]
+        if pos_mode == "kwarg":
+            return func(y_true, y_windows, pos_label=self.pos_label, **self.kwargs)
+        if pos_mode == "binarize":
+            y_true = _binarize(y_true, self.pos_label, self.metric)
+            if self.response == "predict":
+                # Hard labels as 0/1 scores, whatever the labels are.
+                y_windows = (y_windows == self.pos_label).astype(int)
+        return func(y_true, y_windows, **self.kwargs)
+
+
+def make_window_scorer(
+    metric,
+    *,
+    response=None,
+    pos_label=1,
+    subset=None,
+    greater_is_better=True,
+    **kwargs,
+):
+    """Make a scorer that computes `metric` over windows.
+
+    The scorer, called as ``scorer(estimator, X, y)``, gets the window
+    predictions of `estimator` on `X` (see
+    :func:`~sksiam.metrics.predict_windows`), gives every window the label of
+    its row in `y`, and returns the metric over windows. Use it as
+    ``scoring=`` in :func:`~sklearn.model_selection.cross_val_score`,
+    :func:`~sklearn.model_selection.cross_validate` or
+    :class:`~sklearn.model_selection.GridSearchCV`.
+
+    Parameters
+    ----------
+    metric : str or callable
+        One of ``"f1"``, ``"precision"``, ``"recall"``, ``"accuracy"``,
+        ``"balanced_accuracy"``, ``"mcc"`` (alias ``"matthews_corrcoef"``),
+        ``"roc_auc"``, ``"average_precision"``; or a callable
+        ``metric(y_true_windows, y_windows, **kwargs)``.
+    response : {"predict", "proba"}, default=None
+        What the metric is computed from: the window labels
+        (``predict_windows``) or the probability of `pos_label`
+        (``predict_proba_windows``). ``None`` takes ``"proba"`` for
+        ``"roc_auc"`` and ``"average_precision"``, ``"predict"`` otherwise.
+    pos_label : int or str, default=1
+        The positive class (1, erroneous, in JIGSAWS). Passed to F1,
+        precision and recall; the probability column scored for ``"proba"``.
+    subset : dict, default=None
+        Score only the rows whose columns equal these values, e.g.
+        ``{"gesture": "G3"}`` (per-gesture F1, as in Table I of the paper);
+        `X` must then be a DataFrame with those columns. A fold with no such
+        row scores ``nan`` (use :func:`numpy.nanmean` over folds).
+    greater_is_better : bool, default=True
+        Whether a higher value of a callable `metric` is better; if not, the
+        scorer returns its negation, as scikit-learn's scorers do.
+    **kwargs
+        Passed to the metric, e.g. ``zero_division=0.0`` for F1.
+
+    Returns
+    -------
+    scorer : callable
+        ``scorer(estimator, X, y) -> float``.
+
+    See Also
+    --------
+    window_scoring : A dict of window scorers for ``cross_validate``.
+    make_window_multi_scorer : Several window metrics from one prediction.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import pandas as pd
+    >>> from sksiam.classification import WindowClassifier
+    >>> from sksiam.metrics import make_window_scorer
+    >>> rng = np.random.RandomState(0)
+    >>> stacks = [rng.normal(size=(3, 2, 5)) + 3 * (i % 2) for i in range(20)]
+    >>> X = pd.DataFrame({"kinematics": stacks, "gesture": ["G1", "G2"] * 10})
+    >>> y = np.arange(20) % 2
+    >>> clf = WindowClassifier().fit(X, y)
+    >>> make_window_scorer("roc_auc")(clf, X, y)
+    1.0
+    >>> make_window_scorer("f1", subset={"gesture": "G2"})(clf, X, y)
+    1.0
+    """
+    if isinstance(metric, str):
+        name = _ALIASES.get(metric, metric)
+        if name not in _METRICS:
+            raise ValueError(
+                f"Unknown window metric {metric!r}; use one of "
+                f"{sorted(_METRICS) + sorted(_ALIASES)} or a callable."
+            )
+        metric = name
+        default_response = _METRICS[name][1]
+    elif callable(metric):
+        default_response = "predict"
+    else:
+        raise TypeError(
+            f"metric must be a metric name or a callable; got {type(metric).__name__}."
+        )
+    if response is None:
+        response = default_response
+    if response not in ("predict", "proba"):
+        raise ValueError(f"response must be 'predict' or 'proba'; got {response!r}.")
+    if subset is not None and not isinstance(subset, dict):
+        raise TypeError(
+            "subset must be a dict {column: value}, e.g. {'gesture': 'G1'}; got "
+            f"{type(subset).__name__}."
+        )
+    return _WindowScorer(
+        metric,
+        response=response,
+        pos_label=pos_label,
+        subset=dict(subset) if subset else None,
+        sign=1 if greater_is_better else -1,
+        kwargs=kwargs,
+    )
+
+
+def window_scoring(metrics=None, *, gestures=None, pos_label=1, prefix="window_"):
+    """A dict of window scorers for ``cross_validate(scoring=...)``.
+
+    Parameters
+    ----------
+    metrics : list of str, default=None
+        Metric names (see :func:`make_window_scorer`). ``None`` means F1,
+        precision, recall, ROC AUC, average precision, balanced accuracy and
+        Matthews correlation.
+    gestures : list of str, default=None
+        Also score each metric on the rows of each of these gestures (the
+        ``gesture`` column of `X`), under the key ``"{prefix}{metric}_{gesture}"``.
+    pos_label : int or str, default=1
+        The positive class.
+    prefix : str, default="window_"
+        Prefix of every key.
+
+    Returns
+    -------
+    scoring : dict
+        ``{"window_f1": scorer, "window_precision": scorer, ...}``. Each scorer
+        predicts on its own; when prediction is costly, combine them with
+        :func:`make_window_multi_scorer`. Instance-level scorers mix in:
+        ``{"f1": "f1", "roc_auc": "roc_auc", **window_scoring()}``.
+
+    Examples
+    --------
+    >>> from sksiam.metrics import window_scoring
+    >>> sorted(window_scoring(["f1", "mcc"], gestures=["G1"]))
+    ['window_f1', 'window_f1_G1', 'window_mcc', 'window_mcc_G1']
+    """
+    metrics = DEFAULT_WINDOW_METRICS if metrics is None else metrics
+    if isinstance(metrics, str):
+        metrics = [metrics]
+    scoring = {}
+    for metric in metrics:
+        scoring[f"{prefix}{metric}"] = make_window_scorer(metric, pos_label=pos_label)
+    for gesture in gestures if gestures is not None else ():
+        for metric in metrics:
+            scoring[f"{prefix}{metric}_{gesture}"] = make_window_scorer(
+                metric, pos_label=pos_label, subset={"gesture": gesture}
+            )
+    return scoring
+
+
+class _MultiWindowScorer:
+    """Several window scorers sharing one prediction; see make_window_multi_scorer."""
+
+    def __init__(self, scorers, error_score):
+        self.scorers = scorers
+        self.error_score = error_score
+
+    def __repr__(self):
+        return f"make_window_multi_scorer({self.scorers!r})"
+
+    def __call__(self, estimator, X, y):
+        """Return ``{name: score}`` for every scorer, predicting once."""
+        preds = _WindowPredictions(estimator, X)
+        out = {}
+        for name, scorer in self.scorers.items():
+            try:
+                out[name] = scorer._score(preds, X, y)
+            except ValueError as exc:
+                if self.error_score == "raise":
+                    raise
+                warnings.warn(
+                    f"Window scorer {name!r} failed and scores {self.error_score}: "
+                    f"{exc}",
+                    UserWarning,
+                )
+                out[name] = self.error_score
+        return out
+
+
+def make_window_multi_scorer(scoring=None, *, error_score=np.nan):
+    """Combine window scorers into one that predicts the windows once.
+
+    Each scorer of a ``scoring`` dict predicts on its own, which is costly
+    for models such as the Siamese networks; the combined scorer computes the
+    window labels and probabilities once per ``(estimator, X)`` and returns a
+    dict of scores, which ``cross_validate`` and ``GridSearchCV`` (with
+    ``refit="window_f1"``) accept as ``scoring``.
+
+    Parameters
+    ----------
+    scoring : dict, default=None
+        ``{name: window scorer}`` as made by :func:`make_window_scorer` or
+        :func:`window_scoring`. ``None`` means ``window_scoring()``.
+    error_score : "raise" or float, default=np.nan
+        Value of a metric that raises a ``ValueError`` (for instance ROC AUC
+        on a fold with a single class), with a warning naming it; "raise"
+        lets the error through.
+
+    Returns
+    -------
+    scorer : callable
+        ``scorer(estimator, X, y) -> dict``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksiam.classification import WindowClassifier
+    >>> from sksiam.metrics import make_window_multi_scorer, window_scoring
+    >>> rng = np.random.RandomState(0)
+    >>> X = [rng.normal(size=(3, 2, 5)) + 3 * (i % 2) for i in range(20)]
+    >>> y = np.arange(20) % 2
+    >>> clf = WindowClassifier().fit(X, y)
+    >>> scorer = make_window_multi_scorer(window_scoring(["f1", "roc_auc"]))
+    >>> scorer(clf, X, y)
+    {'window_f1': 1.0, 'window_roc_auc': 1.0}
+    """
+    scoring = window_scoring() if scoring is None else dict(scoring)
+    for name, scorer in scoring.items():
+        if not isinstance(scorer, _WindowScorer):
+            raise TypeError(
+                f"make_window_multi_scorer combines window scorers only; "
+                f"{name!r} is {scorer!r}. To add instance-level metrics, pass a "
+                "plain dict such as {'f1': 'f1', **window_scoring()} as scoring."
+            )
+    if not (error_score == "raise" or isinstance(error_score, (int, float))):
+        raise ValueError(
+            f"error_score must be 'raise' or a number; got {error_score!r}."
+        )
+    return _MultiWindowScorer(scoring, error_score)
+
+
+window_f1_scorer = make_window_scorer("f1")
+window_precision_scorer = make_window_scorer("precision")
+window_recall_scorer = make_window_scorer("recall")
+window_roc_auc_scorer = make_window_scorer("roc_auc")
+window_average_precision_scorer = make_window_scorer("average_precision")
+window_balanced_accuracy_scorer = make_window_scorer("balanced_accuracy")
+window_mcc_scorer = make_window_scorer("mcc")
