@@ -23,6 +23,10 @@ _ENCODERS = {"cnn": CNNEncoder, "lstm": LSTMEncoder}
 # and always unpickled onto the CPU, so a model fitted on a GPU loads anywhere.
 _TORCH_ATTRIBUTES = ("module_", "reference_embeddings_")
 
+# Windows per encoder pass at prediction: large enough to batch the encoder
+# well, small enough to bound its activations (an LSTM keeps every hidden state).
+_ENCODE_BATCH = 512
+
 
 def _votes(logits):
     """Erroneous votes: a pair votes 1 when ``sigmoid(logit) > 0.5``."""
@@ -107,9 +111,10 @@ def _encode(net, windows, batch_size):
 def _cached_votes(net, windows, reference_embeddings, batch_size):
     """Erroneous votes of each window against pre-encoded references.
 
-    Each window is encoded once; a chunk of ``max(1, batch_size // n_refs)``
-    windows is compared with every reference in one head pass over the
-    ``(chunk, n_refs, d)`` tensor of ``|e_i - r_j|``.
+    Each window is encoded once (in batches of ``_ENCODE_BATCH``); then chunks
+    of ``max(1, batch_size // n_refs)`` windows are compared with every
+    reference in one head pass over the ``(chunk, n_refs, d)`` tensor of
+    ``|e_i - r_j|``.
 
     Parameters
     ----------
@@ -127,13 +132,15 @@ def _cached_votes(net, windows, reference_embeddings, batch_size):
     votes : int64 tensor of shape (n_windows,)
         Number of references each window was judged different from.
     """
+    embeddings = _encode(net, windows, _ENCODE_BATCH)
     step = max(1, batch_size // len(reference_embeddings))
     refs = reference_embeddings[None, :, :]
-    out = []
-    for start in range(0, len(windows), step):
-        e = net.encode(windows[start : start + step])
-        out.append(_votes(net.compare(e[:, None, :], refs)))
-    return torch.cat(out)
+    return torch.cat(
+        [
+            _votes(net.compare(embeddings[start : start + step, None, :], refs))
+            for start in range(0, len(embeddings), step)
+        ]
+    )
 
 
 @torch.no_grad()
@@ -232,10 +239,11 @@ class SiameseVotingClassifier(BaseWindowClassifier):
     max_epochs : int, default=10
         Training epochs.
     predict_batch_size : int, default=16384
-        Pairs compared in one head pass when voting: inputs are encoded and
-        compared in chunks of ``max(1, predict_batch_size // n_references)``
-        windows. Memory grows with it (about ``predict_batch_size * d`` floats,
-        ``d`` the embedding size); results do not depend on it.
+        Pairs compared in one head pass when voting: the encoded inputs are
+        compared with all references in chunks of
+        ``max(1, predict_batch_size // n_references)`` windows. Memory grows
+        with it (about ``predict_batch_size * d`` floats, ``d`` the embedding
+        size); the votes do not depend on it.
     device : str or torch.device, default="cpu"
         Where to train and predict. A model whose device is CUDA predicts on
         the CPU, with a warning, where CUDA is not available (e.g. after
@@ -522,7 +530,7 @@ class SiameseVotingClassifier(BaseWindowClassifier):
         self.references_ = windows[ref_idx].copy()
         self.reference_indices_ = ref_idx
         self.reference_embeddings_ = _encode(
-            net, X[torch.as_tensor(ref_idx, device=device)], self.predict_batch_size
+            net, X[torch.as_tensor(ref_idx, device=device)], _ENCODE_BATCH
         )
         self.loss_curve_ = losses
         self.n_pairs_ = n_pairs

@@ -7,6 +7,8 @@ import numpy as np
 import pandas as pd
 import pytest
 import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from sklearn.base import clone
 from sklearn.model_selection import GridSearchCV
 from sklearn.utils._param_validation import InvalidParameterError
@@ -196,6 +198,27 @@ def test_sample_pairs_extremes(balance, n_en):
     gen = torch.Generator().manual_seed(0)
     _, _, target = _sample_pairs(y, 50, balance, gen)
     assert int(target.sum()) == n_en
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    labels=st.lists(st.integers(0, 1), min_size=3, max_size=40).filter(
+        lambda v: v.count(0) >= 2 and v.count(1) >= 1
+    ),
+    n_pairs=st.integers(1, 300),
+    balance=st.floats(0, 1),
+    seed=st.integers(0, 2**31 - 1),
+)
+def test_sample_pairs_invariants(labels, n_pairs, balance, seed):
+    y = torch.tensor(labels)
+    gen = torch.Generator().manual_seed(seed)
+    first, second, target = _sample_pairs(y, n_pairs, balance, gen)
+    assert len(first) == len(second) == len(target) == n_pairs
+    assert int(target.sum()) == int(np.floor(balance * n_pairs + 0.5))
+    assert ((0 <= first) & (first < len(y)) & (0 <= second) & (second < len(y))).all()
+    # The target says whether the pair mixes the classes; second is always normal.
+    assert torch.equal(target, (y[first] != y[second]).float())
+    assert (y[second] == 0).all() and (first != second).all()
 
 
 def test_sample_pairs_needs_two_normal_windows():
