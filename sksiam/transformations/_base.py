@@ -76,6 +76,10 @@ class _RowTransformer(TransformerMixin, BaseEstimator, auto_wrap_output_keys=Non
 
     _row_ndims = (2,)
 
+    def __init_subclass__(cls, auto_wrap_output_keys=None, **kwargs):
+        # Keep wrapping off in subclasses too (sklearn re-enables it by default).
+        super().__init_subclass__(auto_wrap_output_keys=auto_wrap_output_keys, **kwargs)
+
     def _where(self, X, i, kind):
         if kind == "array":
             what = "sequence" if np.ndim(X) == 2 else "window stack"

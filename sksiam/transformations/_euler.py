@@ -60,8 +60,8 @@ class EulerFeatures(_RowTransformer):
         (intrinsic) axes. The paper does not name its convention. The default
         ``"xyz"`` is roll-pitch-yaw about the fixed axes,
         ``R = Rz(euler_z) @ Ry(euler_y) @ Rx(euler_x)``, the usual robotics
-        convention and the one of the widespread
-        ``atan2(R32, R33), asin(-R31), atan2(R21, R11)`` formula. Angles come
+        convention and the one of the widely used formula
+        ``atan2(R32, R33), asin(-R31), atan2(R21, R11)``. Angles come
         in sequence order: the first and third in [-pi, pi], the middle one in
         [-pi/2, pi/2] (or [0, pi] for sequences such as ``"zxz"`` whose first
         and third axes are the same).
@@ -73,8 +73,10 @@ class EulerFeatures(_RowTransformer):
         2*pi. On the JIGSAWS patient-side manipulators the third ``"xyz"``
         angle crosses +-pi about a thousand times; without unwrapping each
         crossing is a 2*pi step between two frames, far larger than any real
-        motion. Rows are unwrapped independently: the first frame of a row is
-        in the principal range and the angle may leave it afterwards.
+        motion; 392 of the 1068 labelled gesture instances (G1-G6 without G5,
+        both tasks) contain such a crossing. Rows are unwrapped
+        independently: the first frame of a row is in the principal range and
+        the angle may leave it afterwards.
     check_rotation : bool, default=True
         Check that every rotation block is a rotation: ``max |R R^T - I|``
         at most `rotation_tol` and ``det(R) > 0``. A failing frame raises a
@@ -119,7 +121,15 @@ class EulerFeatures(_RowTransformer):
     neighbouring frames near gimbal lock, which unwrapping cannot remove. A
     warning names the first row and frame within 1e-6 rad of gimbal lock. On
     the JIGSAWS patient-side manipulators the ``"xyz"`` middle angle comes
-    within 0.1 degree of gimbal lock but never reaches it.
+    within 0.1 degree of gimbal lock but never reaches it (1% of frames are
+    within 9 degrees of it; with ``"ZXY"``, within 22 degrees).
+
+    Unwrapping depends on the first frame of a row. Applied to each window
+    of a stream on its own, EulerFeatures gives angles that can differ by a
+    multiple of 2*pi from those of the same frames unwrapped over the whole
+    instance (on JIGSAWS, 581 of the 3375 windows of the paper's setup start
+    outside [-pi, pi]). At runtime, apply it to the instance (or trial) so
+    far, not to each window.
 
     Input: rows (a DataFrame with a ``kinematics`` column, or a list of
     arrays) whose arrays have shape ``(n_frames, 76)``; or a numeric 2-D
@@ -269,7 +279,8 @@ class EulerFeatures(_RowTransformer):
 
     def _angles(self, R, manipulator, locate):
         """Check the rotation matrices of one block and return their angles."""
-        det = np.linalg.det(R)
+        # Triple product: much faster than np.linalg.det on many 3x3 matrices.
+        det = np.einsum("ni,ni->n", R[:, 0], np.cross(R[:, 1], R[:, 2]))
         bad = det <= 0
         if self.check_rotation:
             gram = np.einsum("nij,nkj->nik", R, R) - np.eye(3)

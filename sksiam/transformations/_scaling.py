@@ -65,6 +65,9 @@ class ChannelStandardScaler(_RowTransformer):
 
     Notes
     -----
+    The paper "time-normalized" its inputs without saying how; this step is
+    our reading of it: each channel standardized with training statistics.
+
     Input: rows (a DataFrame with a ``kinematics`` column, or a list of
     arrays); or a numeric array: 2-D, one sequence whose columns are the
     channels (then this is :class:`~sklearn.preprocessing.StandardScaler`),

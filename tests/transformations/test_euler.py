@@ -314,3 +314,34 @@ def test_property_angles_give_back_the_rotations(quats, convention, unwrap):
             np.delete(out[:, 13 * k : 13 * (k + 1)], [3, 4, 5], axis=1),
             X[:, block_slice(m)][:, KEPT],
         )
+
+
+def test_sklearn_contract_on_real_shaped_data(make_kinematics, tmp_path):
+    # scikit-learn's common checks feed random data with few columns, which
+    # EulerFeatures rejects; these are the same checks on 76-column data.
+    import pickle
+
+    X = make_kinematics(_principal_angles(np.random.default_rng(2), 12, "xyz"))
+    X_before = X.copy()
+    est = EulerFeatures()
+    params = est.get_params()
+    assert est.fit(X) is est
+    assert est.get_params() == params  # fit does not change parameters
+    assert est.n_features_in_ == 76 and est.n_channels_in_ == 76
+    out = est.transform(X)
+    np.testing.assert_array_equal(X, X_before)  # input not modified
+    np.testing.assert_array_equal(est.fit(X).transform(X), out)  # idempotent
+    np.testing.assert_array_equal(est.fit_transform(X), out)
+    restored = pickle.loads(pickle.dumps(est))
+    np.testing.assert_array_equal(restored.transform(X), out)
+    readonly = X.copy()
+    readonly.flags.writeable = False
+    np.testing.assert_array_equal(est.transform(readonly), out)
+    np.testing.assert_allclose(est.transform(X.astype(np.float32)), out, atol=1e-5)
+    np.testing.assert_array_equal(est.transform(np.asfortranarray(X)), out)
+    with pytest.raises(ValueError, match="X has 75 features, but EulerFeatures"):
+        est.transform(X[:, :75])
+    with pytest.raises(ValueError, match="NaN"):
+        bad = X.copy()
+        bad[0, 40] = np.nan
+        EulerFeatures().fit(bad)
