@@ -140,6 +140,8 @@ class _NeuralWindowClassifier(BaseWindowClassifier):
         windows = np.require(windows, dtype=np.float32, requirements=["C", "W"])
         with seeded_torch(seed_from_random_state(self.random_state), device):
             net.fit(windows, target)
+        # Left in eval mode for prediction (skorch switches modes when training).
+        net.module_.eval()
         self.net_ = net
 
     def _drop_last(self, n_windows):

@@ -108,11 +108,16 @@ def seeded_torch(seed, device="cpu"):
     >>> bool((a == b).all())
     True
     """
-    cuda = torch.device(device).type == "cuda" and torch.cuda.is_available()
-    devices = list(range(torch.cuda.device_count())) if cuda else []
-    with torch.random.fork_rng(devices=devices):
-        torch.manual_seed(seed)
-        yield
+    if torch.device(device).type == "cuda" and torch.cuda.is_available():
+        with torch.random.fork_rng(devices=range(torch.cuda.device_count())):
+            torch.manual_seed(seed)  # the CPU and every CUDA generator
+            yield
+    else:
+        # Seed the CPU generator only: torch.manual_seed would also reseed the
+        # CUDA generators, which a CPU-only fork does not restore.
+        with torch.random.fork_rng(devices=[]):
+            torch.default_generator.manual_seed(seed)
+            yield
 
 
 @contextmanager
@@ -130,13 +135,17 @@ def eval_mode(module):
     >>> m.training
     True
     """
-    modes = [(m, m.training) for m in module.modules()]
-    module.eval()
+    # Only the submodules in training mode are switched (and switched back):
+    # Module.eval() walks every submodule, which costs more than a small
+    # network's forward pass on one window.
+    training = [m for m in module.modules() if m.training]
+    for m in training:
+        m.training = False
     try:
         yield module
     finally:
-        for m, training in modes:
-            m.training = training
+        for m in training:
+            m.training = True
 
 
 def run_batched(fn, windows, device, batch_size=4096):

@@ -125,7 +125,11 @@ def test_prediction_in_eval_mode_and_batch_independent(data):
         [clf.predict_proba_windows([w[i : i + 1]]) for w in X for i in range(len(w))]
     )
     np.testing.assert_allclose(full, one_by_one, rtol=1e-5, atol=1e-6)
-    assert clf.net_.module_.training  # the module's mode is restored
+    # A module put back in training mode still predicts in eval mode, and
+    # keeps its mode.
+    clf.net_.module_.train()
+    np.testing.assert_array_equal(full, clf.predict_proba_windows(X))
+    assert all(m.training for m in clf.net_.module_.modules())
 
 
 def test_joblib_round_trip(cls, data, tmp_path):
