@@ -1,0 +1,5 @@
+"""Meta-estimators that compose sksiam models: per-gesture routing."""
+
+from ._router import SETUPS, GestureRouter, UnknownKeyWarning
+
+__all__ = ["SETUPS", "GestureRouter", "UnknownKeyWarning"]
