@@ -130,7 +130,9 @@ class _RowTransformer(TransformerMixin, BaseEstimator, auto_wrap_output_keys=Non
         for i, a in enumerate(arrays):
             if a.ndim not in self._row_ndims:
                 hint = ""
-                if a.ndim == 3:
+                if a.ndim == 3 and name == "SlidingWindows":
+                    hint = " The rows already hold windows: apply SlidingWindows once."
+                elif a.ndim == 3:
                     hint = f" Put {name} before SlidingWindows."
                 raise ValueError(
                     f"{name}: {self._where(X, i, kind)} holds an array of shape "

@@ -55,3 +55,11 @@ def test_row_arrays_of_wrong_dimension():
         SlidingWindows(2, 1).fit([np.zeros((4, 2)), np.zeros(4)])
     with pytest.raises(ValueError, match="does not hold a numeric array"):
         Downsample().fit([np.zeros((4, 2)), "abc"])
+
+
+def test_window_stacks_where_sequences_are_expected_get_a_hint():
+    stacks = [np.zeros((2, 3, 4))]
+    with pytest.raises(ValueError, match="Put Downsample before SlidingWindows"):
+        Downsample().fit(stacks)
+    with pytest.raises(ValueError, match="already hold windows"):
+        SlidingWindows(2, 1).fit(stacks)
