@@ -2,9 +2,15 @@
 
 The paper scores detectors per window, each window carrying the label of its
 gesture instance; F1 is reported per gesture and pooled over gestures
-("micro F1"), averaged over the cross-validation folds. Instance-level
-scores (one prediction per row) are scikit-learn's own scorers, e.g.
-``scoring="f1"`` or ``"roc_auc"``.
+("micro F1"), averaged over the cross-validation folds::
+
+    cross_val_score(pipe, X, y, cv=LeaveOneSupertrialOut(),
+                    scoring=window_f1_scorer).mean()
+
+Per-gesture scores come from ``window_scoring(gestures=[...])`` in
+``cross_validate``, or from :func:`window_report` per fold averaged by
+:func:`mean_fold_report`. Instance-level scores (one prediction per row) are
+scikit-learn's own scorers, e.g. ``scoring="f1"`` or ``"roc_auc"``.
 """
 
 from ._predict import predict_proba_windows, predict_windows
