@@ -535,7 +535,7 @@ def load_jigsaws(
     gestures=None,
     return_X_y=False,
     include_drafts=False,
-    cache=True,
+    cache=False,
 ):
     """Load the JIGSAWS kinematics with the consensus executional-error labels.
 
@@ -563,11 +563,15 @@ def load_jigsaws(
         one in the consensus release, ``error_S_G3_curve_DRAFT.csv``, is the
         sole source of ``error_needle_curve``, which is therefore all NA unless
         this is True. A draft never changes ``error``.
-    cache : bool or str or path-like, default=True
+    cache : bool or str or path-like, default=False
         On-disk cache of the parsed kinematics, keyed on each file's path,
         size and modification time (a changed file is parsed again). True uses
-        ``$SKSIAM_CACHE`` or ``~/.cache/sksiam``, a path uses that folder,
-        False disables it. An unwritable cache folder is ignored.
+        ``$SKSIAM_CACHE`` or ``~/.cache/sksiam/jigsaws``, a path uses that
+        folder, False reads the text files every time. Off by default: parsing
+        all 66 trials takes about 1.5 s, while the cache takes about 130 MB of
+        disk and its first, writing, load is slower than parsing on a slow
+        disk; it pays off on fast disks and repeated loads. An unwritable
+        cache folder is ignored.
 
     Returns
     -------
@@ -611,9 +615,11 @@ def load_jigsaws(
     >>> bunch = load_jigsaws("/path/to/JIGSAWS")  # doctest: +SKIP
     >>> bunch.frame[["trial", "gesture", "start", "end", "error"]].head(2)
     ... # doctest: +SKIP
-               trial gesture  start   end  error
-    0  Needle_Passing_B001      G1    166   586      1
-    1  Needle_Passing_B001      G5    587   642      0
+                     trial gesture  start  end  error
+    0  Needle_Passing_B001      G1    166  586      1
+    1  Needle_Passing_B001      G2    587  794      1
+    >>> bunch.frame.kinematics[0].shape  # doctest: +SKIP
+    (421, 76)
     """
     home = get_data_home(data_home)
     source = _source_of_home(data_home)

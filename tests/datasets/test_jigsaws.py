@@ -575,3 +575,25 @@ def test_real_draft_file(real, data_home):
     assert got.isna().sum() == expected.isna().sum() > 0
     assert (got.fillna(-1).to_numpy() == expected.fillna(-1).to_numpy()).all()
     assert "drafts included" in bunch.DESCR
+
+
+def test_meta_file_lacking_a_labelled_trial(tree):
+    root, _ = tree
+    meta = root / "Suturing" / "meta_file_Suturing.txt"
+    meta.write_bytes(meta.read_bytes().replace(b"Suturing_B002", b"Suturing_B009"))
+    with pytest.raises(ValueError, match=r"\['Suturing_B002'\] have no line in"):
+        _load(root)
+
+
+def test_summarize_orders_gestures_naturally():
+    frame = pd.DataFrame(
+        {
+            "task": ["T", "T", "T", "A"],
+            "gesture": ["G10", "G2", "G2", "G1"],
+            "error": [1, 0, 1, 0],
+        }
+    )
+    table = summarize(frame)
+    assert table.index.tolist() == [("A", "G1"), ("T", "G2"), ("T", "G10")]
+    assert table["instances"].tolist() == [1, 2, 1]
+    assert table["erroneous"].tolist() == [0, 1, 1]
