@@ -61,37 +61,30 @@ for name, by in SETUPS.items():
 # --------------------------
 # The window scorers go through the router: it answers ``predict_windows``
 # by asking each row's model.
-import warnings
-
 import numpy as np
 from sklearn.model_selection import cross_validate
 
-from sksiam.compose import UnknownKeyWarning
 from sksiam.metrics import make_window_scorer
 from sksiam.model_selection import LeaveOneSupertrialOut
 
 f1 = make_window_scorer("f1", zero_division=0.0)
 results = {}
-with warnings.catch_warnings():
-    # Small synthetic folds can leave a key with one class only; the router
-    # then predicts that class and says so. Not the point here.
-    warnings.simplefilter("ignore", UnknownKeyWarning)
-    for name, by in SETUPS.items():
-        cv = cross_validate(
-            make_setup(by),
-            X,
-            y,
-            cv=LeaveOneSupertrialOut(),
-            scoring=f1,
-            return_estimator=True,
-        )
-        # Every fold sees every key, so every fold fits the same number.
-        n_models = np.mean([len(est[-1].estimators_) for est in cv["estimator"]])
-        results[name] = (cv["test_score"], n_models)
-        print(
-            f"{name}: {n_models:.0f} model(s), window F1 "
-            f"{cv['test_score'].mean():.2f} +/- {cv['test_score'].std():.2f}"
-        )
+for name, by in SETUPS.items():
+    cv = cross_validate(
+        make_setup(by),
+        X,
+        y,
+        cv=LeaveOneSupertrialOut(),
+        scoring=f1,
+        return_estimator=True,
+    )
+    # Every fold sees every key, so every fold fits the same number.
+    n_models = np.mean([len(est[-1].estimators_) for est in cv["estimator"]])
+    results[name] = (cv["test_score"], n_models)
+    print(
+        f"{name}: {n_models:.0f} model(s), window F1 "
+        f"{cv['test_score'].mean():.2f} +/- {cv['test_score'].std():.2f}"
+    )
 
 # %%
 # Plot
