@@ -1,23 +1,134 @@
-"""scikit-learn's common estimator checks on every sksiam estimator (tiny settings)."""
+"""scikit-learn's common estimator checks on every sksiam estimator (tiny settings).
+
+sklearn's checks pass 2-D numeric arrays. Window consumers read them as one
+single-channel window per row; transformers read them as one sequence whose rows
+are frames (see each class's docstring).
+"""
 
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-from sksiam.classification import WindowClassifier
+from sksiam.classification import (
+    CNNClassifier,
+    LSTMClassifier,
+    SiameseVotingClassifier,
+    TrivialWindowClassifier,
+    WindowClassifier,
+)
 from sksiam.compose import GestureRouter
+from sksiam.transformations import (
+    ChannelStandardScaler,
+    Downsample,
+    EulerFeatures,
+    SlidingWindows,
+)
+
+# Tiny networks that still pass check_classifiers_train's accuracy threshold.
+TINY_CNN = CNNClassifier(
+    conv_channels=(8,),
+    kernel_size=1,
+    pool=1,
+    head_hidden=(8,),
+    lr=1e-2,
+    max_epochs=4,
+    batch_size=8,
+    random_state=0,
+)
+TINY_LSTM = LSTMClassifier(
+    hidden_sizes=(8,),
+    head_hidden=(8,),
+    head_dropout=0.0,
+    lr=1e-2,
+    max_epochs=4,
+    batch_size=8,
+    random_state=0,
+)
+TINY_SIAMESE = SiameseVotingClassifier(
+    encoder_params={"conv_channels": (4,), "kernel_size": 1, "pool": 1},
+    head_hidden=(8,),
+    n_pairs=128,
+    lr=0.02,
+    batch_size=32,
+    max_epochs=3,
+    random_state=0,
+)
 
 ESTIMATORS = [
     WindowClassifier(),
     WindowClassifier(features="summary", aggregate="majority"),
+    TrivialWindowClassifier(),
+    TrivialWindowClassifier(strategy="majority"),
+    TrivialWindowClassifier(strategy="all_erroneous"),
+    TINY_CNN,
+    TINY_LSTM,
+    TINY_SIAMESE,
     # by=None is the G*T* setup: one model, so plain arrays (what the checks pass) work.
     GestureRouter(WindowClassifier(), by=None),
+    EulerFeatures(),
+    Downsample(),
+    SlidingWindows(window=3, stride=2),
+    ChannelStandardScaler(),
 ]
 
-# Every expected failure, with the reason it is expected.
-EXPECTED_FAILED_CHECKS = {}
+# A 2-D array is one sequence of frames for these transformers: fewer output rows
+# (frames or windows) than input rows is their purpose, and frames of one sequence
+# are not independent samples, so row-subset and row-order invariance do not hold.
+_SEQUENCE_TRANSFORMER = {
+    "check_transformer_general": "one sequence gives fewer frames/windows than rows",
+    "check_transformer_data_not_an_array": "one sequence gives fewer frames/windows",
+    "check_methods_subset_invariance": "frames of one sequence are not independent",
+    "check_methods_sample_order_invariance": "frames of one sequence are ordered",
+}
+
+# EulerFeatures needs the 76 JIGSAWS columns (four 19-column manipulator blocks);
+# the checks' random data has 1-10 columns, so every check that fits on it meets
+# the column-count error first. tests/transformations/test_euler.py runs the core
+# checks on properly shaped 76-column data instead.
+_NEEDS_76_COLUMNS = "the checks' random data lacks the 76 JIGSAWS columns"
+_EULER = {
+    name: _NEEDS_76_COLUMNS
+    for name in [
+        "check_dict_unchanged",
+        "check_dont_overwrite_parameters",
+        "check_dtype_object",
+        "check_estimators_dtypes",
+        "check_estimators_fit_returns_self",
+        "check_estimators_nan_inf",
+        "check_estimators_overwrite_params",
+        "check_estimators_pickle",
+        "check_f_contiguous_array_estimator",
+        "check_fit2d_1sample",
+        "check_fit2d_predict1d",
+        "check_fit_check_is_fitted",
+        "check_fit_idempotent",
+        "check_fit_score_takes_y",
+        "check_methods_sample_order_invariance",
+        "check_methods_subset_invariance",
+        "check_n_features_in",
+        "check_n_features_in_after_fitting",
+        "check_pipeline_consistency",
+        "check_positive_only_tag_during_fit",
+        "check_readonly_memmap_input",
+        "check_transformer_data_not_an_array",
+        "check_transformer_general",
+        "check_transformer_preserve_dtypes",
+    ]
+}
 
 
 def _expected_failed_checks(estimator):
-    return EXPECTED_FAILED_CHECKS.get(type(estimator).__name__, {})
+    name = type(estimator).__name__
+    if name == "EulerFeatures":
+        return _EULER
+    if name in ("Downsample", "SlidingWindows"):
+        return _SEQUENCE_TRANSFORMER
+    if name == "TrivialWindowClassifier" and estimator.strategy == "all_erroneous":
+        return {
+            "check_classifiers_classes": (
+                "labels 'one'/'two' do not contain pos_label=1; fit refuses them on "
+                "purpose, like DummyClassifier(strategy='constant')"
+            )
+        }
+    return {}
 
 
 @parametrize_with_checks(ESTIMATORS, expected_failed_checks=_expected_failed_checks)

@@ -10,7 +10,6 @@ import torch
 from sklearn.base import clone
 from sklearn.model_selection import GridSearchCV
 from sklearn.pipeline import Pipeline
-from sklearn.utils.estimator_checks import parametrize_with_checks
 from skorch.exceptions import DeviceWarning
 
 from sksiam.classification import CNNClassifier, LSTMClassifier
@@ -287,33 +286,3 @@ def test_cnn_trains_when_last_batch_has_one_window():
         random_state=0,
     ).fit(X, y)
     assert clf.predict(X).shape == (17,)
-
-
-# Small settings with which sklearn's checks pass (their data are 2-D arrays,
-# i.e. one single-channel window of n_features samples per row).
-CHECKED = [
-    CNNClassifier(
-        conv_channels=(8,),
-        kernel_size=1,
-        pool=1,
-        head_hidden=(8,),
-        lr=1e-2,
-        max_epochs=4,
-        batch_size=8,
-        random_state=0,
-    ),
-    LSTMClassifier(
-        hidden_sizes=(8,),
-        head_hidden=(8,),
-        head_dropout=0.0,
-        lr=1e-2,
-        max_epochs=4,
-        batch_size=8,
-        random_state=0,
-    ),
-]
-
-
-@parametrize_with_checks(CHECKED)
-def test_sklearn_compatible(estimator, check):
-    check(estimator)
