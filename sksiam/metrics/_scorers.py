@@ -319,7 +319,7 @@ def window_scoring(metrics=None, *, gestures=None, pos_label=1, prefix="window_"
         ``gesture`` column of `X`), under the key ``"{prefix}{metric}_{gesture}"``.
     pos_label : int or str, default=1
         The positive class.
-    prefix : str, default="window_"
+    prefix : str, default="window\\_"
         Prefix of every key.
 
     Returns

@@ -55,7 +55,7 @@ class ChannelStandardScaler(_RowTransformer):
     n_features_in_ : int
         Number of columns seen in ``fit``, only set when `X` was a numeric
         array.
-    feature_names_in_ : ndarray of shape (n_features_in_,)
+    feature_names_in_ : ndarray of shape (`n_features_in_`,)
         Column names seen in ``fit``, only set when `X` was a numeric
         DataFrame with string column names.
 
