@@ -58,6 +58,7 @@ class _NeuralWindowClassifier(BaseWindowClassifier):
         "device": [str, torch.device],
         "random_state": ["random_state"],
         "verbose": ["verbose"],
+        "warm_start": ["boolean"],
     }
 
     def _module_kwargs(self):
@@ -102,47 +103,90 @@ class _NeuralWindowClassifier(BaseWindowClassifier):
                 f"class ({self.classes_[0]!r})."
             )
         device = check_device(self.device)
-        module_kwargs = {f"module__{k}": v for k, v in self._module_kwargs().items()}
         binary = n_classes == 2
         loss_kwargs = self._loss_weights(y, n_classes)
-        if binary:
-            net_class, criterion, target = (
-                NeuralNetBinaryClassifier,
-                torch.nn.BCEWithLogitsLoss,
-                y.astype(np.float32),
-            )
+        target = y.astype(np.float32) if binary else y.astype(np.int64)
+        training = {
+            "lr": self.lr,
+            "batch_size": self.batch_size,
+            "max_epochs": self.max_epochs,
+            "iterator_train__drop_last": self._drop_last(len(windows)),
+        }
+        if self.warm_start and hasattr(self, "net_"):
+            net = self._warm_net(device, binary, loss_kwargs, training)
+            fit = net.partial_fit
         else:
-            net_class, criterion, target = (
-                NeuralNetClassifier,
-                torch.nn.CrossEntropyLoss,
-                y.astype(np.int64),
-            )
-        net = net_class(
+            net = self._new_net(device, binary, loss_kwargs, training)
+            fit = net.fit
+        windows = np.require(windows, dtype=np.float32, requirements=["C", "W"])
+        with seeded_torch(seed_from_random_state(self.random_state), device):
+            fit(windows, target)
+        # Left in eval mode for prediction (skorch switches modes when training).
+        net.module_.eval()
+        self.net_ = net
+        self._net_classes = self.classes_
+
+    def _new_net(self, device, binary, loss_kwargs, training):
+        """A fresh, uninitialised skorch net for the current parameters."""
+        module_kwargs = {f"module__{k}": v for k, v in self._module_kwargs().items()}
+        if binary:
+            net_class, criterion = NeuralNetBinaryClassifier, torch.nn.BCEWithLogitsLoss
+        else:
+            net_class, criterion = NeuralNetClassifier, torch.nn.CrossEntropyLoss
+        return net_class(
             module=self._module_class,
             module__n_channels=self.n_channels_,
             module__window=self.window_length_,
-            module__n_outputs=1 if binary else n_classes,
+            module__n_outputs=1 if binary else len(self.classes_),
             **module_kwargs,
             criterion=criterion,
             **loss_kwargs,
             optimizer=self.optimizer,
-            lr=self.lr,
-            batch_size=self.batch_size,
-            max_epochs=self.max_epochs,
+            **training,
             # skorch's default split is random over windows and would leak
             # windows of one instance into validation.
             train_split=None,
             iterator_train__shuffle=True,
-            iterator_train__drop_last=self._drop_last(len(windows)),
             device=str(device),
             verbose=self.verbose,
         )
-        windows = np.require(windows, dtype=np.float32, requirements=["C", "W"])
-        with seeded_torch(seed_from_random_state(self.random_state), device):
-            net.fit(windows, target)
-        # Left in eval mode for prediction (skorch switches modes when training).
-        net.module_.eval()
-        self.net_ = net
+
+    def _warm_net(self, device, binary, loss_kwargs, training):
+        """The fitted net, checked and updated to continue training (warm_start)."""
+        net = self.net_
+        previous = getattr(self, "_net_classes", None)
+        params = net.get_params(deep=False)
+        expected = {
+            "module__n_channels": self.n_channels_,
+            "module__window": self.window_length_,
+        }
+        got = {k: params.get(k) for k in expected}
+        if (
+            got != expected
+            or previous is None
+            or not np.array_equal(previous, self.classes_)
+        ):
+            raise ValueError(
+                f"{type(self).__name__}(warm_start=True) continues training the "
+                f"fitted network, which was built for windows of "
+                f"{got['module__n_channels']} channels x {got['module__window']} "
+                f"samples and classes {None if previous is None else list(previous)}; "
+                f"this fit has {self.n_channels_} x {self.window_length_} and "
+                f"classes {self.classes_.tolist()}. Use warm_start=False for a new "
+                "network."
+            )
+        changed = {k: v for k, v in training.items() if params.get(k) != v}
+        if changed:  # a new lr re-initialises skorch's optimizer, weights stay
+            net.set_params(**changed)
+        # The loss weight follows the new training windows.
+        weight = next(iter(loss_kwargs.values()), None)
+        setattr(
+            net.criterion_,
+            "pos_weight" if binary else "weight",
+            None if weight is None else weight.to(device),
+        )
+        move_skorch_net(net, device)
+        return net
 
     def _drop_last(self, n_windows):
         return False
@@ -214,6 +258,15 @@ _COMMON_PARAMS_DOC = """\
     aggregate : {"mean", "majority", "any"}, default="mean"
         How window probabilities become a row probability; see
         :func:`~sksiam.classification.aggregate_rows`.
+    warm_start : bool, default=False
+        An audit tool, not for model selection: when True, a second ``fit``
+        continues training the fitted network from its current weights (and
+        optimizer state, unless `lr` changed) instead of building a new one;
+        the windows must have the same shape and classes as before. It
+        reproduces protocols where one model keeps training from fold to fold
+        (see ``sksiam reproduce --audit carry-over``), which leaks each
+        fold's test data into later folds' models. Keep it False for
+        cross-validation.
 
     Attributes
     ----------
@@ -238,54 +291,54 @@ _COMMON_PARAMS_DOC = """\
 class CNNClassifier(_NeuralWindowClassifier):
     """The paper's CNN error detector on windows of kinematics.
 
-    Two blocks of Conv1d, ReLU, max-pooling, dropout and batch normalisation,
-    then a fully connected head (:class:`sksiam.networks.CNNNet`), sized from
-    the windows seen in ``fit``. Every window inherits its row's label in
-    ``fit``; ``predict`` aggregates a row's windows. Binary problems (the
-    paper's normal / erroneous) train one logit with a weighted binary cross
-    entropy; more classes train a softmax.
+        Two blocks of Conv1d, ReLU, max-pooling, dropout and batch normalisation,
+        then a fully connected head (:class:`sksiam.networks.CNNNet`), sized from
+        the windows seen in ``fit``. Every window inherits its row's label in
+        ``fit``; ``predict`` aggregates a row's windows. Binary problems (the
+        paper's normal / erroneous) train one logit with a weighted binary cross
+        entropy; more classes train a softmax.
 
-    Parameters
-    ----------
-    conv_channels : tuple of int, default=(64, 128)
-        Output channels of each convolution block.
-    kernel_size : int, default=5
-        Convolution kernel size (no padding).
-    pool : int, default=2
-        Max-pooling size.
-    dropout : float, default=0.2
-        Dropout in the convolution blocks.
-    head_hidden : tuple of int, default=(256, 32, 16)
-        Hidden sizes of the fully connected head.
-    head_dropout : float, default=0.0
-        Dropout in the head.
-{common}
-    See Also
-    --------
-    LSTMClassifier : The paper's LSTM detector.
-    sksiam.networks.CNNNet : The torch module.
+        Parameters
+        ----------
+        conv_channels : tuple of int, default=(64, 128)
+            Output channels of each convolution block.
+        kernel_size : int, default=5
+            Convolution kernel size (no padding).
+        pool : int, default=2
+            Max-pooling size.
+        dropout : float, default=0.2
+            Dropout in the convolution blocks.
+        head_hidden : tuple of int, default=(256, 32, 16)
+            Hidden sizes of the fully connected head.
+        head_dropout : float, default=0.0
+            Dropout in the head.
+    {common}
+        See Also
+        --------
+        LSTMClassifier : The paper's LSTM detector.
+        sksiam.networks.CNNNet : The torch module.
 
-    Notes
-    -----
-    Prediction runs the torch module directly in eval mode under
-    ``torch.inference_mode``, not through skorch. When the number of
-    training windows leaves a last batch of one window, that batch is dropped
-    (a different random window each epoch), because batch normalisation
-    cannot train on one value per channel.
+        Notes
+        -----
+        Prediction runs the torch module directly in eval mode under
+        ``torch.inference_mode``, not through skorch. When the number of
+        training windows leaves a last batch of one window, that batch is dropped
+        (a different random window each epoch), because batch normalisation
+        cannot train on one value per channel.
 
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from sksiam.classification import CNNClassifier
-    >>> rng = np.random.RandomState(0)
-    >>> y = np.arange(40) % 2
-    >>> X = [rng.normal(size=(3, 2, 12)) + yi for yi in y]
-    >>> clf = CNNClassifier(conv_channels=(4,), head_hidden=(8,), lr=1e-2,
-    ...                     max_epochs=5, random_state=0).fit(X, y)
-    >>> clf.predict(X[:4])
-    array([0, 1, 0, 1])
-    >>> clf.predict_proba_windows(X[:2]).shape
-    (6, 2)
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from sksiam.classification import CNNClassifier
+        >>> rng = np.random.RandomState(0)
+        >>> y = np.arange(40) % 2
+        >>> X = [rng.normal(size=(3, 2, 12)) + yi for yi in y]
+        >>> clf = CNNClassifier(conv_channels=(4,), head_hidden=(8,), lr=1e-2,
+        ...                     max_epochs=5, random_state=0).fit(X, y)
+        >>> clf.predict(X[:4])
+        array([0, 1, 0, 1])
+        >>> clf.predict_proba_windows(X[:2]).shape
+        (6, 2)
     """
 
     _module_class = CNNNet
@@ -316,6 +369,7 @@ class CNNClassifier(_NeuralWindowClassifier):
         random_state=None,
         verbose=0,
         aggregate="mean",
+        warm_start=False,
     ):
         self.conv_channels = conv_channels
         self.kernel_size = kernel_size
@@ -332,6 +386,7 @@ class CNNClassifier(_NeuralWindowClassifier):
         self.random_state = random_state
         self.verbose = verbose
         self.aggregate = aggregate
+        self.warm_start = warm_start
 
     def _module_kwargs(self):
         return {
@@ -354,45 +409,45 @@ class CNNClassifier(_NeuralWindowClassifier):
 class LSTMClassifier(_NeuralWindowClassifier):
     """The paper's LSTM error detector on windows of kinematics.
 
-    Three stacked LSTM layers whose last hidden states (every time step) are
-    flattened into a fully connected head with dropout
-    (:class:`sksiam.networks.LSTMNet`), sized from the windows seen in
-    ``fit``. Every window inherits its row's label in ``fit``; ``predict``
-    aggregates a row's windows. Binary problems (the paper's normal /
-    erroneous) train one logit with a weighted binary cross entropy; more
-    classes train a softmax.
+        Three stacked LSTM layers whose last hidden states (every time step) are
+        flattened into a fully connected head with dropout
+        (:class:`sksiam.networks.LSTMNet`), sized from the windows seen in
+        ``fit``. Every window inherits its row's label in ``fit``; ``predict``
+        aggregates a row's windows. Binary problems (the paper's normal /
+        erroneous) train one logit with a weighted binary cross entropy; more
+        classes train a softmax.
 
-    Parameters
-    ----------
-    hidden_sizes : tuple of int, default=(512, 128, 64)
-        Hidden size of each LSTM layer.
-    head_hidden : tuple of int, default=(960, 480, 16)
-        Hidden sizes of the fully connected head.
-    head_dropout : float, default=0.55
-        Dropout in the head.
-{common}
-    See Also
-    --------
-    CNNClassifier : The paper's CNN detector.
-    sksiam.networks.LSTMNet : The torch module.
+        Parameters
+        ----------
+        hidden_sizes : tuple of int, default=(512, 128, 64)
+            Hidden size of each LSTM layer.
+        head_hidden : tuple of int, default=(960, 480, 16)
+            Hidden sizes of the fully connected head.
+        head_dropout : float, default=0.55
+            Dropout in the head.
+    {common}
+        See Also
+        --------
+        CNNClassifier : The paper's CNN detector.
+        sksiam.networks.LSTMNet : The torch module.
 
-    Notes
-    -----
-    Prediction runs the torch module directly in eval mode under
-    ``torch.inference_mode``, not through skorch. The LSTM's initial states
-    are zeros, so predictions are deterministic.
+        Notes
+        -----
+        Prediction runs the torch module directly in eval mode under
+        ``torch.inference_mode``, not through skorch. The LSTM's initial states
+        are zeros, so predictions are deterministic.
 
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from sksiam.classification import LSTMClassifier
-    >>> rng = np.random.RandomState(0)
-    >>> y = np.arange(40) % 2
-    >>> X = [rng.normal(size=(3, 2, 12)) + yi for yi in y]
-    >>> clf = LSTMClassifier(hidden_sizes=(8,), head_hidden=(8,), head_dropout=0,
-    ...                      lr=1e-2, max_epochs=5, random_state=0).fit(X, y)
-    >>> clf.predict(X[:4])
-    array([0, 1, 0, 1])
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from sksiam.classification import LSTMClassifier
+        >>> rng = np.random.RandomState(0)
+        >>> y = np.arange(40) % 2
+        >>> X = [rng.normal(size=(3, 2, 12)) + yi for yi in y]
+        >>> clf = LSTMClassifier(hidden_sizes=(8,), head_hidden=(8,), head_dropout=0,
+        ...                      lr=1e-2, max_epochs=5, random_state=0).fit(X, y)
+        >>> clf.predict(X[:4])
+        array([0, 1, 0, 1])
     """
 
     _module_class = LSTMNet
@@ -417,6 +472,7 @@ class LSTMClassifier(_NeuralWindowClassifier):
         random_state=None,
         verbose=0,
         aggregate="mean",
+        warm_start=False,
     ):
         self.hidden_sizes = hidden_sizes
         self.head_hidden = head_hidden
@@ -430,6 +486,7 @@ class LSTMClassifier(_NeuralWindowClassifier):
         self.random_state = random_state
         self.verbose = verbose
         self.aggregate = aggregate
+        self.warm_start = warm_start
 
     def _module_kwargs(self):
         return {

@@ -257,6 +257,15 @@ class SiameseVotingClassifier(BaseWindowClassifier):
     aggregate : {"mean", "majority", "any"}, default="mean"
         How window probabilities become a row probability; see
         :func:`~sksiam.classification.aggregate_rows`.
+    warm_start : bool, default=False
+        An audit tool, not for model selection: when True, a second ``fit``
+        continues training the fitted network from its current weights (with
+        a new Adam optimizer; the architecture of the first fit is kept, and
+        the windows must have the same shape) instead of building a new one;
+        the references are those of the new training windows. It reproduces
+        protocols where one model keeps training from fold to fold (see
+        ``sksiam reproduce --audit carry-over``), which leaks each fold's test
+        data into later folds' models. Keep it False for cross-validation.
 
     Attributes
     ----------
@@ -329,6 +338,7 @@ class SiameseVotingClassifier(BaseWindowClassifier):
         "device": [str, torch.device],
         "random_state": ["random_state"],
         "verbose": ["verbose"],
+        "warm_start": ["boolean"],
     }
 
     def __init__(
@@ -349,6 +359,7 @@ class SiameseVotingClassifier(BaseWindowClassifier):
         random_state=None,
         verbose=0,
         aggregate="mean",
+        warm_start=False,
     ):
         self.encoder = encoder
         self.encoder_params = encoder_params
@@ -365,6 +376,7 @@ class SiameseVotingClassifier(BaseWindowClassifier):
         self.random_state = random_state
         self.verbose = verbose
         self.aggregate = aggregate
+        self.warm_start = warm_start
 
     def _build_encoder(self, n_channels, window):
         params = {} if self.encoder_params is None else dict(self.encoder_params)
@@ -483,6 +495,16 @@ class SiameseVotingClassifier(BaseWindowClassifier):
         else:
             n_pairs = max(1, math.ceil(self.n_pairs * n_windows))
 
+        warm = self.warm_start and hasattr(self, "module_")
+        if warm and self.references_.shape[1:] != windows.shape[1:]:
+            raise ValueError(
+                f"{type(self).__name__}(warm_start=True) continues training the "
+                "fitted network, which was built for windows of "
+                f"{self.references_.shape[1]} channels x "
+                f"{self.references_.shape[2]} samples; this fit has "
+                f"{windows.shape[1]} x {windows.shape[2]}. Use warm_start=False "
+                "for a new network."
+            )
         X = torch.tensor(windows, device=device)
         y_t = torch.as_tensor(y, dtype=torch.int64)
         generator = torch.Generator().manual_seed(seed)
@@ -491,9 +513,14 @@ class SiameseVotingClassifier(BaseWindowClassifier):
             # Seeded inside the fork: initial weights and dropout masks are
             # reproducible without touching the caller's global RNG.
             torch.manual_seed(seed)
-            net = SiameseNet(
-                self._build_encoder(*windows.shape[1:]), head_hidden, self.head_dropout
-            ).to(device)
+            if warm:
+                net = self.module_.to(device)
+            else:
+                net = SiameseNet(
+                    self._build_encoder(*windows.shape[1:]),
+                    head_hidden,
+                    self.head_dropout,
+                ).to(device)
             optimizer = torch.optim.Adam(net.parameters(), lr=self.lr)
             loss_fn = nn.BCEWithLogitsLoss()
             for epoch in range(self.max_epochs):

@@ -80,6 +80,15 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
         that class, with an :class:`UnknownKeyWarning`; ``"error"`` raises.
     n_jobs : int, default=None
         Keys fitted in parallel with joblib (``None`` means 1).
+    warm_start : bool, default=False
+        An audit tool, not for model selection: when True, a refit fits the
+        fitted ``estimators_`` of keys already seen again (so that an
+        estimator with its own ``warm_start=True`` continues training)
+        instead of fresh clones of `estimator`; new keys, and keys with one
+        class only in either fit, get fresh models. It reproduces protocols
+        where one model keeps training from fold to fold (see
+        ``sksiam reproduce --audit carry-over``), which leaks each fold's test
+        data into later folds' models. Keep it False for cross-validation.
 
     Attributes
     ----------
@@ -120,6 +129,7 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
         "unknown_key": [StrOptions({"error", "fallback"})],
         "single_class": [StrOptions({"constant", "error"})],
         "n_jobs": [int, None],
+        "warm_start": ["boolean"],
     }
 
     def __init__(
@@ -131,6 +141,7 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
         unknown_key="error",
         single_class="constant",
         n_jobs=None,
+        warm_start=False,
     ):
         self.estimator = estimator
         self.by = by
@@ -138,6 +149,7 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
         self.unknown_key = unknown_key
         self.single_class = single_class
         self.n_jobs = n_jobs
+        self.warm_start = warm_start
 
     # -- keys --------------------------------------------------------------
     def _columns(self):
@@ -203,6 +215,10 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
                 X, X["gesture"].to_numpy()
             )
         keys = self._keys(X)
+        previous = {}
+        if self.warm_start and hasattr(self, "estimators_"):
+            single = set(getattr(self, "single_class_keys_", ()))
+            previous = {k: e for k, e in self.estimators_.items() if k not in single}
         self.keys_ = sorted(set(keys), key=_sort_key)
         jobs, self.single_class_keys_ = [], []
         for key in self.keys_:
@@ -222,6 +238,8 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
                 )
                 est = TrivialWindowClassifier(strategy="majority")
                 self.single_class_keys_.append(key)
+            elif key in previous:
+                est = previous[key]
             else:
                 est = clone(self.estimator)
             jobs.append((key, est, _take(X, idx), y_key))
