@@ -291,54 +291,54 @@ _COMMON_PARAMS_DOC = """\
 class CNNClassifier(_NeuralWindowClassifier):
     """The paper's CNN error detector on windows of kinematics.
 
-        Two blocks of Conv1d, ReLU, max-pooling, dropout and batch normalisation,
-        then a fully connected head (:class:`sksiam.networks.CNNNet`), sized from
-        the windows seen in ``fit``. Every window inherits its row's label in
-        ``fit``; ``predict`` aggregates a row's windows. Binary problems (the
-        paper's normal / erroneous) train one logit with a weighted binary cross
-        entropy; more classes train a softmax.
+    Two blocks of Conv1d, ReLU, max-pooling, dropout and batch normalisation,
+    then a fully connected head (:class:`sksiam.networks.CNNNet`), sized from
+    the windows seen in ``fit``. Every window inherits its row's label in
+    ``fit``; ``predict`` aggregates a row's windows. Binary problems (the
+    paper's normal / erroneous) train one logit with a weighted binary cross
+    entropy; more classes train a softmax.
 
-        Parameters
-        ----------
-        conv_channels : tuple of int, default=(64, 128)
-            Output channels of each convolution block.
-        kernel_size : int, default=5
-            Convolution kernel size (no padding).
-        pool : int, default=2
-            Max-pooling size.
-        dropout : float, default=0.2
-            Dropout in the convolution blocks.
-        head_hidden : tuple of int, default=(256, 32, 16)
-            Hidden sizes of the fully connected head.
-        head_dropout : float, default=0.0
-            Dropout in the head.
+    Parameters
+    ----------
+    conv_channels : tuple of int, default=(64, 128)
+        Output channels of each convolution block.
+    kernel_size : int, default=5
+        Convolution kernel size (no padding).
+    pool : int, default=2
+        Max-pooling size.
+    dropout : float, default=0.2
+        Dropout in the convolution blocks.
+    head_hidden : tuple of int, default=(256, 32, 16)
+        Hidden sizes of the fully connected head.
+    head_dropout : float, default=0.0
+        Dropout in the head.
     {common}
-        See Also
-        --------
-        LSTMClassifier : The paper's LSTM detector.
-        sksiam.networks.CNNNet : The torch module.
+    See Also
+    --------
+    LSTMClassifier : The paper's LSTM detector.
+    sksiam.networks.CNNNet : The torch module.
 
-        Notes
-        -----
-        Prediction runs the torch module directly in eval mode under
-        ``torch.inference_mode``, not through skorch. When the number of
-        training windows leaves a last batch of one window, that batch is dropped
-        (a different random window each epoch), because batch normalisation
-        cannot train on one value per channel.
+    Notes
+    -----
+    Prediction runs the torch module directly in eval mode under
+    ``torch.inference_mode``, not through skorch. When the number of
+    training windows leaves a last batch of one window, that batch is dropped
+    (a different random window each epoch), because batch normalisation
+    cannot train on one value per channel.
 
-        Examples
-        --------
-        >>> import numpy as np
-        >>> from sksiam.classification import CNNClassifier
-        >>> rng = np.random.RandomState(0)
-        >>> y = np.arange(40) % 2
-        >>> X = [rng.normal(size=(3, 2, 12)) + yi for yi in y]
-        >>> clf = CNNClassifier(conv_channels=(4,), head_hidden=(8,), lr=1e-2,
-        ...                     max_epochs=5, random_state=0).fit(X, y)
-        >>> clf.predict(X[:4])
-        array([0, 1, 0, 1])
-        >>> clf.predict_proba_windows(X[:2]).shape
-        (6, 2)
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksiam.classification import CNNClassifier
+    >>> rng = np.random.RandomState(0)
+    >>> y = np.arange(40) % 2
+    >>> X = [rng.normal(size=(3, 2, 12)) + yi for yi in y]
+    >>> clf = CNNClassifier(conv_channels=(4,), head_hidden=(8,), lr=1e-2,
+    ...                     max_epochs=5, random_state=0).fit(X, y)
+    >>> clf.predict(X[:4])
+    array([0, 1, 0, 1])
+    >>> clf.predict_proba_windows(X[:2]).shape
+    (6, 2)
     """
 
     _module_class = CNNNet
@@ -409,45 +409,45 @@ class CNNClassifier(_NeuralWindowClassifier):
 class LSTMClassifier(_NeuralWindowClassifier):
     """The paper's LSTM error detector on windows of kinematics.
 
-        Three stacked LSTM layers whose last hidden states (every time step) are
-        flattened into a fully connected head with dropout
-        (:class:`sksiam.networks.LSTMNet`), sized from the windows seen in
-        ``fit``. Every window inherits its row's label in ``fit``; ``predict``
-        aggregates a row's windows. Binary problems (the paper's normal /
-        erroneous) train one logit with a weighted binary cross entropy; more
-        classes train a softmax.
+    Three stacked LSTM layers whose last hidden states (every time step) are
+    flattened into a fully connected head with dropout
+    (:class:`sksiam.networks.LSTMNet`), sized from the windows seen in
+    ``fit``. Every window inherits its row's label in ``fit``; ``predict``
+    aggregates a row's windows. Binary problems (the paper's normal /
+    erroneous) train one logit with a weighted binary cross entropy; more
+    classes train a softmax.
 
-        Parameters
-        ----------
-        hidden_sizes : tuple of int, default=(512, 128, 64)
-            Hidden size of each LSTM layer.
-        head_hidden : tuple of int, default=(960, 480, 16)
-            Hidden sizes of the fully connected head.
-        head_dropout : float, default=0.55
-            Dropout in the head.
+    Parameters
+    ----------
+    hidden_sizes : tuple of int, default=(512, 128, 64)
+        Hidden size of each LSTM layer.
+    head_hidden : tuple of int, default=(960, 480, 16)
+        Hidden sizes of the fully connected head.
+    head_dropout : float, default=0.55
+        Dropout in the head.
     {common}
-        See Also
-        --------
-        CNNClassifier : The paper's CNN detector.
-        sksiam.networks.LSTMNet : The torch module.
+    See Also
+    --------
+    CNNClassifier : The paper's CNN detector.
+    sksiam.networks.LSTMNet : The torch module.
 
-        Notes
-        -----
-        Prediction runs the torch module directly in eval mode under
-        ``torch.inference_mode``, not through skorch. The LSTM's initial states
-        are zeros, so predictions are deterministic.
+    Notes
+    -----
+    Prediction runs the torch module directly in eval mode under
+    ``torch.inference_mode``, not through skorch. The LSTM's initial states
+    are zeros, so predictions are deterministic.
 
-        Examples
-        --------
-        >>> import numpy as np
-        >>> from sksiam.classification import LSTMClassifier
-        >>> rng = np.random.RandomState(0)
-        >>> y = np.arange(40) % 2
-        >>> X = [rng.normal(size=(3, 2, 12)) + yi for yi in y]
-        >>> clf = LSTMClassifier(hidden_sizes=(8,), head_hidden=(8,), head_dropout=0,
-        ...                      lr=1e-2, max_epochs=5, random_state=0).fit(X, y)
-        >>> clf.predict(X[:4])
-        array([0, 1, 0, 1])
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksiam.classification import LSTMClassifier
+    >>> rng = np.random.RandomState(0)
+    >>> y = np.arange(40) % 2
+    >>> X = [rng.normal(size=(3, 2, 12)) + yi for yi in y]
+    >>> clf = LSTMClassifier(hidden_sizes=(8,), head_hidden=(8,), head_dropout=0,
+    ...                      lr=1e-2, max_epochs=5, random_state=0).fit(X, y)
+    >>> clf.predict(X[:4])
+    array([0, 1, 0, 1])
     """
 
     _module_class = LSTMNet
@@ -500,5 +500,11 @@ class LSTMClassifier(_NeuralWindowClassifier):
         }
 
 
-CNNClassifier.__doc__ = CNNClassifier.__doc__.replace("{common}", _COMMON_PARAMS_DOC)
-LSTMClassifier.__doc__ = LSTMClassifier.__doc__.replace("{common}", _COMMON_PARAMS_DOC)
+# The placeholder sits at the docstrings' own indentation, as the block's lines
+# do, so that formatters leave the docstrings alone.
+CNNClassifier.__doc__ = CNNClassifier.__doc__.replace(
+    "    {common}\n", _COMMON_PARAMS_DOC
+)
+LSTMClassifier.__doc__ = LSTMClassifier.__doc__.replace(
+    "    {common}\n", _COMMON_PARAMS_DOC
+)
