@@ -29,11 +29,13 @@ Example::
 
 import argparse
 import math
+import os
 import time
 import warnings
 
 import numpy as np
 import torch
+from sklearn.base import clone
 
 from sksiam.classification import SiameseVotingClassifier
 from sksiam.classification._siamese import (
@@ -87,6 +89,8 @@ def bench_one(encoder, n_refs, args, rng):
         predict_batch_size=args.predict_batch_size,
         random_state=0,
     )
+    # Warm-up fit (first calls into torch's kernels are slow), not timed.
+    clone(clf).set_params(n_pairs=2 * args.batch_size, max_epochs=1).fit(X, y)
     start = time.perf_counter()
     clf.fit(X, y)
     fit_s = time.perf_counter() - start
@@ -246,8 +250,14 @@ def main(argv=None):
         f"batch {args.batch_size}\n"
     )
     rng = np.random.default_rng(0)
+    load_before = os.getloadavg()[0]
     results = [bench_one(enc, n, args, rng) for n in refs for enc in args.encoders]
     print_table(results)
+    # A shared machine skews every figure: say how busy it was.
+    print(
+        f"\n1-minute load average: {load_before:.2f} before, "
+        f"{os.getloadavg()[0]:.2f} after ({os.cpu_count()} CPUs)"
+    )
 
 
 if __name__ == "__main__":

@@ -566,9 +566,12 @@ class SiameseVotingClassifier(BaseWindowClassifier):
     def _vote_counts(self, windows):
         """Erroneous votes of every window (an int64 ndarray)."""
         device = self._device(fitting=False)
-        self.module_.to(device).eval()
+        # The module and the embeddings always share a device; moving only on
+        # a change saves a walk over every parameter at each call.
         if self.reference_embeddings_.device != device:
+            self.module_.to(device)
             self.reference_embeddings_ = self.reference_embeddings_.to(device)
+        self.module_.eval()
         X = torch.tensor(windows, device=device)
         votes = _cached_votes(
             self.module_, X, self.reference_embeddings_, self.predict_batch_size
