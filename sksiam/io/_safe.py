@@ -1143,7 +1143,7 @@ def read_manifest(path):
     >>> info["estimator"]
     'sksiam.transformations.SlidingWindows'
     >>> sorted(info["versions"])
-    ['numpy', 'python', 'scikit-learn', 'scipy', 'sksiam', 'skorch', 'torch']
+    ['numpy', 'python', 'scikit-learn', 'scipy', 'skorch', 'sksiam', 'torch']
     """
     archive, manifest, _ = _open(path)
     archive.close()
