@@ -7,4 +7,6 @@ Alemzadeh, "Runtime Detection of Executional Errors in Robot-Assisted Surgery"
 
 __version__ = "0.1.0.dev0"
 
-__all__ = ["__version__"]
+from ._show_versions import show_versions  # noqa: E402
+
+__all__ = ["__version__", "show_versions"]

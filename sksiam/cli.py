@@ -220,5 +220,20 @@ def _info(args):
     return 0
 
 
+# -------------------------------------------------------------- show-versions
+
+
+@register_command(
+    "show-versions",
+    help="Print the versions of sksiam, its dependencies and the machine "
+    "(for bug reports).",
+)
+def _show_versions(args):
+    from ._show_versions import show_versions
+
+    show_versions()
+    return 0
+
+
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())
