@@ -120,25 +120,24 @@ def _allow_list():
     from sklearn import tree as sktree
     from sklearn._loss import _loss as cyloss
     from sklearn._loss import link, loss
+    from sklearn.base import BaseEstimator
     from sklearn.ensemble._hist_gradient_boosting import binning, predictor
     from sklearn.tree import _tree
 
     from .. import classification, compose, networks, transformations
 
-    estimators = {
-        f"sksiam.classification.{name}": getattr(classification, name)
-        for name in (
-            "CNNClassifier",
-            "LSTMClassifier",
-            "SiameseVotingClassifier",
-            "TrivialWindowClassifier",
-            "WindowClassifier",
-        )
-    }
-    estimators["sksiam.compose.GestureRouter"] = compose.GestureRouter
-    for name in ("ChannelStandardScaler", "Downsample", "EulerFeatures"):
-        estimators[f"sksiam.transformations.{name}"] = getattr(transformations, name)
-    estimators["sksiam.transformations.SlidingWindows"] = transformations.SlidingWindows
+    # Every public, concrete estimator of sksiam's own subpackages (their
+    # ``__init__`` only stores parameters).
+    estimators = {}
+    for subpackage in (classification, compose, transformations):
+        for name in subpackage.__all__:
+            obj = getattr(subpackage, name)
+            if (
+                isinstance(obj, type)
+                and issubclass(obj, BaseEstimator)
+                and not inspect.isabstract(obj)
+            ):
+                estimators[f"{subpackage.__name__}.{name}"] = obj
     for module, names in [
         (pipeline, ["Pipeline"]),
         (preprocessing, ["LabelEncoder", "StandardScaler"]),
@@ -513,6 +512,10 @@ class _Writer:
             "params": {k: self.encode(v, f"{where}.{k}") for k, v in params.items()},
             "module_training": bool(module.training),
             "module_state": self._state_dict(module, f"{where}.module_"),
+            # Kept so that a warm-started refit continues as it would have.
+            "optimizer_state": self.encode(
+                net.optimizer_.state_dict(), f"{where}.optimizer_"
+            ),
             "history": self.encode(list(net.history_), f"{where}.history_"),
             "state": {
                 k: self.encode(v, f"{where}.{k}")
@@ -859,6 +862,13 @@ class _Reader:
         self._register(node, net, where)
         self._load_weights(net.module_, node.get("module_state"), f"{where}.module_")
         net.module_.train(bool(node.get("module_training")))
+        optimizer_state = self.decode(
+            node.get("optimizer_state"), f"{where}.optimizer_"
+        )
+        try:
+            net.optimizer_.load_state_dict(optimizer_state)
+        except (TypeError, ValueError, KeyError, RuntimeError) as exc:
+            self._fail(where, f"the optimizer state does not fit the network: {exc}")
         history = self.decode(node.get("history"), f"{where}.history_")
         if not isinstance(history, list):
             self._fail(where, "the net's history must be a list")
@@ -1026,9 +1036,10 @@ def save(estimator, path):
 
     Notes
     -----
-    Not stored: the optimizer state of the networks (``fit`` always trains
-    anew) and torch's or numpy's global random state. A network trained on a
-    GPU is stored from the CPU copy of its weights.
+    Stored with a skorch network: its weights, its optimizer state (so that a
+    ``warm_start`` refit continues as it would have) and its training
+    history. Not stored: torch's or numpy's global random state. A network
+    trained on a GPU is stored from a CPU copy of its weights.
 
     Examples
     --------

@@ -235,6 +235,26 @@ def test_random_state_instance_and_frozen_estimator(windows, tmp_path):
     assert saved_rng.randint(10**6) == tree.random_state.randint(10**6)
 
 
+@pytest.mark.parametrize(
+    "clf",
+    [
+        CNNClassifier(**TINY_CNN, warm_start=True, random_state=0),
+        SiameseVotingClassifier(
+            encoder_params=CNN_ENCODER, **TINY_SIAMESE, warm_start=True, random_state=0
+        ),
+    ],
+    ids=["cnn", "siamese"],
+)
+def test_warm_refit_after_load_continues_like_the_original(clf, windows, tmp_path):
+    """Weights and optimizer state travel, so a warm refit continues the same."""
+    Xw, y = windows
+    clf = clone(clf).fit(Xw, y)
+    loaded = load(save(clf, tmp_path / "warm.skm"))
+    clf.fit(Xw, y)
+    loaded.fit(Xw, y)
+    _assert_same_predictions(clf, loaded, Xw)
+
+
 def test_unfitted_estimator_round_trip(tmp_path):
     clf = CNNClassifier(conv_channels=(8, 16), optimizer=torch.optim.SGD, lr=0.1)
     loaded = load(save(clf, tmp_path / "unfitted.skm"))
