@@ -506,8 +506,9 @@ def gesture_kl_matrix(
         ``kl.loc[g, h]`` is the divergence (in nats) from gesture `g` of
         ``tasks[0]`` (rows) to gesture `h` of ``tasks[1]`` (columns); the
         diagonal compares the same gesture in the two tasks. ``kl.attrs``
-        records ``tasks``, ``estimator``, ``per_feature``, ``direction``,
-        ``n_instances`` and ``n_samples`` (per ``(task, gesture)``).
+        records ``tasks``, ``estimator``, ``per_feature``, ``normal_only``,
+        ``direction``, ``n_instances`` and ``n_samples`` (per
+        ``(task, gesture)``).
 
     Raises
     ------
@@ -652,6 +653,7 @@ def gesture_kl_matrix(
         tasks=tasks,
         estimator=estimator,
         per_feature=bool(per_feature),
+        normal_only=bool(normal_only),
         direction="symmetric" if symmetric else "KL(row || column)",
         n_instances={key: int(n) for key, n in counts.items()},
         n_samples={key: len(X) for key, (X, _) in samples.items()},

@@ -268,6 +268,7 @@ def test_matrix_layout_and_values(synthetic):
     )
     assert kl.attrs["n_samples"][("Suturing", "G3")] == len(X_p)
     assert kl.attrs["direction"] == "KL(row || column)"
+    assert kl.attrs["normal_only"] and kl.attrs["per_feature"]
 
 
 def test_matrix_direction_and_symmetry(synthetic):
