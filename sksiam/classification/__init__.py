@@ -2,6 +2,7 @@
 
 from ._base import BaseWindowClassifier, aggregate_rows
 from ._dummy import TrivialWindowClassifier
+from ._gesture import GestureClassifier
 from ._neural import CNNClassifier, LSTMClassifier
 from ._siamese import SiameseVotingClassifier
 from ._window import WindowClassifier, window_summary_features
@@ -9,6 +10,7 @@ from ._window import WindowClassifier, window_summary_features
 __all__ = [
     "BaseWindowClassifier",
     "CNNClassifier",
+    "GestureClassifier",
     "LSTMClassifier",
     "SiameseVotingClassifier",
     "TrivialWindowClassifier",

@@ -1,0 +1,923 @@
+"""RuntimeMonitor: a fitted sksiam pipeline run on a stream of kinematics frames."""
+
+import copy
+import math
+import time
+import warnings
+from dataclasses import asdict, dataclass, fields
+from numbers import Real
+
+import numpy as np
+import pandas as pd
+from sklearn.pipeline import Pipeline
+from sklearn.utils.validation import check_is_fitted
+
+from ..classification import BaseWindowClassifier
+from ..compose import GestureRouter, UnknownKeyWarning
+from ..transformations import (
+    ChannelStandardScaler,
+    Downsample,
+    EulerFeatures,
+    SlidingWindows,
+)
+from ..utils import KINEMATICS, KINEMATICS_FEATURE_NAMES, block_slice
+
+__all__ = [
+    "MonitorEvent",
+    "NonFiniteFrameWarning",
+    "RuntimeMonitor",
+    "events_to_frame",
+]
+
+_NONFINITE = ("hold", "raise")
+
+
+class NonFiniteFrameWarning(UserWarning):
+    """A frame with NaN or infinity was replaced by the last finite frame.
+
+    Examples
+    --------
+    >>> from sksiam.runtime import NonFiniteFrameWarning
+    >>> issubclass(NonFiniteFrameWarning, UserWarning)
+    True
+    """
+
+
+@dataclass(frozen=True)
+class MonitorEvent:
+    """What :class:`RuntimeMonitor` reports when a window completes.
+
+    Frames are counted from 0 since the last :meth:`RuntimeMonitor.reset`.
+
+    Attributes
+    ----------
+    window : int
+        Index of the window in the stream (0, 1, 2, ...).
+    start_frame : int
+        First frame the window covers.
+    end_frame : int
+        Last frame the window covers: the one whose arrival completed it.
+    time : float
+        ``end_frame / frame_rate``: seconds from the first frame to the one
+        that completed the window.
+    gesture : object
+        Gesture the window was routed by: the caller's, the one predicted by
+        the router's gesture classifier, or None when the model does not
+        route by gesture.
+    gesture_source : {"caller", "predicted", "none"}
+        Where `gesture` came from.
+    probability : float
+        Probability that the window is erroneous (of `pos_label`); NaN when
+        no detector exists for the window's gesture (or other routing key)
+        and the router has no fallback model.
+    alarm : bool
+        ``probability >= threshold`` (False when `probability` is NaN).
+    latency : float
+        Seconds from the moment the completing frame was handed to
+        :meth:`RuntimeMonitor.update` to the moment this event was made:
+        feature extraction of the frames since the previous window, gesture
+        classification and error detection.
+    held_frames : int
+        Frames of the window that held the previous frame because they were
+        not finite (``nonfinite="hold"``).
+
+    Examples
+    --------
+    >>> from sksiam.runtime import MonitorEvent
+    >>> e = MonitorEvent(0, 0, 58, 58 / 30, "G1", "caller", 0.9, True, 1e-3, 0)
+    >>> e.alarm, round(e.time, 3)
+    (True, 1.933)
+    """
+
+    window: int
+    start_frame: int
+    end_frame: int
+    time: float
+    gesture: object
+    gesture_source: str
+    probability: float
+    alarm: bool
+    latency: float
+    held_frames: int
+
+
+def events_to_frame(events):
+    """Put monitor events in a DataFrame, one row per event.
+
+    Parameters
+    ----------
+    events : iterable of MonitorEvent
+        What :meth:`RuntimeMonitor.update` or :meth:`RuntimeMonitor.replay`
+        returned.
+
+    Returns
+    -------
+    frame : DataFrame
+        One column per :class:`MonitorEvent` field.
+
+    Examples
+    --------
+    >>> from sksiam.runtime import MonitorEvent, events_to_frame
+    >>> e = MonitorEvent(0, 0, 58, 58 / 30, "G1", "caller", 0.9, True, 1e-3, 0)
+    >>> events_to_frame([e])[["window", "gesture", "alarm"]]
+       window gesture  alarm
+    0       0      G1   True
+    """
+    columns = [f.name for f in fields(MonitorEvent)]
+    return pd.DataFrame([asdict(e) for e in events], columns=columns)
+
+
+# ----------------------------------------------------------------- stages
+# Each stage turns the frames that arrived since the previous window into what
+# the corresponding pipeline step gives for them as part of the whole stream.
+
+
+class _EulerStage:
+    """EulerFeatures on a stream: angles unwrapped over the stream so far.
+
+    ``np.unwrap`` is causal (an angle's correction depends on the frames
+    before it only), so carrying the last raw angles and the running sum of
+    corrections from one chunk to the next gives, bit for bit, what
+    EulerFeatures gives on the whole stream at once.
+    """
+
+    def __init__(self, euler):
+        self.unwrap, self.degrees = euler.unwrap, euler.degrees
+        self.step = copy.copy(euler)
+        self.step.unwrap, self.step.degrees = False, False
+        names = euler.get_feature_names_out()
+        self.angles = np.array([i for i, n in enumerate(names) if "_euler_" in n])
+        columns = list(KINEMATICS_FEATURE_NAMES)
+        self.rotations = {
+            m: [columns.index(f"{m}_rot_R{i}{j}") for i in (1, 2, 3) for j in (1, 2, 3)]
+            for m in euler.manipulators
+        }
+        self.check_rotation, self.rotation_tol = (
+            euler.check_rotation,
+            euler.rotation_tol,
+        )
+        self.reset()
+
+    def check(self, frames, first):
+        """Raise as EulerFeatures would on a block that is not a rotation.
+
+        The same test as EulerFeatures (triple-product determinant and
+        ``max |R R^T - I|``), run when the frames arrive, so that the frames
+        are not consumed; later, at the window's completion, EulerFeatures
+        then accepts them.
+        """
+        for m, cols in self.rotations.items():
+            R = frames[:, cols].reshape(-1, 3, 3)
+            det = np.einsum("ni,ni->n", R[:, 0], np.cross(R[:, 1], R[:, 2]))
+            bad = det <= 0
+            if self.check_rotation:
+                gram = np.einsum("nij,nkj->nik", R, R) - np.eye(3)
+                bad |= np.abs(gram).max(axis=(1, 2)) > self.rotation_tol
+            if bad.any():
+                i = int(np.flatnonzero(bad)[0])
+                orth = np.abs(R[i] @ R[i].T - np.eye(3)).max()
+                raise ValueError(
+                    f"RuntimeMonitor: frame {first + i} (counted from 0 since reset): "
+                    f"the {m} rotation block ({m}_rot_R11..{m}_rot_R33) is not a "
+                    f"rotation matrix: max|R R^T - I| = {orth:.3g} (rotation_tol="
+                    f"{self.rotation_tol}), det(R) = {det[i]:.4g}; no frame of this "
+                    "call was consumed."
+                )
+
+    def reset(self):
+        self.last = None  # raw angles of the previous frame
+        self.correction = None  # running sum of np.unwrap's corrections
+
+    def push(self, frames):
+        out = self.step.transform([frames])[0]
+        if not self.unwrap and not self.degrees:
+            return out
+        a = out[:, self.angles]
+        if self.unwrap:
+            a = self._unwrap(a)
+        if self.degrees:
+            a = np.degrees(a)
+        out[:, self.angles] = a
+        return out
+
+    def _unwrap(self, a):
+        # The arithmetic of np.unwrap (period 2 pi), carried across chunks.
+        period = 2 * np.pi
+        if self.last is None:
+            head, p = a[:1], a
+            self.correction = np.zeros(a.shape[1])
+        else:
+            head, p = a[:0], np.concatenate([self.last[None], a])
+        self.last = a[-1].copy()
+        dd = np.diff(p, axis=0)
+        if len(dd) == 0:
+            return head
+        high = period / 2
+        ddmod = np.mod(dd + high, period) - high
+        np.copyto(ddmod, high, where=(ddmod == -high) & (dd > 0))
+        ph_correct = ddmod - dd
+        np.copyto(ph_correct, 0, where=np.abs(dd) < high)
+        # cumsum from the carried sum, so every partial sum is the same float
+        # as in one cumsum over the whole stream.
+        running = np.cumsum(np.concatenate([self.correction[None], ph_correct]), 0)
+        self.correction = running[-1]
+        return np.concatenate([head, p[1:] + running[1:]])
+
+
+class _DownsampleStage:
+    """Downsample on a stream: keep frames 0, factor, 2 * factor, ... of it."""
+
+    def __init__(self, step):
+        self.factor = int(step.factor)
+        self.reset()
+
+    def reset(self):
+        self.seen = 0
+
+    def push(self, frames):
+        first = (-self.seen) % self.factor
+        self.seen += len(frames)
+        return frames[first :: self.factor]
+
+
+class _ScaleStage:
+    """ChannelStandardScaler on frames or windows: per-channel arithmetic."""
+
+    def __init__(self, step, ndim):
+        shape = (1, -1) if ndim == 2 else (1, -1, 1)
+        self.mean = np.asarray(step.mean_, dtype=float).reshape(shape)
+        self.scale = np.asarray(step.scale_, dtype=float).reshape(shape)
+
+    def reset(self):
+        pass
+
+    def push(self, values):
+        return (values - self.mean) / self.scale
+
+
+class _TransformStage:
+    """Any other transformer of window stacks, called on one row."""
+
+    def __init__(self, step):
+        self.step = step
+
+    def reset(self):
+        pass
+
+    def push(self, stack):
+        return np.asarray(self.step.transform([stack])[0], dtype=float)
+
+
+# --------------------------------------------------------------- detectors
+
+
+def _unfrozen(estimator):
+    """The estimator inside a FrozenEstimator (sklearn >= 1.6), else itself."""
+    inner = getattr(estimator, "estimator", None)
+    if type(estimator).__name__ == "FrozenEstimator" and inner is not None:
+        return inner
+    return estimator
+
+
+def _item(value):
+    """A numpy scalar as the Python object it holds."""
+    return value.item() if isinstance(value, np.generic) else value
+
+
+def _window_proba_function(estimator):
+    """A fast ``stack -> (n_windows, n_classes)`` probability function."""
+    est = _unfrozen(estimator)
+    if isinstance(est, BaseWindowClassifier):
+        n_channels, length = est.n_channels_, est.window_length_
+        name = type(est).__name__
+
+        def proba(stack):
+            if stack.shape[1:] != (n_channels, length):
+                raise ValueError(
+                    f"RuntimeMonitor: the pipeline makes windows of shape "
+                    f"{stack.shape[1:]} but its {name} was fitted on windows of "
+                    f"shape {(n_channels, length)}."
+                )
+            w = np.asarray(stack, dtype=np.float32)
+            return est._predict_proba_windows(w)
+
+        return proba
+    if hasattr(est, "predict_proba_windows"):
+        return lambda stack: np.asarray(est.predict_proba_windows([stack]))
+    raise TypeError(
+        f"RuntimeMonitor: the pipeline's final estimator {type(est).__name__} "
+        "does not follow the window protocol (no predict_proba_windows); use a "
+        "sksiam classifier or a GestureRouter of them."
+    )
+
+
+class _Detector:
+    """Error probability of one window, routed as the final estimator says."""
+
+    def __init__(self, final, pos_label):
+        self.router = final if isinstance(final, GestureRouter) else None
+        classes = list(final.classes_)
+        if pos_label not in classes:
+            raise ValueError(
+                f"RuntimeMonitor: pos_label={pos_label!r} is not a class of the "
+                f"pipeline's final estimator (classes {classes})."
+            )
+        self.pos_label = pos_label
+        self.gesture_classifier = None
+        if self.router is None:
+            self.columns = ()
+            self.single = self._positive(final, _window_proba_function(final))
+            return
+        check_is_fitted(self.router, "estimators_")
+        self.columns = self.router._columns()
+        self.by_key = {
+            key: self._positive(est, _window_proba_function(est))
+            for key, est in self.router.estimators_.items()
+        }
+        fallback = getattr(self.router, "fallback_estimator_", None)
+        self.fallback = (
+            None
+            if fallback is None
+            else self._positive(fallback, _window_proba_function(fallback))
+        )
+        gc = getattr(self.router, "gesture_classifier_", None)
+        if gc is not None:
+            inner = _unfrozen(gc)
+            if isinstance(inner, BaseWindowClassifier):
+                fn = _window_proba_function(inner)
+                # Python objects (str, int), as in the router's keys_.
+                classes = inner.classes_.tolist()
+                self.gesture_classifier = lambda stack, context: classes[
+                    int(np.argmax(fn(stack)[0]))
+                ]
+            else:
+                self.gesture_classifier = lambda stack, context: _item(
+                    gc.predict(
+                        pd.DataFrame({**context, KINEMATICS: [stack]}, index=[0])
+                    )[0]
+                )
+
+    def _positive(self, estimator, proba):
+        """``stack -> P(pos_label)`` of one window."""
+        classes = list(_unfrozen(estimator).classes_)
+        if self.pos_label not in classes:
+            # A detector trained on normal windows only (single-class key).
+            return lambda stack: 0.0
+        j = classes.index(self.pos_label)
+        return lambda stack: float(proba(stack)[0, j])
+
+    @property
+    def uses_gesture(self):
+        return "gesture" in self.columns
+
+    def check_gesture_source(self):
+        """Raise if windows must be routed by gesture and none can be had."""
+        if self.uses_gesture and self.gesture_classifier is None:
+            raise ValueError(
+                f"RuntimeMonitor: the pipeline routes windows by gesture "
+                f"(GestureRouter(by={self.router.by!r})) but no gesture was given: "
+                "pass gesture= to update(), or fit the router with a "
+                "gesture_classifier to predict it."
+            )
+
+    def check_context(self, context):
+        """Raise if a routing column other than gesture has no value."""
+        missing = [c for c in self.columns if c != "gesture" and c not in context]
+        if missing:
+            raise ValueError(
+                f"RuntimeMonitor: the pipeline routes windows by {list(self.columns)} "
+                f"but the monitor has no value for {missing}: give them as context, "
+                f"e.g. RuntimeMonitor(..., context={{{missing[0]!r}: ...}}) or "
+                "reset(context=...)."
+            )
+
+    def __call__(self, stack, gesture, context):
+        """Return (gesture, gesture_source, probability) of one window."""
+        source = "caller" if gesture is not None else "none"
+        if self.router is None:
+            return gesture, source, self.single(stack)
+        if gesture is None and self.uses_gesture:
+            gesture, source = self.gesture_classifier(stack, context), "predicted"
+        values = {**context, "gesture": gesture}
+        if len(self.columns) == 0:
+            key = None
+        elif len(self.columns) == 1:
+            key = values[self.columns[0]]
+        else:
+            key = tuple(values[c] for c in self.columns)
+        fn = self.by_key.get(key, self.fallback)
+        if fn is None:
+            warnings.warn(
+                f"RuntimeMonitor: no detector for key {key!r} (known keys: "
+                f"{self.router.keys_}); its windows get probability NaN and no "
+                "alarm.",
+                UnknownKeyWarning,
+                stacklevel=4,
+            )
+            return gesture, source, math.nan
+        return gesture, source, fn(stack)
+
+
+# ----------------------------------------------------------------- monitor
+
+
+def _is_passthrough(step):
+    return isinstance(step, str) and step == "passthrough"
+
+
+class RuntimeMonitor:
+    """Run a fitted sksiam pipeline on a stream of kinematics frames.
+
+    Frames arrive one at a time (or in small batches) through
+    :meth:`update`. The monitor runs the pipeline's steps on the stream as
+    if the whole stream so far were one row: EulerFeatures (its angles
+    unwrapped over the stream, not per window), Downsample (frames 0,
+    ``factor``, ``2 * factor``, ... of the stream) and SlidingWindows
+    (windows starting at sample 0 and every ``stride`` samples after it),
+    then the steps after SlidingWindows and the final estimator on each
+    window as it completes. Each completed window gives a
+    :class:`MonitorEvent` with its error probability and alarm flag. The
+    window length, stride and downsampling factor are read from the
+    pipeline's steps.
+
+    The events equal the batch pipeline's window predictions on the same
+    frames: window ``k`` of the stream is window ``k`` of
+    ``pipeline[:-1].transform([frames])``, the row holding the whole
+    stream, and its probability is that of the final estimator on it.
+
+    Parameters
+    ----------
+    pipeline : sklearn.pipeline.Pipeline
+        A fitted pipeline: before a :class:`~sksiam.transformations.SlidingWindows`
+        step, any of :class:`~sksiam.transformations.EulerFeatures`,
+        :class:`~sksiam.transformations.Downsample` and
+        :class:`~sksiam.transformations.ChannelStandardScaler`; after it, any
+        transformers of window stacks; last, a window-protocol classifier or
+        a :class:`~sksiam.compose.GestureRouter` of them (any of the four
+        setups), possibly with a gesture classifier.
+    threshold : float, default=0.5
+        An event raises an alarm when its error probability is at least
+        this.
+    pos_label : int or str, default=1
+        The erroneous class of the final estimator.
+    context : dict, default=None
+        Values of the routing columns other than ``gesture`` that hold for
+        the whole stream, e.g. ``{"task": "Suturing"}`` for the GSTS and
+        G*TS setups. :meth:`reset` may change them.
+    nonfinite : {"hold", "raise"}, default="hold"
+        A frame with NaN or infinity in a column the pipeline reads:
+        ``"hold"`` replaces the whole frame by the last finite frame (as if
+        the tool held still), counts it in the event's ``held_frames`` and
+        warns with :class:`NonFiniteFrameWarning`; the first frame after a
+        reset has nothing to hold and raises. ``"raise"`` raises a
+        ``ValueError``. A raising call consumes none of its frames, so the
+        frame count (and the window alignment) stays where it was.
+    frame_rate : float, default=30.0
+        Frames per second of the stream (30 Hz for JIGSAWS), for the
+        events' ``time`` and :attr:`window_period`.
+
+    Attributes
+    ----------
+    n_frames_seen : int
+        Frames consumed since the last reset.
+    n_windows : int
+        Windows (events) since the last reset.
+    window : int
+        Window length in samples (after downsampling), from SlidingWindows.
+    stride : int
+        Samples between window starts, from SlidingWindows.
+    factor : int
+        Frames per sample: the product of the Downsample factors.
+    n_columns : int
+        Values per input frame (76 for the JIGSAWS layout).
+
+    See Also
+    --------
+    sksiam.compose.GestureRouter : The four setups, and routing by a
+        predicted gesture.
+    sksiam.classification.GestureClassifier : Predicts the gesture of a
+        window.
+
+    Notes
+    -----
+    Frames are checked when they arrive (their length, finiteness and, for
+    EulerFeatures, that each rotation block is a rotation, with the same
+    test as EulerFeatures), so that a call that raises consumes none of its
+    frames and leaves the monitor as it was. The work happens when a window
+    completes: the frames received since the previous window go through the
+    steps before SlidingWindows in one call (the per-frame cost of
+    :meth:`update` is a copy and those checks), then the new window through
+    the steps after it and the final estimator, called directly on the
+    window (no pandas, no scikit-learn input validation on this path). The
+    event's latency includes all of it.
+
+    A stream shorter than one window gives no event (the batch pipeline pads
+    such a row into one window, which needs its end to be known), and with
+    ``SlidingWindows(tail="end")`` the batch pipeline's extra last window of
+    a row is not emitted either, for the same reason.
+
+    With a :class:`~sksiam.compose.GestureRouter`, the window goes to the
+    detector of its key: ``context`` and the gesture, which is the
+    ``gesture`` given to :meth:`update` when there is one, else the one the
+    router's ``gesture_classifier_`` predicts for the window. A key without
+    a detector (for example a predicted ``"other"``) goes to the router's
+    fallback model when it has one; otherwise its event has probability NaN
+    and no alarm, with an :class:`~sksiam.compose.UnknownKeyWarning`: a
+    runtime monitor reports and keeps going where the batch router raises.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sklearn.pipeline import make_pipeline
+    >>> from sksiam.classification import WindowClassifier
+    >>> from sksiam.datasets import make_surgical_kinematics
+    >>> from sksiam.runtime import RuntimeMonitor
+    >>> from sksiam.transformations import (ChannelStandardScaler, Downsample,
+    ...                                     EulerFeatures, SlidingWindows)
+    >>> bunch = make_surgical_kinematics(n_surgeons=2, n_trials=2, random_state=0)
+    >>> pipe = make_pipeline(EulerFeatures(), Downsample(2), SlidingWindows(30, 20),
+    ...                      ChannelStandardScaler(), WindowClassifier())
+    >>> pipe = pipe.fit(bunch.frame, bunch.frame["error"])
+    >>> monitor = RuntimeMonitor(pipe, threshold=0.5)
+    >>> monitor.window, monitor.stride, monitor.factor
+    (30, 20, 2)
+    >>> trial = bunch.trials["Suturing_B001"]
+    >>> events = [e for frame in trial[:200] for e in monitor.update(frame)]
+    >>> [(e.window, e.start_frame, e.end_frame) for e in events]
+    [(0, 0, 58), (1, 40, 98), (2, 80, 138), (3, 120, 178)]
+    >>> 0 <= events[0].probability <= 1
+    True
+    """
+
+    def __init__(
+        self,
+        pipeline,
+        *,
+        threshold=0.5,
+        pos_label=1,
+        context=None,
+        nonfinite="hold",
+        frame_rate=30.0,
+    ):
+        if not isinstance(threshold, Real) or not 0 <= threshold <= 1:
+            raise ValueError(
+                f"RuntimeMonitor: threshold must be a probability in [0, 1]; got "
+                f"{threshold!r}."
+            )
+        if nonfinite not in _NONFINITE:
+            raise ValueError(
+                f"RuntimeMonitor: nonfinite must be one of {list(_NONFINITE)}; got "
+                f"{nonfinite!r}."
+            )
+        if not isinstance(frame_rate, Real) or not frame_rate > 0:
+            raise ValueError(
+                f"RuntimeMonitor: frame_rate must be a positive number; got "
+                f"{frame_rate!r}."
+            )
+        self.pipeline = pipeline
+        self.threshold = float(threshold)
+        self.pos_label = pos_label
+        self.nonfinite = nonfinite
+        self.frame_rate = float(frame_rate)
+        self._parse(pipeline)
+        self.reset(context=context)
+
+    # -- set-up ------------------------------------------------------------
+    def _parse(self, pipeline):
+        if not isinstance(pipeline, Pipeline):
+            raise TypeError(
+                "RuntimeMonitor needs a fitted sklearn Pipeline (EulerFeatures, "
+                "Downsample, SlidingWindows, ..., a window-protocol classifier); "
+                f"got {type(pipeline).__name__}."
+            )
+        steps = [
+            (name, step)
+            for name, step in pipeline.steps
+            if step is not None and not _is_passthrough(step)
+        ]
+        positions = [
+            i for i, (_, step) in enumerate(steps) if isinstance(step, SlidingWindows)
+        ]
+        if len(positions) != 1:
+            raise ValueError(
+                "RuntimeMonitor: the pipeline must have exactly one SlidingWindows "
+                f"step (it sets the window and stride); it has {len(positions)}."
+            )
+        w = positions[0]
+        if w == len(steps) - 1:
+            raise ValueError(
+                "RuntimeMonitor: the pipeline ends with SlidingWindows; it needs a "
+                "final window-protocol classifier."
+            )
+        streamable = (EulerFeatures, Downsample, ChannelStandardScaler)
+        for name, step in steps[:w]:
+            if not isinstance(step, streamable):
+                raise ValueError(
+                    f"RuntimeMonitor: step {name!r} ({type(step).__name__}) comes "
+                    "before SlidingWindows, where only EulerFeatures, Downsample and "
+                    "ChannelStandardScaler have a known streaming form."
+                )
+        for _, step in steps[:-1]:
+            check_is_fitted(step)
+        windows = steps[w][1]
+        self.window, self.stride = int(windows.window), int(windows.stride)
+        self._frame_stages, self.factor = [], 1
+        for _, step in steps[:w]:
+            if isinstance(step, EulerFeatures):
+                self._frame_stages.append(_EulerStage(step))
+            elif isinstance(step, Downsample):
+                self._frame_stages.append(_DownsampleStage(step))
+                self.factor *= int(step.factor)
+            else:
+                self._frame_stages.append(_ScaleStage(step, ndim=2))
+        self._window_stages = [
+            _ScaleStage(step, ndim=3)
+            if isinstance(step, ChannelStandardScaler)
+            else _TransformStage(step)
+            for _, step in steps[w + 1 : -1]
+        ]
+        first = steps[0][1]
+        self.n_columns = int(first.n_channels_in_)
+        if isinstance(first, EulerFeatures):
+            manips = list(first.manipulators)
+            self._used = np.concatenate(
+                [np.arange(self.n_columns)[block_slice(m)] for m in manips]
+            )
+        else:
+            self._used = slice(None)
+        self._detector = _Detector(steps[-1][1], self.pos_label)
+
+    # -- public API ----------------------------------------------------------
+    @property
+    def window_frames(self):
+        """Frames spanned by one window: ``(window - 1) * factor + 1``."""
+        return (self.window - 1) * self.factor + 1
+
+    @property
+    def period_frames(self):
+        """Frames between the completions of two windows: ``stride * factor``."""
+        return self.stride * self.factor
+
+    @property
+    def window_period(self):
+        """Seconds between two windows: ``stride * factor / frame_rate``."""
+        return self.period_frames / self.frame_rate
+
+    def reset(self, *, context=None):
+        """Start a new stream (trial): frame and window counts back to 0.
+
+        Parameters
+        ----------
+        context : dict, default=None
+            New routing context (see the class parameters); None keeps the
+            current one.
+
+        Returns
+        -------
+        self : RuntimeMonitor
+            The monitor, ready for the first frame.
+        """
+        if context is not None or not hasattr(self, "context"):
+            if context is not None and not isinstance(context, dict):
+                raise TypeError(
+                    f"RuntimeMonitor: context must be a dict such as "
+                    f"{{'task': 'Suturing'}}; got {type(context).__name__}."
+                )
+            self.context = dict(context or {})
+            if "gesture" in self.context:
+                raise ValueError(
+                    "RuntimeMonitor: give the gesture to update(), not in context."
+                )
+            self._detector.check_context(self.context)
+        for stage in self._frame_stages + self._window_stages:
+            stage.reset()
+        self.n_frames_seen = 0
+        self.n_windows = 0
+        self._pending = []  # frames not yet through the steps before windowing
+        self._broken = None
+        self._ring = None  # last `window` samples, a circular buffer
+        self._n_samples = 0
+        self._last_good = None
+        self._held = []  # frame indices held since the current window's start
+        return self
+
+    def __enter__(self):
+        return self.reset()
+
+    def __exit__(self, *exc):
+        self.reset()
+        return False
+
+    def _check_frames(self, frames):
+        a = np.asarray(frames, dtype=float)
+        if a.ndim == 1:
+            a = a[None]
+        if a.ndim != 2 or a.shape[1] != self.n_columns:
+            raise ValueError(
+                f"RuntimeMonitor: expected a frame of {self.n_columns} values (or a "
+                f"batch of shape (n_frames, {self.n_columns})), as the pipeline was "
+                f"fitted on; got an array of shape {np.shape(frames)}."
+            )
+        return a
+
+    def _fill_nonfinite(self, a):
+        """Hold (or raise on) the frames of `a` with NaN or infinity."""
+        used = a[:, self._used]
+        bad = ~np.isfinite(used).all(axis=1)
+        if not bad.any():
+            return a, None
+        i = int(np.flatnonzero(bad)[0])
+        cols = np.flatnonzero(~np.isfinite(a[i]))
+        where = (
+            f"frame {self.n_frames_seen + i} (counted from 0 since reset) has NaN "
+            f"or infinity in column(s) {cols[:8].tolist()}"
+        )
+        if self.nonfinite == "raise":
+            raise ValueError(
+                f"RuntimeMonitor: {where}; no frame of this call was consumed. Clean "
+                "the frame, or use nonfinite='hold' to repeat the last finite frame."
+            )
+        if bad[0] and self._last_good is None:
+            raise ValueError(
+                f"RuntimeMonitor: {where}, and no finite frame came before it since "
+                "reset() to hold; no frame of this call was consumed."
+            )
+        good = np.where(bad, -1, np.arange(len(a)))
+        src = np.maximum.accumulate(good)
+        a = a.copy()
+        fill = src >= 0
+        a[fill] = a[src[fill]]
+        a[~fill] = self._last_good
+        held = self.n_frames_seen + np.flatnonzero(bad)
+        warnings.warn(
+            f"RuntimeMonitor: {where}; held the last finite frame instead "
+            f"({int(bad.sum())} frame(s) held in this call). The window alignment "
+            "is kept.",
+            NonFiniteFrameWarning,
+            stacklevel=3,
+        )
+        return a, held
+
+    def update(self, frames, gesture=None):
+        """Feed one frame (or a few) and return the events of completed windows.
+
+        Parameters
+        ----------
+        frames : array-like of shape (n_columns,) or (n_frames, n_columns)
+            One kinematics sample (76 values in the JIGSAWS order for the
+            paper's pipeline), or consecutive samples.
+        gesture : object or sequence, default=None
+            The current gesture, when the caller knows it: one label, or one
+            per frame of `frames`. A window completed by a frame is routed by
+            that frame's gesture; None routes by the predicted gesture (or not
+            by gesture, depending on the pipeline).
+
+        Returns
+        -------
+        events : list of MonitorEvent
+            One per window completed by these frames, in order; usually
+            empty, since a window completes every ``stride * factor`` frames.
+
+        Raises
+        ------
+        ValueError
+            If a frame does not have `n_columns` values, holds NaN or
+            infinity under ``nonfinite="raise"`` (or in the first frame of a
+            stream), or is rejected by a step (e.g. a rotation block that is
+            not a rotation); such a call consumes none of its frames.
+        """
+        t0 = time.perf_counter()
+        if self._broken is not None:
+            raise RuntimeError(
+                "RuntimeMonitor: an earlier update failed while processing frames "
+                f"({self._broken}); call reset() before streaming again."
+            )
+        a = self._check_frames(frames)
+        n = len(a)
+        gestures = None
+        if gesture is not None and not isinstance(gesture, str) and np.ndim(gesture):
+            gestures = list(gesture)
+            if len(gestures) != n:
+                raise ValueError(
+                    f"RuntimeMonitor: gesture has {len(gestures)} entries for {n} "
+                    "frames; give one gesture, or one per frame."
+                )
+        elif gesture is None:
+            self._detector.check_gesture_source()
+        a, held = self._fill_nonfinite(a)
+        first = self.n_frames_seen
+        for stage in self._frame_stages:
+            if hasattr(stage, "check"):
+                stage.check(a, first)
+
+        # Committed from here on: the frames are consumed.
+        self.n_frames_seen = first + n
+        self._last_good = a[-1].copy()
+        if held is not None:
+            self._held.extend(held.tolist())
+        events, begin = [], 0
+        while True:
+            done = (self.n_windows * self.stride + self.window - 1) * self.factor
+            if done >= first + n:
+                break
+            stop = done - first + 1
+            self._pending.append(a[begin:stop])
+            begin = stop
+            self._flush()
+            g = gestures[stop - 1] if gestures is not None else gesture
+            events.append(self._emit(done, g, t0))
+        if begin < n:
+            self._pending.append(a[begin:])
+        return events
+
+    def _flush(self):
+        """Run the pending frames through the steps before SlidingWindows."""
+        frames = (
+            self._pending[0]
+            if len(self._pending) == 1
+            else np.concatenate(self._pending)
+        )
+        self._pending = []
+        try:
+            for stage in self._frame_stages:
+                frames = stage.push(frames)
+        except Exception as exc:
+            self._broken = f"{type(exc).__name__}: {exc}"
+            raise
+        self._push_samples(frames)
+
+    def _push_samples(self, samples):
+        """Append samples to the ring buffer of the last `window` samples."""
+        if self._ring is None:
+            self._ring = np.empty((self.window, samples.shape[1]))
+        skip = max(0, len(samples) - self.window)
+        self._n_samples += skip
+        for row in samples[skip:]:
+            self._ring[self._n_samples % self.window] = row
+            self._n_samples += 1
+
+    def _emit(self, done, gesture, t0):
+        k = self.n_windows
+        # The last `window` samples, oldest first, channels first.
+        order = (self._n_samples + np.arange(self.window)) % self.window
+        stack = self._ring[order].T[None]
+        for stage in self._window_stages:
+            stack = stage.push(stack)
+        gesture, source, p = self._detector(stack, gesture, self.context)
+        start = k * self.stride * self.factor
+        held = sum(1 for f in self._held if start <= f <= done)
+        next_start = (k + 1) * self.stride * self.factor
+        self._held = [f for f in self._held if f >= next_start]
+        self.n_windows = k + 1
+        return MonitorEvent(
+            window=k,
+            start_frame=start,
+            end_frame=done,
+            time=done / self.frame_rate,
+            gesture=gesture,
+            gesture_source=source,
+            probability=p,
+            alarm=bool(p >= self.threshold),
+            latency=time.perf_counter() - t0,
+            held_frames=held,
+        )
+
+    def replay(self, frames, *, gestures=None, context=None, batch=1):
+        """Stream a whole recording through the monitor, from a fresh reset.
+
+        Parameters
+        ----------
+        frames : array-like of shape (n_frames, n_columns)
+            The recording, e.g. ``bunch.trials["Suturing_B001"]``.
+        gestures : sequence of length n_frames, default=None
+            The gesture of every frame, to route by known gestures; None lets
+            the pipeline predict them (or not route by gesture).
+        context : dict, default=None
+            Routing context for this recording (see :meth:`reset`).
+        batch : int, default=1
+            Frames per :meth:`update` call (1: frame by frame, as from the
+            robot; the events do not depend on it).
+
+        Yields
+        ------
+        event : MonitorEvent
+            The events, in order.
+        """
+        frames = np.asarray(frames, dtype=float)
+        if frames.ndim != 2:
+            raise ValueError(
+                f"RuntimeMonitor.replay: frames must be 2-D (n_frames, "
+                f"{self.n_columns}); got shape {frames.shape}."
+            )
+        if gestures is not None and len(gestures) != len(frames):
+            raise ValueError(
+                f"RuntimeMonitor.replay: gestures has {len(gestures)} entries for "
+                f"{len(frames)} frames."
+            )
+        if int(batch) < 1:
+            raise ValueError(f"RuntimeMonitor.replay: batch must be >= 1; got {batch}.")
+        self.reset(context=context)
+        batch = int(batch)
+        for start in range(0, len(frames), batch):
+            g = None if gestures is None else gestures[start : start + batch]
+            yield from self.update(frames[start : start + batch], gesture=g)
