@@ -261,6 +261,9 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
     # -- routing -----------------------------------------------------------
     def _route(self, X):
         """Yield (estimator, row positions) for each key present in X."""
+        if _n_rows(X) == 0:
+            # Like the routed models: no key to route would return nothing.
+            raise ValueError("GestureRouter: X holds no rows; nothing to predict.")
         if self.gesture_classifier is not None:
             X = X.copy(deep=False)
             X["gesture"] = self.gesture_classifier_.predict(X)
