@@ -1,0 +1,358 @@
+"""The bad-input matrix: cases not already covered by the per-module tests.
+
+docs/bad_input.rst lists every case with the test that proves its behaviour;
+the cases already tested next to their module (the JIGSAWS label files, the
+rotation check, the router's key policies, model files, ...) are referenced
+there, and the remaining ones are here. Each asserts a clear error (what,
+where, what was expected) or a documented, warned fallback.
+"""
+
+import importlib.util
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from sklearn.base import clone
+from sklearn.exceptions import FitFailedWarning, InconsistentVersionWarning
+from sklearn.model_selection import cross_val_score
+from sklearn.pipeline import make_pipeline
+
+from sksiam.classification import (
+    CNNClassifier,
+    LSTMClassifier,
+    SiameseVotingClassifier,
+    TrivialWindowClassifier,
+    WindowClassifier,
+)
+from sksiam.compose import GestureRouter, UnknownKeyWarning
+from sksiam.datasets import MissingKinematicsWarning, load_jigsaws
+from sksiam.datasets import make_surgical_kinematics as make_data
+from sksiam.model_selection import LeaveOneSupertrialOut
+from sksiam.transformations import (
+    ChannelStandardScaler,
+    Downsample,
+    EulerFeatures,
+    SlidingWindows,
+)
+
+
+def _import_tree_writer():
+    # tests/datasets/_jigsaws_tree.py writes tiny JIGSAWS trees; load it by path
+    # (tests/ is not a package).
+    path = Path(__file__).parent / "datasets" / "_jigsaws_tree.py"
+    spec = importlib.util.spec_from_file_location("_bad_input_jigsaws_tree", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+build_tree = _import_tree_writer().build_tree
+
+KINEMATICS_FILE = "Suturing/kinematics/AllGestures/Suturing_B002.txt"
+
+DETECTORS = {
+    "window": WindowClassifier(),
+    "trivial": TrivialWindowClassifier(),
+    "cnn": CNNClassifier(
+        conv_channels=(4,), kernel_size=3, head_hidden=(8,), max_epochs=1
+    ),
+    "lstm": LSTMClassifier(hidden_sizes=(4,), head_hidden=(8,), max_epochs=1),
+    "siamese": SiameseVotingClassifier(
+        encoder_params={"conv_channels": (4,), "kernel_size": 3},
+        head_hidden=(8,),
+        n_pairs=32,
+        max_epochs=1,
+    ),
+    "router": GestureRouter(WindowClassifier(), by="gesture"),
+}
+
+
+def _load(root, **kwargs):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", MissingKinematicsWarning)
+        return load_jigsaws(root, cache=False, **kwargs)
+
+
+@pytest.fixture
+def tree(tmp_path):
+    root = tmp_path / "JIGSAWS"
+    build_tree(root)
+    return root
+
+
+@pytest.fixture(scope="module")
+def data():
+    X, y = make_data(n_surgeons=2, n_trials=2, return_X_y=True, random_state=0)
+    return X, np.asarray(y)
+
+
+def _preprocessing():
+    return [EulerFeatures(), Downsample(2), SlidingWindows(10, 5)]
+
+
+@pytest.fixture(scope="module")
+def windows(data):
+    X, y = data
+    return make_pipeline(*_preprocessing(), ChannelStandardScaler()).fit_transform(X), y
+
+
+@pytest.fixture(scope="module")
+def fitted(windows):
+    """Every detector, fitted on the same window stacks."""
+    Xw, y = windows
+    return {name: clone(est).fit(Xw, y) for name, est in DETECTORS.items()}
+
+
+def _with_row(X, i, array):
+    X = X.copy()
+    X["kinematics"] = X["kinematics"].astype(object)
+    X.at[X.index[i], "kinematics"] = array
+    return X
+
+
+# --------------------------------------------------------------- loading
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf", "NaN"])
+def test_load_non_finite_kinematics_names_file_line_and_column(tree, value):
+    path = tree / KINEMATICS_FILE
+    lines = path.read_text().splitlines()
+    fields = lines[3].split()
+    fields[4] = value
+    lines[3] = " ".join(fields)
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(
+        ValueError,
+        match=rf"Suturing_B002.txt, line 4, column 5: non-finite value '{value}'",
+    ):
+        _load(tree)
+
+
+def test_load_empty_kinematics_file(tree):
+    (tree / KINEMATICS_FILE).write_text("")
+    with pytest.raises(ValueError, match=r"Suturing_B002.txt: .*holds no data line"):
+        _load(tree)
+
+
+def test_load_gesture_without_data_in_the_requested_task(tree):
+    # G2 exists in Suturing only; the tiny Needle_Passing trial has G1 only.
+    with pytest.raises(
+        ValueError,
+        match=r"No labelled instance of gesture\(s\) \['G2'\] in tasks "
+        r"\['Needle_Passing'\]; valid gestures: \['G1'\]",
+    ):
+        _load(tree, tasks="Needle_Passing", gestures=["G2"])
+
+
+def test_load_keeps_every_labelled_instance(tree):
+    """Nothing is dropped silently: the rows, plus bunch.missing, are the labels."""
+    bunch = _load(tree)
+    # build_tree labels 3 + 4 Suturing and 2 Needle_Passing instances, 2 of them
+    # on a trial without kinematics (reported in bunch.missing and a warning).
+    assert len(bunch.frame) + len(bunch.missing) == 9
+    assert len(bunch.missing) == 2
+    with pytest.warns(MissingKinematicsWarning, match="Suturing_C001"):
+        load_jigsaws(tree, cache=False)
+
+
+# ------------------------------------------------------ pipeline: rows in
+
+
+@pytest.mark.parametrize("stage", ["fit", "predict"])
+def test_pipeline_empty_input(stage, data):
+    X, y = data
+    pipe = make_pipeline(*_preprocessing(), WindowClassifier())
+    if stage == "predict":
+        pipe.fit(X, y)
+        with pytest.raises(ValueError, match="EulerFeatures: X holds no rows"):
+            pipe.predict(X.iloc[:0])
+    else:
+        with pytest.raises(ValueError, match="EulerFeatures: X holds no rows"):
+            pipe.fit(X.iloc[:0], y[:0])
+
+
+@pytest.mark.parametrize("stage", ["fit", "predict"])
+@pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])
+def test_pipeline_non_finite_kinematics_names_row_and_frame(stage, value, data):
+    X, y = data
+    k = X["kinematics"].iloc[3].copy()
+    k[5, 40] = value  # a PSML column, which EulerFeatures uses
+    bad = _with_row(X, 3, k)
+    pipe = make_pipeline(*_preprocessing(), WindowClassifier())
+    match = r"EulerFeatures: X row 3 contains NaN or infinity \(first at frame 5\)"
+    with pytest.raises(ValueError, match=match):
+        if stage == "fit":
+            pipe.fit(bad, y)
+        else:
+            pipe.fit(X, y).predict(bad)
+
+
+def test_pipeline_non_numeric_row(data):
+    X, y = data
+    bad = _with_row(X, 2, np.full((10, 76), "abc"))
+    pipe = make_pipeline(*_preprocessing(), WindowClassifier()).fit(X, y)
+    with pytest.raises(ValueError, match="X: row 2 does not hold a numeric array"):
+        pipe.predict(bad)
+
+
+def test_pipeline_row_without_frames(data):
+    X, y = data
+    bad = _with_row(X, 1, np.zeros((0, 76)))
+    pipe = make_pipeline(*_preprocessing(), WindowClassifier()).fit(X, y)
+    with pytest.raises(ValueError, match=r"X row 1 holds no frame \(shape \(0, 76\)\)"):
+        pipe.predict(bad)
+
+
+def test_pipeline_label_count_and_missing_labels(data):
+    X, y = data
+    pipe = make_pipeline(*_preprocessing(), WindowClassifier())
+    with pytest.raises(ValueError, match=f"X has {len(y)} rows but y has {len(y) - 1}"):
+        pipe.fit(X, y[:-1])
+    y_nan = y.astype(float)
+    y_nan[0] = np.nan
+    with warnings.catch_warnings():
+        # scikit-learn's own check casts the NaN on its way to the error.
+        warnings.simplefilter("ignore", RuntimeWarning)
+        with pytest.raises(ValueError, match="Input y contains NaN"):
+            pipe.fit(X, y_nan)
+
+
+# ------------------------------------------------------ detectors: windows in
+
+
+@pytest.mark.parametrize("name", sorted(DETECTORS))
+def test_detector_empty_input(name, fitted, windows):
+    Xw, y = windows
+    with pytest.raises(ValueError, match="holds no rows|0 sample"):
+        clone(DETECTORS[name]).fit(Xw.iloc[:0], y[:0])
+    with pytest.raises(ValueError, match="holds no rows"):
+        fitted[name].predict(Xw.iloc[:0])
+
+
+@pytest.mark.parametrize("name", sorted(DETECTORS))
+@pytest.mark.parametrize("value", [np.nan, np.inf])
+def test_detector_non_finite_windows_name_the_row(name, value, fitted, windows):
+    Xw, y = windows
+    stack = Xw["kinematics"].iloc[4].copy()
+    stack[0, 2, 3] = value
+    bad = _with_row(Xw, 4, stack)
+    match = r"contains NaN or infinity \(first in row \d+\)"
+    with pytest.raises(ValueError, match=match):
+        clone(DETECTORS[name]).fit(bad, y)
+    with pytest.raises(ValueError, match=match):
+        fitted[name].predict(bad)
+
+
+@pytest.mark.parametrize("name", sorted(DETECTORS))
+def test_detector_windows_of_the_wrong_shape(name, fitted, data):
+    X, _ = data
+    model = fitted[name]
+    longer = make_pipeline(
+        EulerFeatures(), Downsample(2), SlidingWindows(12, 5)
+    ).fit_transform(X)
+    with pytest.raises(
+        ValueError,
+        match="windows of length 12, but this model was fitted on windows of length 10",
+    ):
+        model.predict(longer)
+    raw_channels = SlidingWindows(10, 5).fit_transform(X)  # 76 channels, not 26
+    with pytest.raises(
+        ValueError,
+        match="windows with 76 channels, but this model was fitted on "
+        "windows with 26 channels",
+    ):
+        model.predict_proba(raw_channels)
+    with pytest.raises(ValueError, match="Put sksiam.transformations.SlidingWindows"):
+        model.predict(X)  # sequences, not windows
+
+
+def test_detector_rows_of_different_window_shapes():
+    X = [np.zeros((2, 3, 5)), np.zeros((2, 4, 5))]
+    with pytest.raises(ValueError, match=r"different shapes \[\(3, 5\), \(4, 5\)\]"):
+        WindowClassifier().fit(X, [0, 1])
+
+
+@pytest.mark.parametrize("name", ["window", "cnn", "lstm", "siamese"])
+def test_detector_one_class_is_a_clear_error(name, windows):
+    Xw, y = windows
+    with pytest.raises(ValueError, match=r"(2|two) classes|only one class"):
+        clone(DETECTORS[name]).fit(Xw, np.zeros_like(y))
+
+
+def test_trivial_detector_and_router_fall_back_on_one_class(windows):
+    """The documented fallbacks: a constant model, with a warning in the router."""
+    Xw, y = windows
+    zeros = np.zeros_like(y)
+    trivial = clone(DETECTORS["trivial"]).fit(Xw, zeros)
+    assert set(trivial.predict(Xw)) == {0}
+    with pytest.warns(UnknownKeyWarning, match="one class only"):
+        router = GestureRouter(CNNClassifier(max_epochs=1), by="gesture").fit(Xw, zeros)
+    assert set(router.predict(Xw)) == {0}
+    with pytest.raises(ValueError, match=r"key 'G1' hold one class only"):
+        GestureRouter(WindowClassifier(), single_class="error").fit(Xw, zeros)
+
+
+def test_cross_validation_fold_with_one_class(data):
+    """A training fold with one class: an error (or NaN with sklearn's warning)."""
+    X, y = data
+    y_fold = np.where(X["supertrial"].to_numpy() == 1, 0, y)  # fold 2 trains on 1
+    pipe = make_pipeline(*_preprocessing(), WindowClassifier())
+    with pytest.raises(ValueError, match="only one class"):
+        cross_val_score(
+            pipe, X, y_fold, cv=LeaveOneSupertrialOut(), error_score="raise"
+        )
+    with pytest.warns(FitFailedWarning):
+        scores = cross_val_score(pipe, X, y_fold, cv=LeaveOneSupertrialOut())
+    assert np.isnan(scores).sum() == 1
+    # The router's documented fallback trains a constant model for that fold.
+    routed = make_pipeline(
+        *_preprocessing(), GestureRouter(WindowClassifier(), by=None)
+    )
+    with pytest.warns(UnknownKeyWarning, match="one class only"):
+        scores = cross_val_score(routed, X, y_fold, cv=LeaveOneSupertrialOut())
+    assert np.isfinite(scores).all()
+
+
+def test_unknown_gesture_at_predict_through_a_pipeline(data):
+    X, y = data
+    seen = (X["gesture"] != "G3").to_numpy()
+    pipe = make_pipeline(*_preprocessing(), GestureRouter(WindowClassifier()))
+    pipe.fit(X[seen], y[seen])
+    with pytest.raises(ValueError, match=r"key\(s\) \['G3'\] were not seen in fit"):
+        pipe.predict(X)
+    pipe.set_params(gesturerouter__unknown_key="fallback").fit(X[seen], y[seen])
+    with pytest.warns(UnknownKeyWarning, match=r"\['G3'\].*fallback"):
+        y_pred = pipe.predict(X)
+    assert len(y_pred) == len(X)
+
+
+def test_pickle_from_another_scikit_learn_version_warns(windows):
+    """joblib/pickle files: the scikit-learn estimators inside a sksiam model
+    warn when unpickled by another scikit-learn version (nothing checks the
+    sksiam version of a joblib file; sksiam.io files are checked)."""
+    Xw, y = windows
+    inner = WindowClassifier().fit(Xw, y).estimator_
+    state = inner.__getstate__()
+    state["_sklearn_version"] = "0.1"
+    restored = type(inner).__new__(type(inner))
+    with pytest.warns(InconsistentVersionWarning, match="from version 0.1"):
+        restored.__setstate__(state)
+
+
+def test_unfitted_models_say_so(data):
+    X, _ = data
+    from sklearn.exceptions import NotFittedError
+
+    for est in [*DETECTORS.values(), *_preprocessing()]:
+        method = est.transform if hasattr(est, "transform") else est.predict
+        with pytest.raises(NotFittedError):
+            method(X)
+
+
+def test_dataframe_without_kinematics(data):
+    X, y = data
+    pipe = make_pipeline(*_preprocessing(), WindowClassifier()).fit(X, y)
+    with pytest.raises(ValueError, match="without a 'kinematics' column"):
+        pipe.predict(pd.DataFrame({"gesture": ["G1"], "kin": [np.zeros((5, 76))]}))
