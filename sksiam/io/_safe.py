@@ -25,7 +25,6 @@ import math
 import os
 import re
 import sys
-import tempfile
 import warnings
 import zipfile
 from pathlib import Path
@@ -1068,9 +1067,11 @@ def save(estimator, path):
         "root": root,
     }
     path = Path(os.fspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=path.name, suffix=".tmp", dir=path.parent)
+    # Written next to the target, then renamed: a failed save leaves no half
+    # file. open() (unlike mkstemp) gives the file the usual permissions.
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{id(writer)}.tmp")
     try:
-        with os.fdopen(fd, "wb") as f, zipfile.ZipFile(f, "w") as archive:
+        with open(tmp, "xb") as f, zipfile.ZipFile(f, "w") as archive:
             info = zipfile.ZipInfo(_MANIFEST, date_time=_ZIP_DATE)
             info.compress_type = zipfile.ZIP_DEFLATED
             archive.writestr(info, json.dumps(manifest, indent=1, allow_nan=False))
@@ -1078,7 +1079,7 @@ def save(estimator, path):
                 buffer = io.BytesIO()
                 np.lib.format.write_array(buffer, a, allow_pickle=False)
                 info = zipfile.ZipInfo(name, date_time=_ZIP_DATE)
-                info.compress_type = zipfile.ZIP_DEFLATED
+                info.compress_type = zipfile.ZIP_STORED  # weights barely compress
                 archive.writestr(info, buffer.getvalue())
         os.replace(tmp, path)
     except BaseException:
