@@ -356,3 +356,22 @@ def test_dataframe_without_kinematics(data):
     pipe = make_pipeline(*_preprocessing(), WindowClassifier()).fit(X, y)
     with pytest.raises(ValueError, match="without a 'kinematics' column"):
         pipe.predict(pd.DataFrame({"gesture": ["G1"], "kin": [np.zeros((5, 76))]}))
+
+
+def test_bad_input_table_names_existing_tests():
+    """Every ``file::test`` on docs/bad_input.rst is a test that exists."""
+    import re
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "docs" / "bad_input.rst").read_text(encoding="utf-8")
+    refs = re.findall(r"``(tests/[\w/]+\.py)::(\w+)``", text)
+    assert len(refs) > 50
+    missing = [
+        f"{path}::{name}"
+        for path, name in refs
+        if not (root / path).is_file()
+        or not re.search(
+            rf"^def {name}\(", (root / path).read_text(encoding="utf-8"), re.M
+        )
+    ]
+    assert not missing, f"docs/bad_input.rst names tests that do not exist: {missing}"
