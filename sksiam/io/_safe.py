@@ -589,27 +589,47 @@ class _Reader:
             self._fail(where, f"invalid array entry name {name!r}")
         if name not in self.names:
             self._fail(where, f"the entry {name} is missing from the file")
-        data = self.archive.read(name)
-        try:
-            a = np.lib.format.read_array(io.BytesIO(data), allow_pickle=False)
-        except ValueError as exc:
-            if "allow_pickle" in str(exc):
+        info = self.archive.getinfo(name)
+        fmt = np.lib.format
+        with self.archive.open(info) as f:
+            # The header first: dtype, shape and size are checked before any
+            # data is read or memory allocated for it.
+            try:
+                version = fmt.read_magic(f)
+                if version == (1, 0):
+                    shape, fortran, dtype = fmt.read_array_header_1_0(f)
+                elif version == (2, 0):
+                    shape, fortran, dtype = fmt.read_array_header_2_0(f)
+                else:
+                    raise ValueError(f"unsupported .npy version {version}")
+            except ValueError as exc:
+                self._fail(where, f"the entry {name} is not a .npy array ({exc})")
+            if dtype.hasobject:
                 self._fail(
                     where,
                     f"the entry {name} holds pickled Python objects; sksiam.io never "
                     "unpickles, so the file was refused (it was not written by "
                     "sksiam.io.save, or was tampered with)",
                 )
-            self._fail(where, f"the entry {name} is not a .npy array ({exc})")
-        descr = json.loads(json.dumps(np.lib.format.dtype_to_descr(a.dtype)))
-        if descr != node.get("descr") or list(a.shape) != node.get("shape"):
-            self._fail(
-                where,
-                f"the entry {name} holds an array of dtype {a.dtype} and shape "
-                f"{a.shape}; the manifest says dtype {node.get('descr')!r} and shape "
-                f"{node.get('shape')!r}",
-            )
-        return a
+            descr = json.loads(json.dumps(fmt.dtype_to_descr(dtype)))
+            if descr != node.get("descr") or list(shape) != node.get("shape"):
+                self._fail(
+                    where,
+                    f"the entry {name} holds an array of dtype {dtype} and shape "
+                    f"{shape}; the manifest says dtype {node.get('descr')!r} and "
+                    f"shape {node.get('shape')!r}",
+                )
+            size = math.prod(shape) * dtype.itemsize
+            if info.file_size - f.tell() != size:
+                self._fail(
+                    where,
+                    f"the entry {name} holds {info.file_size - f.tell()} bytes of "
+                    f"data; its header says {size}",
+                )
+            a = np.frombuffer(bytearray(f.read(size)), dtype=dtype)
+        if fortran:
+            return a.reshape(shape[::-1]).transpose()
+        return a.reshape(shape)
 
     def decode(self, node, where):
         if node is None or isinstance(node, (bool, int, float, str)):
@@ -788,6 +808,10 @@ class _Reader:
             if k not in builders:
                 self._fail(f"{where}.{k}", f"{cls.__name__} has no network {k!r}")
             est.__dict__[k] = self._build_module(est, builders[k], v, f"{where}.{k}")
+        try:
+            _check_estimator(est)
+        except ValueError as exc:
+            self._fail(where, f"inconsistent {cls.__name__}: {exc}")
         return est
 
     def _state_dict(self, node, where):
@@ -889,19 +913,29 @@ class _Reader:
                 if not isinstance(args, list):
                     self._fail(where, "object arguments must be a list")
                 obj = cls(*args)
+        except ModelFileError:
+            raise
         except (TypeError, ValueError) as exc:
             self._fail(where, f"cannot build {cls.__name__}: {exc}")
         self._register(node, obj, where)
-        if node.get("state") is None:
-            return obj
-        state = self.decode(node["state"], where)
+        if node.get("state") is not None:
+            self._restore_state(obj, self.decode(node["state"], where), where)
+        check = _OBJECT_CHECKS.get(_path(cls))
+        if check is not None:
+            try:
+                check(obj)
+            except ValueError as exc:
+                self._fail(where, f"inconsistent {cls.__name__}: {exc}")
+        return obj
+
+    def _restore_state(self, obj, state, where):
         if isinstance(state, dict):
             self._set_attributes(obj, state, where)
         try:
             setstate = getattr(obj, "__setstate__", None)
             if setstate is not None:
                 setstate(state)
-                return obj
+                return
             slots = None
             if isinstance(state, tuple) and len(state) == 2:
                 state, slots = state
@@ -912,9 +946,85 @@ class _Reader:
                 obj.__dict__.update(state)
             for k, v in (slots or {}).items():
                 setattr(obj, k, v)
+        except ModelFileError:
+            raise
         except (TypeError, ValueError, KeyError, AttributeError) as exc:
-            self._fail(where, f"cannot restore {cls.__name__}: {exc}")
-        return obj
+            self._fail(where, f"cannot restore {type(obj).__name__}: {exc}")
+
+
+# ------------------------------------------------- consistency of tree models
+# Tree models are traversed by compiled code that trusts its node arrays; a
+# file whose indices point outside them (or back up the tree) is refused here
+# rather than read out of bounds or looped over at predict time.
+
+
+def _check_children(left, right, internal, n):
+    parents = np.flatnonzero(internal)
+    for child in (left, right):
+        c = np.asarray(child, dtype=np.int64)[internal]
+        if ((c <= parents) | (c >= n)).any():
+            raise ValueError(
+                "a node's child index is out of range (children follow their parent)"
+            )
+
+
+def _check_tree(tree):
+    n = tree.node_count
+    left, right = tree.children_left, tree.children_right
+    internal = left != -1
+    if not np.array_equal(internal, right != -1):
+        raise ValueError("a node has one child")
+    _check_children(left, right, internal, n)
+    feature = tree.feature[internal]
+    if ((feature < 0) | (feature >= tree.n_features)).any():
+        raise ValueError("a split uses a feature index out of range")
+
+
+def _check_tree_predictor(predictor):
+    nodes = predictor.nodes
+    internal = nodes["is_leaf"] == 0
+    _check_children(nodes["left"], nodes["right"], internal, len(nodes))
+    if (nodes["feature_idx"][internal] < 0).any():
+        raise ValueError("a split uses a negative feature index")
+    categorical = internal & (nodes["is_categorical"] != 0)
+    n_bitsets = min(
+        len(predictor.raw_left_cat_bitsets), len(predictor.binned_left_cat_bitsets)
+    )
+    if (nodes["bitset_idx"][categorical] >= n_bitsets).any():
+        raise ValueError("a categorical split points past the bitsets")
+
+
+_OBJECT_CHECKS = {
+    "sklearn.tree._tree.Tree": _check_tree,
+    "sklearn.ensemble._hist_gradient_boosting.predictor.TreePredictor": (
+        _check_tree_predictor
+    ),
+}
+
+
+def _check_estimator(est):
+    """Cross-checks of an estimator's fitted trees against its input size."""
+    name = type(est).__name__
+    if name == "DecisionTreeClassifier" and hasattr(est, "tree_"):
+        if est.tree_.n_features != est.n_features_in_:
+            raise ValueError(
+                f"its tree splits on {est.tree_.n_features} features but "
+                f"n_features_in_ is {est.n_features_in_}"
+            )
+    if name == "HistGradientBoostingClassifier" and hasattr(est, "_predictors"):
+        is_categorical = est.is_categorical_
+        for predictors in est._predictors:
+            for predictor in predictors:
+                nodes = predictor.nodes
+                internal = nodes["is_leaf"] == 0
+                feature = nodes["feature_idx"][internal]
+                if (feature >= est.n_features_in_).any():
+                    raise ValueError("a split uses a feature index out of range")
+                categorical = feature[nodes["is_categorical"][internal] != 0]
+                if len(categorical) and (
+                    is_categorical is None or not is_categorical[categorical].all()
+                ):
+                    raise ValueError("a categorical split on a numeric feature")
 
 
 def _tuplify(descr):

@@ -581,6 +581,87 @@ def test_load_refuses_joblib_and_other_files(windows, tmp_path):
         load(other)
 
 
+def test_load_refuses_truncated_array_data(siamese_file, tmp_path):
+    path = _copy(siamese_file, tmp_path)
+    entry = _weights_entry(path)
+    with zipfile.ZipFile(path) as archive:
+        data = archive.read(entry)
+    _rewrite(path, replace={entry: data[:-8]})
+    with pytest.raises(ModelFileError, match=r"bytes of data; its header says"):
+        load(path)
+
+
+def _tree_nodes_entry(manifest):
+    """Entry name of the ``nodes`` array of the first tree in the manifest."""
+    tree = _find(manifest["root"], "object")
+    items = dict((k, v) for k, v in tree["state"]["items"] if isinstance(k, str))
+    return tree, items["nodes"]["file"]
+
+
+@pytest.mark.parametrize("fault", ["child-loop", "child-out-of-range", "feature"])
+def test_load_refuses_inconsistent_tree_nodes(fault, windows, tmp_path):
+    """Compiled tree code trusts its node arrays: bad indices are refused."""
+    import io
+
+    Xw, y = windows
+    clf = WindowClassifier(
+        DecisionTreeClassifier(random_state=0), features="summary"
+    ).fit(Xw, y)
+    path = save(clf, tmp_path / "tree.skm")
+    with zipfile.ZipFile(path) as archive:
+        manifest = json.loads(archive.read("manifest.json"))
+        _, entry = _tree_nodes_entry(manifest)
+        nodes = np.load(io.BytesIO(archive.read(entry)))
+    root = 0
+    if fault == "child-loop":
+        nodes["left_child"][root] = root
+    elif fault == "child-out-of-range":
+        nodes["right_child"][root] = 10**6
+    else:
+        nodes["feature"][root] = 10**6
+    buffer = io.BytesIO()
+    np.save(buffer, nodes)
+    _rewrite(path, replace={entry: buffer.getvalue()})
+    with pytest.raises(ModelFileError, match="inconsistent Tree"):
+        load(path)
+
+
+def test_load_refuses_gradient_boosting_split_on_a_missing_feature(windows, tmp_path):
+    import io
+
+    Xw, y = windows
+    clf = WindowClassifier(
+        HistGradientBoostingClassifier(max_iter=2, random_state=0), features="summary"
+    ).fit(Xw, y)
+    path = save(clf, tmp_path / "hgb.skm")
+    with zipfile.ZipFile(path) as archive:
+        manifest = json.loads(archive.read("manifest.json"))
+    predictor = next(
+        node
+        for node in _iter_nodes(manifest["root"])
+        if node.get("__kind__") == "object" and node["class"].endswith("TreePredictor")
+    )
+    entry = dict(predictor["state"]["items"])["nodes"]["file"]
+    with zipfile.ZipFile(path) as archive:
+        nodes = np.load(io.BytesIO(archive.read(entry)))
+    nodes["feature_idx"][nodes["is_leaf"] == 0] = 10**6
+    buffer = io.BytesIO()
+    np.save(buffer, nodes)
+    _rewrite(path, replace={entry: buffer.getvalue()})
+    with pytest.raises(ModelFileError, match="inconsistent HistGradientBoosting"):
+        load(path)
+
+
+def _iter_nodes(node):
+    if isinstance(node, dict):
+        yield node
+        for child in node.values():
+            yield from _iter_nodes(child)
+    elif isinstance(node, list):
+        for child in node:
+            yield from _iter_nodes(child)
+
+
 @pytest.mark.skipif(torch.cuda.is_available(), reason="needs a CPU-only machine")
 def test_network_saved_on_cuda_loads_on_cpu(windows, tmp_path):
     Xw, y = windows
