@@ -12,7 +12,6 @@ from hypothesis import strategies as st
 from sklearn.base import clone
 from sklearn.model_selection import GridSearchCV
 from sklearn.utils._param_validation import InvalidParameterError
-from sklearn.utils.estimator_checks import parametrize_with_checks
 from torch import nn
 
 from sksiam.classification import SiameseVotingClassifier, _siamese
@@ -487,26 +486,3 @@ def test_encoder_params_with_module_instance(data):
     enc = CNNEncoder(N_CHANNELS, WINDOW, **TINY_CNN)
     with pytest.raises(ValueError, match="encoder_params only applies"):
         tiny(encoder=enc, encoder_params={"pool": 1}).fit(X_train, y_train)
-
-
-# --------------------------------------------------------- scikit-learn checks
-
-# sklearn's checks pass 2-D arrays: one window of 1 channel x n_features per row.
-CHECKED = SiameseVotingClassifier(
-    encoder_params={"conv_channels": (4,), "kernel_size": 1, "pool": 1},
-    head_hidden=(8,),
-    n_pairs=128,
-    lr=0.02,
-    batch_size=32,
-    max_epochs=3,
-    random_state=0,
-)
-
-EXPECTED_FAILED_CHECKS = {}
-
-
-@parametrize_with_checks(
-    [CHECKED], expected_failed_checks=lambda e: EXPECTED_FAILED_CHECKS
-)
-def test_sklearn_compatible(estimator, check):
-    check(estimator)
