@@ -176,7 +176,11 @@ class _NeuralWindowClassifier(BaseWindowClassifier):
                 "network."
             )
         changed = {k: v for k, v in training.items() if params.get(k) != v}
-        if changed:  # a new lr re-initialises skorch's optimizer, weights stay
+        # skorch's set_params refuses iterator parameters on an initialised
+        # net; the iterator reads them from the instance when it is built.
+        for key in [k for k in changed if k.startswith("iterator_")]:
+            setattr(net, key, changed.pop(key))
+        if changed:  # skorch sets a new lr on the optimizer in place
             net.set_params(**changed)
         # The loss weight follows the new training windows.
         weight = next(iter(loss_kwargs.values()), None)
@@ -260,8 +264,9 @@ _COMMON_PARAMS_DOC = """\
         :func:`~sksiam.classification.aggregate_rows`.
     warm_start : bool, default=False
         An audit tool, not for model selection: when True, a second ``fit``
-        continues training the fitted network from its current weights (and
-        optimizer state, unless `lr` changed) instead of building a new one;
+        continues training the fitted network from its current weights and
+        optimizer state (with the current `lr`, `batch_size` and `max_epochs`)
+        instead of building a new one;
         the windows must have the same shape and classes as before. It
         reproduces protocols where one model keeps training from fold to fold
         (see ``sksiam reproduce --audit carry-over``), which leaks each

@@ -156,3 +156,21 @@ def test_torch_rng_untouched_by_warm_fits():
     clf = clone(TINY["lstm"]).set_params(random_state=0, warm_start=True)
     clf.fit(*_data()).fit(*_data())
     assert torch.equal(state, torch.random.get_rng_state())
+
+
+def test_warm_refit_follows_new_training_settings():
+    # 24 rows x 3 windows = 72 windows, a multiple of 8; one more window leaves a
+    # last batch of one, which the CNN drops (batch normalisation).
+    X, y = _data()
+    clf = clone(TINY["cnn"]).set_params(
+        random_state=0, warm_start=True, batch_size=8, max_epochs=1
+    )
+    clf.fit(X, y)
+    assert clf.net_.iterator_train__drop_last is False
+    rng = np.random.RandomState(2)
+    clf.set_params(max_epochs=2, lr=1e-3).fit(
+        [*X, rng.normal(size=(1, 2, 12))], [*y, 1]
+    )
+    assert clf.net_.iterator_train__drop_last is True
+    assert len(clf.net_.history) == 3
+    assert clf.net_.optimizer_.param_groups[0]["lr"] == 1e-3
