@@ -235,5 +235,61 @@ def _show_versions(args):
     return 0
 
 
+# ----------------------------------------------------------------- end-to-end
+
+
+def _add_end_to_end_arguments(parser):
+    # Choices are checked by the command, so that building the parser imports
+    # no torch.
+    parser.add_argument(
+        "--data-home",
+        metavar="DIR",
+        default=None,
+        help="JIGSAWS folder (default: $SKSIAM_DATA_HOME, else ~/sksiam_data/JIGSAWS)",
+    )
+    parser.add_argument(
+        "--synthetic",
+        action="store_true",
+        help="use make_surgical_kinematics instead of a JIGSAWS folder (a demo)",
+    )
+    parser.add_argument("--tasks", default="Suturing,Needle_Passing", metavar="LIST")
+    parser.add_argument(
+        "--gestures", default=None, metavar="LIST", help="labelled gestures (all)"
+    )
+    parser.add_argument("--setup", default="GST*", help="GSTS, GST*, G*TS or G*T*")
+    parser.add_argument(
+        "--detector",
+        default="cnn",
+        help="cnn, lstm, siamese-cnn, siamese-lstm or logreg (default: cnn)",
+    )
+    parser.add_argument(
+        "--gesture-network", default="cnn", help="cnn or lstm (default: cnn)"
+    )
+    parser.add_argument("--epochs", type=int, default=None, metavar="N")
+    parser.add_argument("--gesture-epochs", type=int, default=None, metavar="N")
+    parser.add_argument(
+        "--quick", action="store_true", help="small networks, for a fast run"
+    )
+    parser.add_argument("--threshold", type=float, default=0.5)
+    parser.add_argument("--cv", default="loso", help="loso or louo (default: loso)")
+    parser.add_argument("--device", default="cpu")
+    parser.add_argument("--random-state", type=int, default=0)
+    parser.add_argument(
+        "--output", metavar="DIR", default=None, help="write the tables as CSV here"
+    )
+
+
+@register_command(
+    "end-to-end",
+    help="Gesture recognition then error detection on whole trials, "
+    "cross-validated (accuracy, F1 with oracle vs predicted gestures, delays).",
+    add_arguments=_add_end_to_end_arguments,
+)
+def _end_to_end(args):
+    from .experiments._end_to_end import run_end_to_end_command
+
+    return run_end_to_end_command(args)
+
+
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())

@@ -324,6 +324,7 @@ class _Detector:
             )
         self.pos_label = pos_label
         self.gesture_classifier = None
+        self.warned = set()  # keys without a detector already warned about
         if self.router is None:
             self.columns = ()
             self.single = self._positive(final, _window_proba_function(final))
@@ -407,13 +408,17 @@ class _Detector:
             key = tuple(values[c] for c in self.columns)
         fn = self.by_key.get(key, self.fallback)
         if fn is None:
-            warnings.warn(
-                f"RuntimeMonitor: no detector for key {key!r} (known keys: "
-                f"{self.router.keys_}); its windows get probability NaN and no "
-                "alarm.",
-                UnknownKeyWarning,
-                stacklevel=4,
-            )
+            # A predicted gesture without a detector (e.g. "other") is a state
+            # the gesture classifier was trained to report, not a surprise.
+            if source != "predicted" and key not in self.warned:
+                self.warned.add(key)
+                warnings.warn(
+                    f"RuntimeMonitor: no detector for key {key!r} (known keys: "
+                    f"{self.router.keys_}); its windows get probability NaN and "
+                    "no alarm.",
+                    UnknownKeyWarning,
+                    stacklevel=4,
+                )
             return gesture, source, math.nan
         return gesture, source, fn(stack)
 
@@ -522,8 +527,10 @@ class RuntimeMonitor:
     router's ``gesture_classifier_`` predicts for the window. A key without
     a detector (for example a predicted ``"other"``) goes to the router's
     fallback model when it has one; otherwise its event has probability NaN
-    and no alarm, with an :class:`~sksiam.compose.UnknownKeyWarning`: a
-    runtime monitor reports and keeps going where the batch router raises.
+    and no alarm (with an :class:`~sksiam.compose.UnknownKeyWarning`, once
+    per key, unless the gesture was predicted: a gesture classifier trained
+    on ``"other"`` motion reports it by design). A runtime monitor reports
+    and keeps going where the batch router raises.
 
     Examples
     --------
