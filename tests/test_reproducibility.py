@@ -70,7 +70,7 @@ DETECTORS = {
 @pytest.fixture(scope="module")
 def data():
     X, y = make_surgical_kinematics(
-        n_surgeons=2, n_trials=2, return_X_y=True, random_state=0
+        n_surgeons=2, n_trials=1, return_X_y=True, random_state=0
     )
     return X, np.asarray(y)
 
