@@ -863,10 +863,15 @@ class _Reader:
             self._fail(where, "a skorch entry needs 'params'")
         kwargs = {k: self.decode(v, f"{where}.{k}") for k, v in params.items()}
         module_class = kwargs.get("module")
-        if module_class not in _allow_list()["ref"].values() or not isinstance(
-            module_class, type
-        ):
-            self._fail(where, f"the net's module {module_class!r} is not a known class")
+        networks = {
+            obj
+            for path, obj in _allow_list()["ref"].items()
+            if path.startswith("sksiam.networks.")
+        }
+        if not isinstance(module_class, type) or module_class not in networks:
+            self._fail(
+                where, f"the net's module {module_class!r} is not a sksiam network"
+            )
         device = torch.device(kwargs.get("device", "cpu"))
         if device.type == "cuda" and not torch.cuda.is_available():
             warnings.warn(
