@@ -65,14 +65,26 @@ def aggregate_rows(proba, rows, n_rows, how="mean"):
 
 
 def _holds_stacks(X):
-    """Whether `X` is a container of per-row window stacks."""
+    """Whether `X` is a container of per-row arrays (window stacks or not).
+
+    A DataFrame with a ``kinematics`` column, or a list / object array whose
+    items are numpy arrays of two or more dimensions, is a container of rows:
+    ``check_windows`` then insists on (n_windows, n_channels, window) stacks and
+    names the row that is not one, instead of reading a list of equal-length
+    sequences as one 3-D array with its axes the wrong way round.
+    """
     if isinstance(X, pd.DataFrame):
         return KINEMATICS in X.columns
     if isinstance(X, (list, tuple)) or (
         isinstance(X, np.ndarray) and X.dtype == object and X.ndim == 1
     ):
-        return len(X) > 0 and all(np.ndim(x) == 3 for x in X)
+        return len(X) > 0 and all(isinstance(x, np.ndarray) and x.ndim >= 2 for x in X)
     return False
+
+
+def _is_window_array(X):
+    """A numeric 3-D array: one window per row, validated by check_windows only."""
+    return isinstance(X, np.ndarray) and X.ndim == 3 and X.dtype.kind in "fiu"
 
 
 class BaseWindowClassifier(ClassifierMixin, BaseEstimator):
@@ -95,9 +107,11 @@ class BaseWindowClassifier(ClassifierMixin, BaseEstimator):
     }
 
     def _validate_windows(self, X, *, reset):
-        if not _holds_stacks(X):
+        if not (_holds_stacks(X) or _is_window_array(X)):
             # Plain feature matrices (what scikit-learn's tools pass): one window
             # per row; validate_data gives the usual errors and n_features_in_.
+            # Window arrays skip it: check_windows checks their shape and values
+            # for a fraction of the cost, which matters on the runtime path.
             X = validate_data(self, X, reset=reset, allow_nd=True, dtype=np.float32)
         elif reset and hasattr(self, "n_features_in_"):
             del self.n_features_in_

@@ -1,0 +1,50 @@
+import numpy as np
+import pytest
+
+from sksiam.classification import WindowClassifier, aggregate_rows
+
+
+def test_list_of_sequences_is_not_read_as_windows():
+    # Equal-length (n_frames, n_channels) sequences must not pass as one 3-D
+    # array of windows with the axes swapped: the error names the row and the fix.
+    X = [np.zeros((30, 3)) for _ in range(4)]
+    with pytest.raises(ValueError, match=r"row 0 .*\(30, 3\).*SlidingWindows"):
+        WindowClassifier().fit(X, [0, 1, 0, 1])
+
+
+def test_window_array_shape_checked_at_predict():
+    rng = np.random.RandomState(0)
+    clf = WindowClassifier().fit(rng.normal(size=(10, 3, 5)), [0, 1] * 5)
+    with pytest.raises(ValueError, match="4 channels.*fitted on windows with 3"):
+        clf.predict(rng.normal(size=(2, 4, 5)))
+    with pytest.raises(ValueError, match="length 6.*length 5"):
+        clf.predict(rng.normal(size=(2, 3, 6)))
+    bad = rng.normal(size=(2, 3, 5))
+    bad[1, 0, 0] = np.nan
+    with pytest.raises(ValueError, match="NaN or infinity .*row 1"):
+        clf.predict(bad)
+
+
+def test_rows_and_windows_agree():
+    rng = np.random.RandomState(1)
+    X = [rng.normal(size=(1 + i % 3, 2, 4)) + i % 2 for i in range(12)]
+    y = np.arange(12) % 2
+    clf = WindowClassifier().fit(X, y)
+    pw = clf.predict_proba_windows(X)
+    rows = np.repeat(np.arange(12), [len(x) for x in X])
+    # mean aggregation by hand
+    by_hand = np.array([pw[rows == i].mean(axis=0) for i in range(12)])
+    np.testing.assert_allclose(clf.predict_proba(X), by_hand)
+
+
+@pytest.mark.parametrize(
+    "how, expected",
+    [
+        ("mean", [[0.6, 0.4], [0.2, 0.8]]),
+        ("majority", [[0.5, 0.5], [0.0, 1.0]]),
+        ("any", [[0.3, 0.7], [0.2, 0.8]]),
+    ],
+)
+def test_aggregate_rows_by_hand(how, expected):
+    p = np.array([[0.9, 0.1], [0.3, 0.7], [0.2, 0.8]])
+    np.testing.assert_allclose(aggregate_rows(p, np.array([0, 0, 1]), 2, how), expected)
