@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from . import __version__
 from .datasets import MissingKinematicsWarning, load_jigsaws, summarize
 from .datasets._common import gesture_key
+from .experiments._cli import COMMANDS as _EXPERIMENT_COMMANDS
 
 __all__ = ["main", "register_command"]
 
@@ -75,6 +76,8 @@ def register_command(name, *, help, add_arguments=None, replace=False):
     >>> main(["hello"])
     hello
     0
+    >>> from sksiam.cli import _COMMANDS
+    >>> del _COMMANDS["hello"]  # keep the doctest from leaking into --help
     """
 
     def decorator(run):
@@ -233,6 +236,13 @@ def _show_versions(args):
 
     show_versions()
     return 0
+
+
+# ---------------------------------------------------------- reproduce, demo
+
+# Defined in sksiam.experiments._cli, which imports no torch until they run.
+for _name, _help, _add_arguments, _run in _EXPERIMENT_COMMANDS:
+    register_command(_name, help=_help, add_arguments=_add_arguments)(_run)
 
 
 # ----------------------------------------------------------------- end-to-end
