@@ -1,0 +1,48 @@
+"""The paper's evaluation (Table I), leak-free, side by side with the paper.
+
+:func:`reproduce` runs it from a JIGSAWS folder (``sksiam reproduce`` on the
+command line): every setup x detector x Leave-One-SuperTrial-Out fold with a
+fresh model per fold, trivial and simple baselines in the same folds, an
+optional carry-over audit of the original code's protocol, then
+``results.csv``, a summary laid out like Table I and a report.
+
+The names are imported on first use, so that ``sksiam --help`` does not pay
+for importing torch.
+"""
+
+import importlib
+
+_LAZY = {
+    "BASELINES": "._constants",
+    "NETWORKS": "._constants",
+    "PROFILES": "._profiles",
+    "PROTOCOLS": "._constants",
+    "Profile": "._profiles",
+    "RESULT_COLUMNS": "._constants",
+    "SETUP_NAMES": "._constants",
+    "TABLE1_GESTURES": "._constants",
+    "evaluate_end_to_end": "._end_to_end",
+    "format_end_to_end": "._end_to_end",
+    "format_summary": "._table",
+    "load_paper_table": "._table",
+    "make_detector": "._profiles",
+    "reproduce": "._report",
+    "run_demo": "._report",
+    "run_experiments": "._runner",
+    "stream_windows": "._end_to_end",
+    "summarize_results": "._table",
+}
+
+__all__ = sorted(_LAZY)
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

@@ -1,0 +1,76 @@
+"""Names shared by the runner, the tables and the command line (no heavy imports).
+
+The command line builds its argument choices from these names without importing
+torch, so ``sksiam --help`` stays fast.
+"""
+
+#: The paper's four context setups, in Table I's order (the keys of
+#: :data:`sksiam.compose.SETUPS`).
+SETUP_NAMES = ("GSTS", "GST*", "G*TS", "G*T*")
+
+#: The paper's four detectors.
+NETWORKS = ("cnn", "lstm", "siamese-cnn", "siamese-lstm")
+
+#: Detectors that any network must beat, scored in the same folds.
+BASELINES = ("all-erroneous", "majority", "hgb-summary", "logreg-summary")
+
+#: ``leak-free``: a fresh model per fold; ``carry-over``: the original code's
+#: protocol, one model per (setup, network) trained on fold after fold (audit).
+PROTOCOLS = ("leak-free", "carry-over")
+
+#: The gestures of Table I (G5, G8 and G9 are left out there).
+TABLE1_GESTURES = ("G1", "G2", "G3", "G4", "G6")
+
+#: Profiles of hyper-parameters (see :data:`sksiam.experiments.PROFILES`).
+PROFILE_NAMES = ("quick", "paper", "demo")
+
+#: Columns of ``results.csv``, in order: one row per setup, task, network,
+#: gesture, fold and protocol.
+RESULT_COLUMNS = (
+    "setup",
+    "task",
+    "network",
+    "gesture",
+    "fold",
+    "protocol",
+    "window_f1",
+    "window_precision",
+    "window_recall",
+    "window_roc_auc",
+    "window_balanced_accuracy",
+    "window_mcc",
+    "instance_f1",
+    "instance_precision",
+    "instance_recall",
+    "instance_roc_auc",
+    "instance_balanced_accuracy",
+    "instance_mcc",
+    "n_windows",
+    "n_instances",
+    "n_erroneous_instances",
+    "error_pct",
+    "train_n_windows",
+    "train_error_pct",
+    "window_tp",
+    "window_fp",
+    "window_fn",
+    "window_tn",
+    "seconds",
+)
+
+#: The pooled rows of ``results.csv``: all tasks (``task``) or all gestures
+#: (``gesture``) of the test fold together.
+ALL_TASKS = "both"
+ALL_GESTURES = "all"
+
+
+def setup_slug(setup):
+    """File-name form of a setup name: ``*`` becomes ``x`` (``GST*`` -> ``GSTx``).
+
+    Examples
+    --------
+    >>> from sksiam.experiments._constants import setup_slug
+    >>> setup_slug("G*T*")
+    'GxTx'
+    """
+    return setup.replace("*", "x")

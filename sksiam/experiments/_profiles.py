@@ -1,0 +1,281 @@
+"""Hyper-parameter profiles of the Table I runner and the detectors they build."""
+
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+from sklearn.base import clone
+from sklearn.ensemble import HistGradientBoostingClassifier
+from sklearn.linear_model import LogisticRegression
+from sklearn.pipeline import make_pipeline
+from sklearn.preprocessing import StandardScaler
+
+from ..classification import (
+    CNNClassifier,
+    LSTMClassifier,
+    SiameseVotingClassifier,
+    TrivialWindowClassifier,
+    WindowClassifier,
+)
+from ._constants import BASELINES, NETWORKS
+
+__all__ = ["PROFILES", "Profile", "make_detector"]
+
+# The paper's search space (Section IV-B: learning rate of Adam, batch size and
+# epochs tuned by nested cross-validation; the values as the classifiers'
+# docstrings give them).
+_PAPER_GRID = {
+    "lr": [1e-5, 1e-4, 1e-3, 1e-2],
+    "batch_size": [10, 16, 32],
+    "max_epochs": [2, 4],
+}
+
+
+@dataclass(frozen=True)
+class Profile:
+    """A named set of detector hyper-parameters and tuning grids.
+
+    Parameters
+    ----------
+    name : str
+        Profile name.
+    description : str
+        One line saying what it is for, shown in the report.
+    detectors : dict
+        Detector name -> keyword arguments of its estimator (see
+        :func:`make_detector`); names not listed use the estimator defaults.
+    grids : dict
+        Detector name -> ``GridSearchCV`` parameter grid over the detector's
+        parameters, used with ``tune=True``; a detector without a grid is
+        never tuned.
+    preprocessing : dict
+        Keyword arguments of the stateless steps: ``{"downsample": {...},
+        "windows": {...}}`` for :class:`~sksiam.transformations.Downsample`
+        and :class:`~sksiam.transformations.SlidingWindows`; empty uses
+        their defaults (the paper's factor 2, windows of 30 samples, stride
+        20).
+
+    Examples
+    --------
+    >>> from sksiam.experiments import PROFILES
+    >>> PROFILES["paper"].detectors["cnn"]["max_epochs"]
+    4
+    """
+
+    name: str
+    description: str
+    detectors: dict = field(default_factory=dict)
+    grids: dict = field(default_factory=dict)
+    preprocessing: dict = field(default_factory=dict)
+
+
+_BASELINE_PARAMS = {
+    "hgb-summary": {"max_iter": 100, "learning_rate": 0.1},
+    "logreg-summary": {"C": 1.0},
+}
+
+PROFILES = MappingProxyType(
+    {
+        "paper": Profile(
+            "paper",
+            "The paper's architecture sizes (the classifiers' defaults) and "
+            "hyper-parameters: Adam, lr 1e-3, batch 32, 4 epochs; Siamese "
+            "networks vote against every normal training window.",
+            detectors={
+                "cnn": {"lr": 1e-3, "batch_size": 32, "max_epochs": 4},
+                "lstm": {"lr": 1e-3, "batch_size": 32, "max_epochs": 4},
+                "siamese-cnn": {
+                    "n_pairs": 2000,
+                    "lr": 1e-3,
+                    "batch_size": 32,
+                    "max_epochs": 4,
+                    "max_references": None,
+                },
+                "siamese-lstm": {
+                    "n_pairs": 2000,
+                    "lr": 1e-3,
+                    "batch_size": 32,
+                    "max_epochs": 4,
+                    "max_references": None,
+                },
+                **_BASELINE_PARAMS,
+            },
+            grids=dict.fromkeys(NETWORKS, _PAPER_GRID),
+        ),
+        "quick": Profile(
+            "quick",
+            "The whole table in minutes on a laptop CPU: the paper's CNN and "
+            "epochs, LSTMs with smaller hidden sizes (128, 64, 32), Siamese "
+            "training pairs per epoch in proportion to the training windows "
+            "(1x for the CNN encoder, 0.5x for the LSTM encoder), Siamese votes "
+            "against at most 500 (CNN) or 200 (LSTM) normal training windows "
+            "drawn at random.",
+            detectors={
+                "cnn": {"lr": 1e-3, "batch_size": 32, "max_epochs": 4},
+                "lstm": {
+                    "hidden_sizes": (128, 64, 32),
+                    "head_hidden": (256, 16),
+                    "lr": 1e-3,
+                    "batch_size": 32,
+                    "max_epochs": 4,
+                },
+                # A float: pairs per epoch as a multiple of the training windows,
+                # so that GSTS's ten small models cost what G*T*'s one does.
+                "siamese-cnn": {
+                    "n_pairs": 1.0,
+                    "lr": 1e-3,
+                    "batch_size": 32,
+                    "max_epochs": 4,
+                    "max_references": 500,
+                },
+                "siamese-lstm": {
+                    "encoder_params": {"hidden_sizes": (128, 64, 32)},
+                    "n_pairs": 0.5,
+                    "lr": 1e-3,
+                    "batch_size": 32,
+                    "max_epochs": 4,
+                    "max_references": 200,
+                },
+                "hgb-summary": {"max_iter": 50, "learning_rate": 0.1},
+                "logreg-summary": {"C": 1.0},
+            },
+            grids=dict.fromkeys(NETWORKS, {"lr": [1e-3, 1e-2]}),
+        ),
+        "demo": Profile(
+            "demo",
+            "Tiny networks for the synthetic-data demo and the tests (seconds "
+            "per fold).",
+            detectors={
+                "cnn": {
+                    "conv_channels": (8, 16),
+                    "head_hidden": (16,),
+                    "lr": 1e-2,
+                    "max_epochs": 3,
+                },
+                "lstm": {
+                    "hidden_sizes": (8,),
+                    "head_hidden": (16,),
+                    "head_dropout": 0.0,
+                    "lr": 1e-2,
+                    "max_epochs": 3,
+                },
+                "siamese-cnn": {
+                    "encoder_params": {"conv_channels": (8, 16)},
+                    "head_hidden": (16,),
+                    "n_pairs": 256,
+                    "lr": 1e-2,
+                    "max_epochs": 3,
+                    "max_references": 50,
+                },
+                "siamese-lstm": {
+                    "encoder_params": {"hidden_sizes": (8,)},
+                    "head_hidden": (16,),
+                    "n_pairs": 256,
+                    "lr": 1e-2,
+                    "max_epochs": 3,
+                    "max_references": 50,
+                },
+                "hgb-summary": {"max_iter": 20, "learning_rate": 0.1},
+                "logreg-summary": {"C": 1.0},
+            },
+            grids=dict.fromkeys(NETWORKS, {"lr": [1e-3, 1e-2]}),
+        ),
+    }
+)
+
+
+def _build(name, params, random_state, device):
+    """The estimator of detector `name` with `params`, unseeded parameters set."""
+    params = dict(params)
+    neural = {"device": device, "random_state": random_state}
+    if name == "cnn":
+        return CNNClassifier(**params, **neural)
+    if name == "lstm":
+        return LSTMClassifier(**params, **neural)
+    if name in ("siamese-cnn", "siamese-lstm"):
+        return SiameseVotingClassifier(name.split("-")[1], **params, **neural)
+    if name == "all-erroneous":
+        return TrivialWindowClassifier("all_erroneous", **params)
+    if name == "majority":
+        return TrivialWindowClassifier("majority", **params)
+    if name == "hgb-summary":
+        return WindowClassifier(
+            HistGradientBoostingClassifier(**params, random_state=random_state),
+            features="summary",
+        )
+    if name == "logreg-summary":
+        return WindowClassifier(
+            make_pipeline(
+                StandardScaler(), LogisticRegression(max_iter=1000, **params)
+            ),
+            features="summary",
+        )
+    raise ValueError(
+        f"Unknown detector {name!r}; valid detectors: {list(NETWORKS + BASELINES)}."
+    )
+
+
+def make_detector(
+    name, profile="quick", *, random_state=0, device="cpu", warm_start=False
+):
+    """Build a Table I detector (a network or a baseline) as a profile sets it.
+
+    Parameters
+    ----------
+    name : str
+        One of ``"cnn"``, ``"lstm"``, ``"siamese-cnn"``, ``"siamese-lstm"``
+        (the paper's networks) or ``"all-erroneous"``, ``"majority"``
+        (:class:`~sksiam.classification.TrivialWindowClassifier`),
+        ``"hgb-summary"`` (gradient boosting) and ``"logreg-summary"``
+        (logistic regression), both on
+        :func:`~sksiam.classification.window_summary_features`.
+    profile : str or Profile, default="quick"
+        Hyper-parameters to use (see :data:`PROFILES`).
+    random_state : int, default=0
+        Seed of the estimator (where it has one).
+    device : str, default="cpu"
+        Where the networks train.
+    warm_start : bool, default=False
+        Set ``warm_start`` on the networks (the carry-over audit only); the
+        baselines have none and always refit from scratch.
+
+    Returns
+    -------
+    estimator : window-protocol classifier
+        Unfitted.
+
+    Examples
+    --------
+    >>> from sksiam.experiments import make_detector
+    >>> make_detector("cnn", "paper").get_params()["conv_channels"]
+    (64, 128)
+    >>> make_detector("all-erroneous").strategy
+    'all_erroneous'
+    """
+    profile = get_profile(profile)
+    est = _build(name, profile.detectors.get(name, {}), random_state, device)
+    if warm_start and "warm_start" in est.get_params():
+        est.set_params(warm_start=True)
+    return est
+
+
+def get_profile(profile):
+    """Return the :class:`Profile` named `profile` (or `profile` itself)."""
+    if isinstance(profile, Profile):
+        return profile
+    if profile not in PROFILES:
+        raise ValueError(
+            f"Unknown profile {profile!r}; valid profiles: {sorted(PROFILES)}."
+        )
+    return PROFILES[profile]
+
+
+def clone_detector(estimator, random_state, device):
+    """Clone a user-given detector, seeding it and placing it where it has those."""
+    est = clone(estimator)
+    params = est.get_params()
+    update = {}
+    if "random_state" in params:
+        update["random_state"] = random_state
+    if "device" in params:
+        update["device"] = device
+    return est.set_params(**update)

@@ -1,0 +1,815 @@
+"""The Table I runner: every setup x detector x LOSO fold, resumable and parallel.
+
+A *unit* of work is one (setup, detector, held-out supertrial) under the
+leak-free protocol, or one (setup, detector) chain over all folds under the
+carry-over audit. Each finished unit is written under ``<out>/units/`` as
+soon as it completes (a CSV of its results rows and a JSON sidecar with its
+configuration), so that a killed run continues with ``resume=True``.
+"""
+
+import hashlib
+import json
+import os
+import sys
+import time
+import warnings
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from joblib import Parallel, delayed, parallel_config
+from scipy.stats import rankdata
+from sklearn.base import clone
+from sklearn.model_selection import GridSearchCV
+from sklearn.pipeline import make_pipeline
+
+from .. import __version__
+from ..classification import aggregate_rows
+from ..compose import SETUPS, GestureRouter
+from ..metrics import make_window_scorer, predict_proba_windows
+from ..model_selection import LeaveOneSupertrialOut
+from ..transformations import (
+    ChannelStandardScaler,
+    Downsample,
+    EulerFeatures,
+    SlidingWindows,
+)
+from ..utils import KINEMATICS, get_sequences
+from ._constants import (
+    ALL_GESTURES,
+    ALL_TASKS,
+    BASELINES,
+    NETWORKS,
+    PROTOCOLS,
+    RESULT_COLUMNS,
+    SETUP_NAMES,
+    TABLE1_GESTURES,
+    setup_slug,
+)
+from ._profiles import clone_detector, get_profile, make_detector
+
+__all__ = ["run_experiments"]
+
+#: Bumped when the meaning of a unit file changes, so resume reruns old units.
+_FORMAT = 1
+
+# Rough relative cost of one leak-free unit, to start the long ones first
+# (better load balance; the results do not depend on the order).
+_COST = {
+    "siamese-lstm": 6.0,
+    "siamese-cnn": 4.0,
+    "lstm": 4.0,
+    "cnn": 3.0,
+    "hgb-summary": 1.0,
+    "logreg-summary": 0.3,
+}
+
+
+# --------------------------------------------------------------------- units
+
+
+@dataclass(frozen=True, order=True)
+class _Unit:
+    setup: str
+    network: str
+    protocol: str
+    fold: int  # held-out supertrial; 0 for a carry-over chain over all folds
+
+    @property
+    def name(self):
+        where = "carry-over" if self.protocol == "carry-over" else f"fold{self.fold}"
+        return f"{setup_slug(self.setup)}__{self.network}__{where}"
+
+    @property
+    def label(self):
+        where = "all folds" if self.protocol == "carry-over" else f"fold {self.fold}"
+        return f"{self.setup} {self.network} {where} ({self.protocol})"
+
+
+def unit_seed(random_state, setup, network, fold):
+    """Seed of one unit, from its identity only (not from the execution order).
+
+    Examples
+    --------
+    >>> from sksiam.experiments._runner import unit_seed
+    >>> unit_seed(0, "GST*", "cnn", 1) == unit_seed(0, "GST*", "cnn", 1)
+    True
+    """
+    text = f"{random_state}|{setup}|{network}|{fold}".encode()
+    return int.from_bytes(hashlib.sha256(text).digest()[:4], "little") % (2**31 - 1)
+
+
+# ---------------------------------------------------------------------- data
+
+
+@dataclass
+class _Data:
+    """Windowed rows in a form that pickles cheaply to joblib workers.
+
+    ``windows`` is one array (joblib memory-maps it for process workers);
+    the DataFrame of window stacks is rebuilt in the worker.
+    """
+
+    meta: pd.DataFrame  # every column but the kinematics
+    windows: np.ndarray  # (n_windows, n_channels, window)
+    counts: np.ndarray  # windows per row
+    y: np.ndarray
+    folds: dict  # held-out supertrial -> (train positions, test positions)
+
+    def frame(self):
+        stacks = np.split(self.windows, np.cumsum(self.counts)[:-1])
+        X = self.meta.copy()
+        X[KINEMATICS] = pd.Series(stacks, index=X.index, dtype=object)
+        return X
+
+    def fingerprint(self):
+        """Digest of the data: a resumed unit must have seen the same data."""
+        h = hashlib.sha256()
+        h.update(np.ascontiguousarray(self.windows, dtype=np.float64).tobytes())
+        h.update(np.asarray(self.counts, dtype=np.int64).tobytes())
+        h.update(np.asarray(self.y, dtype=np.int64).tobytes())
+        h.update(self.meta.to_csv(index=False).encode())
+        return h.hexdigest()[:16]
+
+
+def _preprocessing_steps(profile):
+    pre = profile.preprocessing
+    return [
+        EulerFeatures(**pre.get("euler", {})),
+        Downsample(**pre.get("downsample", {})),
+        SlidingWindows(**pre.get("windows", {})),
+    ]
+
+
+def _prepare(X, y, profile, gestures, folds):
+    """Stateless preprocessing of every row once, and the LOSO folds."""
+    if not isinstance(X, pd.DataFrame):
+        raise TypeError(
+            "run_experiments needs X as a DataFrame of gesture instances (as "
+            f"sksiam.datasets.load_jigsaws returns); got {type(X).__name__}."
+        )
+    missing = [
+        c for c in ("task", "gesture", "supertrial", KINEMATICS) if c not in X.columns
+    ]
+    if missing:
+        raise ValueError(
+            f"X lacks the column(s) {missing}; it needs task, gesture, supertrial "
+            f"and kinematics (got {list(X.columns)[:12]})."
+        )
+    y = np.asarray(y)
+    if y.shape != (len(X),):
+        raise ValueError(
+            f"y must hold one label per row of X ({len(X)}); got {y.shape}."
+        )
+    labels = set(pd.unique(y).tolist())
+    if not labels <= {0, 1}:
+        raise ValueError(
+            f"y must hold 0 (normal) and 1 (erroneous) labels; got {sorted(labels)}."
+        )
+    keep = X["gesture"].isin(gestures).to_numpy()
+    if not keep.any():
+        raise ValueError(
+            f"No row of X has one of the gestures {list(gestures)}; X has "
+            f"{sorted(pd.unique(X['gesture']).tolist())}."
+        )
+    X, y = X[keep].reset_index(drop=True), y[keep].astype(np.int64)
+    steps = _preprocessing_steps(profile)
+    Xt = make_pipeline(*steps).fit_transform(X)
+    stacks = get_sequences(Xt)
+    counts = np.array([len(s) for s in stacks])
+    meta = Xt.drop(columns=KINEMATICS)
+    splits = {}
+    for train, test in LeaveOneSupertrialOut().split(meta):
+        held = pd.unique(meta["supertrial"].to_numpy()[test])
+        splits[int(held[0])] = (train, test)
+    if folds is not None:
+        unknown = sorted(set(folds) - set(splits))
+        if unknown:
+            raise ValueError(
+                f"Unknown fold(s) {unknown}: folds are the held-out supertrials "
+                f"{sorted(splits)}."
+            )
+        splits = {k: splits[k] for k in sorted(folds)}
+    if len(splits) < 2 and folds is None:
+        raise ValueError(
+            "Leave-One-SuperTrial-Out needs at least 2 supertrials; X has "
+            f"{sorted(splits)}."
+        )
+    data = _Data(meta, np.concatenate(stacks), counts, y, splits)
+    preprocessing = {type(s).__name__: s.get_params() for s in steps}
+    return data, preprocessing
+
+
+# ------------------------------------------------------------------- scoring
+
+
+def _roc_auc(y_true, y_score):
+    """Binary ROC AUC through the rank-sum statistic (ties get half credit).
+
+    The same value as :func:`sklearn.metrics.roc_auc_score`, without its input
+    validation, which dominates the cost of the many small groups scored here.
+    """
+    ranks = rankdata(y_score)
+    n_pos = int(y_true.sum())
+    n_neg = len(y_true) - n_pos
+    return float((ranks[y_true == 1].sum() - n_pos * (n_pos + 1) / 2) / (n_pos * n_neg))
+
+
+def _binary_scores(y_true, y_pred, y_score):
+    """The scores of one group of windows or instances (labels 0/1).
+
+    From the confusion counts, with scikit-learn's conventions: F1, precision
+    and recall are 0 when undefined, MCC is 0 when undefined, balanced
+    accuracy is the mean recall of the classes present, ROC AUC is NaN with a
+    single class.
+    """
+    tp = int(np.sum((y_true == 1) & (y_pred == 1)))
+    fp = int(np.sum((y_true == 0) & (y_pred == 1)))
+    fn = int(np.sum((y_true == 1) & (y_pred == 0)))
+    tn = int(np.sum((y_true == 0) & (y_pred == 0)))
+    recalls = [tp / (tp + fn)] if tp + fn else []
+    recalls += [tn / (tn + fp)] if tn + fp else []
+    denominator = float(tp + fp) * (tp + fn) * (tn + fp) * (tn + fn)
+    return {
+        "f1": 2 * tp / (2 * tp + fp + fn) if tp + fp + fn else 0.0,
+        "precision": tp / (tp + fp) if tp + fp else 0.0,
+        "recall": tp / (tp + fn) if tp + fn else 0.0,
+        "roc_auc": _roc_auc(y_true, y_score) if 0 < tp + fn < len(y_true) else np.nan,
+        "balanced_accuracy": float(np.mean(recalls)) if recalls else np.nan,
+        "mcc": (tp * tn - fp * fn) / np.sqrt(denominator) if denominator else 0.0,
+        "tp": tp,
+        "fp": fp,
+        "fn": fn,
+        "tn": tn,
+    }
+
+
+def _route_keys(frame, setup):
+    """The router key of every row, as one string (all rows alike for G*T*)."""
+    by = SETUPS[setup]
+    if by is None:
+        return np.full(len(frame), "", dtype=object)
+    cols = [by] if isinstance(by, str) else list(by)
+    return frame[cols].astype(str).agg("\x1f".join, axis=1).to_numpy()
+
+
+def _score_fold(model, data, X, fold, setup):
+    """Results rows of one fitted model on the test rows of `fold`."""
+    train, test = data.folds[fold]
+    X_test, y_test = X.iloc[test], data.y[test]
+    proba, rows = predict_proba_windows(model, X_test)
+    classes = np.asarray(model.classes_)
+    pos = np.flatnonzero(classes == 1)
+    p1 = proba[:, pos[0]] if len(pos) else np.zeros(len(proba))
+    pred_w = classes[proba.argmax(axis=1)]
+    row_proba = aggregate_rows(proba, rows, len(test), "mean")
+    pred_i = classes[row_proba.argmax(axis=1)]
+    p1_i = row_proba[:, pos[0]] if len(pos) else np.zeros(len(test))
+    yw = y_test[rows]
+
+    meta_test = data.meta.iloc[test]
+    meta_train = data.meta.iloc[train]
+    keys_test = _route_keys(meta_test, setup)
+    keys_train = _route_keys(meta_train, setup)
+    counts_train = data.counts[train]
+    err_train = data.y[train]
+
+    out = []
+    tasks = sorted(pd.unique(meta_test["task"]).tolist())
+    gestures = sorted(
+        pd.unique(meta_test["gesture"]).tolist(), key=lambda g: (len(g), g)
+    )
+    task_col = meta_test["task"].to_numpy()
+    gesture_col = meta_test["gesture"].to_numpy()
+    for task in [*tasks, ALL_TASKS]:
+        in_task = np.ones(len(test), bool) if task == ALL_TASKS else task_col == task
+        for gesture in [*gestures, ALL_GESTURES]:
+            mask = in_task & (
+                np.ones(len(test), bool)
+                if gesture == ALL_GESTURES
+                else gesture_col == gesture
+            )
+            if not mask.any():
+                continue
+            wmask = mask[rows]
+            w = _binary_scores(yw[wmask], pred_w[wmask], p1[wmask])
+            i = _binary_scores(y_test[mask], pred_i[mask], p1_i[mask])
+            used = np.isin(keys_train, np.unique(keys_test[mask]))
+            train_windows = int(counts_train[used].sum())
+            train_err = int(counts_train[used][err_train[used] == 1].sum())
+            row = {
+                "setup": setup,
+                "task": task,
+                "gesture": gesture,
+                "fold": fold,
+                **{f"window_{k}": w[k] for k in _SCORE_NAMES},
+                **{f"instance_{k}": i[k] for k in _SCORE_NAMES},
+                "n_windows": int(wmask.sum()),
+                "n_instances": int(mask.sum()),
+                "n_erroneous_instances": int(y_test[mask].sum()),
+                "error_pct": 100.0 * float(yw[wmask].mean()),
+                "train_n_windows": train_windows,
+                "train_error_pct": (
+                    100.0 * train_err / train_windows if train_windows else np.nan
+                ),
+                **{f"window_{k}": w[k] for k in ("tp", "fp", "fn", "tn")},
+            }
+            out.append(row)
+    return out
+
+
+_SCORE_NAMES = ("f1", "precision", "recall", "roc_auc", "balanced_accuracy", "mcc")
+
+
+# --------------------------------------------------------------------- a unit
+
+
+def _make_model(detector, setup, grid, warm_start):
+    router = GestureRouter(detector, by=SETUPS[setup], warm_start=warm_start)
+    pipe = make_pipeline(ChannelStandardScaler(), router)
+    if not grid:
+        return pipe
+    return GridSearchCV(
+        pipe,
+        {f"gesturerouter__estimator__{k}": list(v) for k, v in grid.items()},
+        # The inner LOSO reads the supertrial column of the training rows: the
+        # held-out supertrial of the outer fold is not among them.
+        cv=LeaveOneSupertrialOut(),
+        scoring=make_window_scorer("f1", zero_division=0.0),
+        refit=True,
+        error_score="raise",
+        n_jobs=1,
+    )
+
+
+def _run_unit(unit, data, detector, grid):
+    """Fit and score one unit; return (unit, rows, info). Runs in a worker."""
+    X = data.frame()
+    rows, info = [], {"best_params": {}, "single_class_keys": {}}
+    carry = unit.protocol == "carry-over"
+    folds = sorted(data.folds) if carry else [unit.fold]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        # One model object for a carry-over chain: it keeps training.
+        model = _make_model(detector, unit.setup, None if carry else grid, carry)
+        for fold in folds:
+            if not carry:
+                model = clone(model)
+            train = data.folds[fold][0]
+            start = time.perf_counter()
+            try:
+                model.fit(X.iloc[train], data.y[train])
+                fold_rows = _score_fold(model, data, X, fold, unit.setup)
+            except Exception as exc:
+                raise RuntimeError(
+                    f"sksiam reproduce: unit {unit.label} failed on fold {fold}: "
+                    f"{type(exc).__name__}: {exc}"
+                ) from exc
+            seconds = time.perf_counter() - start
+            for row in fold_rows:
+                row.update(
+                    network=unit.network, protocol=unit.protocol, seconds=seconds
+                )
+            rows += fold_rows
+            fitted = getattr(model, "best_estimator_", model)
+            router = fitted[-1]
+            if hasattr(model, "best_params_"):
+                info["best_params"][str(fold)] = {
+                    k.removeprefix("gesturerouter__estimator__"): v
+                    for k, v in model.best_params_.items()
+                }
+            if router.single_class_keys_:
+                info["single_class_keys"][str(fold)] = [
+                    str(k) for k in router.single_class_keys_
+                ]
+    messages = Counter(f"{w.category.__name__}: {w.message}" for w in caught)
+    info["warnings"] = dict(messages.most_common(20))
+    frame = pd.DataFrame(rows, columns=list(RESULT_COLUMNS))
+    return unit, frame, info
+
+
+# ------------------------------------------------------------------- storage
+
+
+def _atomic_write(path, text):
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "w", encoding="utf-8", newline="") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def _config_hash(config):
+    text = json.dumps(config, sort_keys=True, default=repr)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _unit_paths(units_dir, unit):
+    return units_dir / f"{unit.name}.csv", units_dir / f"{unit.name}.json"
+
+
+def _is_done(units_dir, unit, config_hash):
+    csv, sidecar = _unit_paths(units_dir, unit)
+    if not (csv.exists() and sidecar.exists()):
+        return False
+    try:
+        stored = json.loads(sidecar.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return stored.get("config_hash") == config_hash
+
+
+def _write_unit(units_dir, unit, frame, info, config, config_hash):
+    csv, sidecar = _unit_paths(units_dir, unit)
+    # The CSV first, the sidecar (which marks the unit done) last.
+    _atomic_write(csv, frame.to_csv(index=False))
+    record = {
+        "unit": unit.name,
+        "config_hash": config_hash,
+        "config": config,
+        "seconds": _unit_seconds(frame),
+        **info,
+    }
+    _atomic_write(sidecar, json.dumps(record, indent=1, sort_keys=True, default=repr))
+
+
+# Floats read back exactly as written: pandas 3's default; pandas 2 needs asking.
+_READ_CSV = (
+    {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
+)
+
+
+def _unit_seconds(frame):
+    """Fit and predict time of a unit (its folds' times; rows share them)."""
+    return float(frame.groupby("fold")["seconds"].first().sum())
+
+
+def read_unit_info(out_dir):
+    """The JSON sidecars of the finished units under ``<out_dir>/units``."""
+    units_dir = Path(out_dir) / "units"
+    return {
+        p.stem: json.loads(p.read_text(encoding="utf-8"))
+        for p in sorted(units_dir.glob("*.json"))
+    }
+
+
+# ------------------------------------------------------------------ progress
+
+
+class _Progress:
+    """A tqdm bar when tqdm is installed, else one stderr line per unit."""
+
+    def __init__(self, total, done, enabled):
+        self.total, self.done, self.enabled = total, done, enabled
+        self.start = time.perf_counter()
+        self.bar = None
+        self.new = 0
+        if not enabled:
+            return
+        try:
+            from tqdm.auto import tqdm
+        except ImportError:
+            tqdm = None
+        if tqdm is not None:
+            self.bar = tqdm(
+                total=total,
+                initial=done,
+                desc="reproduce",
+                unit="unit",
+                file=sys.stderr,
+                dynamic_ncols=True,
+            )
+        elif done:
+            print(f"reproduce: {done}/{total} units already done", file=sys.stderr)
+
+    def update(self, unit, seconds):
+        self.done += 1
+        self.new += 1
+        if not self.enabled:
+            return
+        if self.bar is not None:
+            self.bar.set_postfix_str(f"{unit.label} {seconds:.1f}s", refresh=False)
+            self.bar.update(1)
+            return
+        elapsed = time.perf_counter() - self.start
+        eta = elapsed / self.new * (self.total - self.done)
+        print(
+            f"reproduce: {self.done}/{self.total} units, {unit.label} in "
+            f"{seconds:.1f} s; elapsed {_clock(elapsed)}, ETA {_clock(eta)}",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _clock(seconds):
+    seconds = int(round(seconds))
+    return f"{seconds // 3600}:{seconds % 3600 // 60:02d}:{seconds % 60:02d}"
+
+
+# -------------------------------------------------------------------- runner
+
+
+def _check_names(kind, names, valid):
+    names = list(names)
+    unknown = [n for n in names if n not in valid]
+    if unknown:
+        raise ValueError(f"Unknown {kind}(s) {unknown}; valid {kind}s: {list(valid)}.")
+    if not names:
+        raise ValueError(f"No {kind} chosen; valid {kind}s: {list(valid)}.")
+    return list(dict.fromkeys(names))
+
+
+def _results_in_order(frame):
+    """Rows in a canonical order, whatever order the units ran in."""
+    order = {
+        "setup": {s: i for i, s in enumerate(SETUP_NAMES)},
+        "protocol": {p: i for i, p in enumerate(PROTOCOLS)},
+    }
+    keys = pd.DataFrame(
+        {
+            "p": frame["protocol"].map(order["protocol"]),
+            "s": frame["setup"].map(order["setup"]),
+            "n": frame["network"],
+            "f": frame["fold"],
+            "t": frame["task"].map(lambda t: (t == ALL_TASKS, t)),
+            "g": frame["gesture"].map(lambda g: (g == ALL_GESTURES, len(g), g)),
+        }
+    )
+    idx = sorted(range(len(frame)), key=lambda i: tuple(keys.iloc[i]))
+    return frame.iloc[idx].reset_index(drop=True)
+
+
+def _parallel_results(tasks, n_jobs, backend, scheduler):
+    """Yield the results of `tasks` (delayed calls) as they finish."""
+    client = None
+    if backend == "dask":
+        try:
+            from distributed import Client
+        except ImportError as exc:
+            raise ImportError(
+                "backend='dask' needs dask.distributed: pip install 'sksiam[dask]'."
+            ) from exc
+        if scheduler is not None:
+            client = Client(scheduler)
+    elif scheduler is not None:
+        raise ValueError(
+            "scheduler= is the address of a dask scheduler; use backend='dask'."
+        )
+    try:
+        config = {"n_jobs": n_jobs}
+        if backend is not None:
+            config["backend"] = backend
+        with parallel_config(**config):
+            parallel = Parallel(return_as="generator_unordered", batch_size=1)
+            try:
+                yield from parallel(tasks)
+                return
+            except ValueError as exc:
+                if "does not support return_as" not in str(exc):
+                    raise
+            # A backend without generators: batches of n_jobs units.
+            step = max(1, Parallel().n_jobs if n_jobs is None else abs(n_jobs))
+            tasks = list(tasks)
+            for start in range(0, len(tasks), step):
+                yield from Parallel(batch_size=1)(tasks[start : start + step])
+    finally:
+        if client is not None:
+            client.close()
+
+
+def run_experiments(
+    X,
+    y,
+    out_dir,
+    *,
+    setups=SETUP_NAMES,
+    networks=NETWORKS + BASELINES,
+    profile="quick",
+    tune=False,
+    protocols=("leak-free",),
+    gestures=TABLE1_GESTURES,
+    folds=None,
+    detectors=None,
+    param_grids=None,
+    random_state=0,
+    device="cpu",
+    n_jobs=1,
+    backend=None,
+    scheduler=None,
+    resume=False,
+    progress=True,
+):
+    """Run Table I's evaluation: every setup x detector x LOSO fold.
+
+    For each setup (a value of :class:`~sksiam.compose.GestureRouter`'s
+    ``by``), detector and held-out supertrial, a fresh
+    ``make_pipeline(ChannelStandardScaler(), GestureRouter(detector, by=...))``
+    is fitted on the training rows only and scored per window and per
+    instance on the test rows, per task and gesture and pooled
+    (``"both"`` tasks, ``"all"`` gestures).
+
+    The stateless steps (:class:`~sksiam.transformations.EulerFeatures`,
+    :class:`~sksiam.transformations.Downsample`,
+    :class:`~sksiam.transformations.SlidingWindows`) are applied once to all
+    rows before the folds: they transform each row on its own, with no
+    statistics, so this is the same as applying them inside each fold.
+    Everything with fitted state (the scaler, the detectors, the tuning) is
+    fitted inside each fold on its training rows.
+
+    Parameters
+    ----------
+    X : DataFrame
+        Gesture instances as :func:`~sksiam.datasets.load_jigsaws` returns
+        them (``kinematics`` holds ``(n_frames, 76)`` sequences; ``task``,
+        ``gesture`` and ``supertrial`` columns).
+    y : array-like of shape (n_rows,)
+        0 (normal) or 1 (erroneous) per row.
+    out_dir : str or path-like
+        Where results go: ``units/`` (one CSV and JSON per finished unit) and
+        ``results.csv``.
+    setups : sequence of str, default=("GSTS", "GST*", "G*TS", "G*T*")
+        Setups to run (keys of :data:`sksiam.compose.SETUPS`).
+    networks : sequence of str, default=NETWORKS + BASELINES
+        Detectors to run: names of :func:`make_detector` and of `detectors`.
+    profile : str or Profile, default="quick"
+        Hyper-parameters (:data:`PROFILES`).
+    tune : bool, default=False
+        Tune each detector that has a grid in the profile (or in
+        `param_grids`) with a ``GridSearchCV`` over the pipeline, scored by
+        window F1 with an inner Leave-One-SuperTrial-Out on the training
+        supertrials of each outer fold, refitted on the whole training fold;
+        one set of hyper-parameters per (setup, detector, fold). The outer
+        test fold never reaches the search.
+    protocols : sequence of {"leak-free", "carry-over"}, default=("leak-free",)
+        ``"carry-over"`` (an audit) adds, per (setup, detector), one chain in
+        which a single model (``warm_start=True`` router and networks) is
+        trained on fold after fold in order of the held-out supertrial and
+        scored after each: every later fold is scored by a model that has
+        trained on it. Never tuned.
+    gestures : sequence of str, default=("G1", "G2", "G3", "G4", "G6")
+        Rows of other gestures are left out (Table I's gestures).
+    folds : sequence of int, default=None
+        Held-out supertrials to run; ``None`` runs them all.
+    detectors : dict, default=None
+        Extra detectors, name -> unfitted window-protocol estimator (cloned
+        for each unit; its ``random_state`` and ``device`` are set when it has
+        them).
+    param_grids : dict, default=None
+        Name -> grid over the detector's parameters, overriding the
+        profile's grids when `tune` is True.
+    random_state : int, default=0
+        Base seed. Each unit's seed is derived from ``(random_state, setup,
+        network, fold)``, so results do not depend on the order in which the
+        units run, on `n_jobs`, or on resuming.
+    device : str, default="cpu"
+        Where the networks train (``"cuda"`` needs a GPU).
+    n_jobs : int, default=1
+        Units run in parallel through joblib.
+    backend : str, default=None
+        joblib backend (``"loky"``, ``"threading"``, ``"dask"``, ...);
+        ``None`` uses the active :func:`joblib.parallel_config`. With
+        ``"dask"``, `scheduler` is the address of a ``dask.distributed``
+        scheduler (``None``: the current client, or a local cluster).
+    scheduler : str, default=None
+        Address of the dask scheduler, e.g. ``"tcp://10.0.0.5:8786"``.
+    resume : bool, default=False
+        Skip units already stored under `out_dir` with the same
+        configuration (others run again). Without it, an `out_dir` holding
+        units is an error.
+    progress : bool, default=True
+        Show a progress bar with ETA on stderr (tqdm when installed).
+
+    Returns
+    -------
+    results : DataFrame
+        The rows of ``results.csv``, columns :data:`RESULT_COLUMNS`: one per
+        setup, task, network, gesture, fold and protocol.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from sksiam.datasets import make_surgical_kinematics
+    >>> from sksiam.experiments import run_experiments
+    >>> X, y = make_surgical_kinematics(n_surgeons=2, n_trials=2, signal=2.0,
+    ...                                 random_state=0, return_X_y=True)
+    >>> with tempfile.TemporaryDirectory() as out:
+    ...     res = run_experiments(X, y, out, setups=["G*T*"],
+    ...                           networks=["all-erroneous", "logreg-summary"],
+    ...                           progress=False)
+    >>> sorted(res["fold"].unique().tolist()), sorted(res["network"].unique())
+    ([1, 2], ['all-erroneous', 'logreg-summary'])
+    """
+    started = time.perf_counter()
+    profile = get_profile(profile)
+    setups = _check_names("setup", setups, SETUP_NAMES)
+    detectors = dict(detectors or {})
+    valid = list(NETWORKS + BASELINES) + [
+        d for d in detectors if d not in NETWORKS + BASELINES
+    ]
+    networks = _check_names("network", networks, valid)
+    protocols = _check_names("protocol", protocols, PROTOCOLS)
+    grids = {**profile.grids, **(param_grids or {})} if tune else {}
+    from ..classification._torch_utils import check_device
+
+    check_device(device)
+
+    data, preprocessing = _prepare(X, y, profile, tuple(gestures), folds)
+    fingerprint = data.fingerprint()
+    out_dir = Path(out_dir)
+    units_dir = out_dir / "units"
+    units_dir.mkdir(parents=True, exist_ok=True)
+
+    units = []
+    for protocol in protocols:
+        for setup in setups:
+            for network in networks:
+                if protocol == "carry-over":
+                    units.append(_Unit(setup, network, protocol, 0))
+                else:
+                    units += [_Unit(setup, network, protocol, f) for f in data.folds]
+
+    def build(unit):
+        seed = unit_seed(random_state, unit.setup, unit.network, unit.fold or "chain")
+        carry = unit.protocol == "carry-over"
+        if unit.network in detectors:
+            det = clone_detector(detectors[unit.network], seed, device)
+            if carry and "warm_start" in det.get_params():
+                det.set_params(warm_start=True)
+        else:
+            det = make_detector(
+                unit.network,
+                profile,
+                random_state=seed,
+                device=device,
+                warm_start=carry,
+            )
+        grid = None if carry else grids.get(unit.network)
+        config = {
+            "format": _FORMAT,
+            "sksiam": __version__,
+            "unit": unit.name,
+            "protocol": unit.protocol,
+            "folds": sorted(data.folds) if carry else [unit.fold],
+            "profile": profile.name,
+            "detector": repr(det),
+            "detector_params": {
+                k: v
+                for k, v in det.get_params(deep=True).items()
+                if not hasattr(v, "get_params")
+            },
+            "grid": grid,
+            "preprocessing": preprocessing,
+            "gestures": list(gestures),
+            "seed": seed,
+            "device": str(device),
+            "data": fingerprint,
+        }
+        # Round-trip through JSON so that the stored and the fresh config compare.
+        config = json.loads(json.dumps(config, sort_keys=True, default=repr))
+        return det, grid, config
+
+    plans = {u: build(u) for u in units}
+    hashes = {u: _config_hash(plans[u][2]) for u in units}
+    stored = sorted(units_dir.glob("*.json"))
+    if stored and not resume:
+        raise ValueError(
+            f"{str(out_dir)!r} already holds {len(stored)} finished unit(s) of an "
+            "earlier run; pass resume=True (--resume) to continue it, or choose "
+            "another output folder."
+        )
+    todo = [u for u in units if not _is_done(units_dir, u, hashes[u])]
+    todo.sort(
+        key=lambda u: (
+            -_COST.get(u.network, 0.1)
+            * (len(data.folds) if u.protocol == "carry-over" else 1)
+        )
+    )
+    bar = _Progress(len(units), len(units) - len(todo), progress)
+    try:
+        tasks = (delayed(_run_unit)(u, data, plans[u][0], plans[u][1]) for u in todo)
+        for unit, frame, info in _parallel_results(tasks, n_jobs, backend, scheduler):
+            _write_unit(units_dir, unit, frame, info, plans[unit][2], hashes[unit])
+            bar.update(unit, _unit_seconds(frame))
+    finally:
+        bar.close()
+
+    frames = [pd.read_csv(_unit_paths(units_dir, u)[0], **_READ_CSV) for u in units]
+    results = _results_in_order(pd.concat(frames, ignore_index=True))
+    _atomic_write(out_dir / "results.csv", results.to_csv(index=False))
+    results.attrs.update(
+        wall_seconds=time.perf_counter() - started,
+        n_units=len(units),
+        n_run=len(todo),
+        preprocessing=preprocessing,
+        folds=sorted(data.folds),
+        n_rows=len(data.y),
+        n_windows=int(data.counts.sum()),
+    )
+    return results
