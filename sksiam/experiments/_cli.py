@@ -5,6 +5,7 @@ modules are imported here; the runner (and torch) load when a command runs.
 """
 
 import importlib.util
+import shlex
 import sys
 
 from ._constants import BASELINES, NETWORKS, PROFILE_NAMES, SETUP_NAMES
@@ -143,6 +144,26 @@ def _add_reproduce_arguments(parser):
     _add_common(parser)
 
 
+def _command_line(args):
+    """The command that reproduces this run, every option spelt out."""
+    parts = ["sksiam", "reproduce"]
+    if args.data_home is not None:
+        parts += ["--data-home", str(args.data_home)]
+    parts += ["--out", str(args.out), "--setups", *args.setups]
+    parts += ["--networks", *args.networks, "--baselines", *args.baselines]
+    parts += ["--profile", args.profile, "--random-state", str(args.random_state)]
+    parts += ["--device", args.device, "--n-jobs", str(args.n_jobs)]
+    for flag in ("tune", "resume", "quiet", "no_figures"):
+        if getattr(args, flag):
+            parts.append("--" + flag.replace("_", "-"))
+    for option in ("audit", "backend", "scheduler"):
+        if getattr(args, option) is not None:
+            parts += ["--" + option, str(getattr(args, option))]
+    if args.folds is not None:
+        parts += ["--folds", *map(str, args.folds)]
+    return shlex.join(parts)
+
+
 def _run_reproduce(args):
     if args.scheduler is not None and args.backend != "dask":
         raise ValueError(
@@ -152,7 +173,7 @@ def _run_reproduce(args):
         raise ValueError(
             "--backend dask needs dask.distributed: pip install 'sksiam[dask]'."
         )
-    from ._report import _command_line, reproduce
+    from ._report import reproduce
     from ._table import overview_table, summarize_results
 
     try:
@@ -174,7 +195,7 @@ def _run_reproduce(args):
             resume=args.resume,
             progress=not args.quiet,
             figures=not args.no_figures,
-            command=_command_line(),
+            command=_command_line(args),
         )
     except KeyboardInterrupt:
         print(

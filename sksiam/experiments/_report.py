@@ -2,8 +2,6 @@
 
 import os
 import platform
-import shlex
-import sys
 import tempfile
 import time
 import warnings
@@ -583,11 +581,3 @@ def run_demo(
         table.setdefault(setup, {})[_display(network)] = 2 * tp / (2 * tp + fp + fn)
     order = [_display(n) for n in detectors]
     return pd.DataFrame(table)[list(setups)].reindex(order)
-
-
-def _quote_argv(argv):
-    return " ".join(shlex.quote(a) for a in argv)
-
-
-def _command_line(argv=None):
-    return "sksiam " + _quote_argv(sys.argv[1:] if argv is None else argv)

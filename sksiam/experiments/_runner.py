@@ -678,7 +678,13 @@ def run_experiments(
         ``"dask"``, `scheduler` is the address of a ``dask.distributed``
         scheduler (``None``: the current client, or a local cluster).
     scheduler : str, default=None
-        Address of the dask scheduler, e.g. ``"tcp://10.0.0.5:8786"``.
+        Address of the dask scheduler, e.g. ``"tcp://10.0.0.5:8786"``. To use
+        a cluster set up elsewhere, ``with joblib.parallel_config("dask"):``
+        around the call (with a ``distributed.Client`` connected) works too.
+        The ``"threading"`` backend is fine for the baselines, but threads
+        share torch's global random generator, which the networks seed per
+        fit, so networks trained in parallel threads may not repeat bit for
+        bit; the process-based backends (loky, dask workers) do.
     resume : bool, default=False
         Skip units already stored under `out_dir` with the same
         configuration (others run again). Without it, an `out_dir` holding
