@@ -94,8 +94,8 @@ def load_paper_table(kind="f1"):
     >>> from sksiam.experiments import load_paper_table
     >>> paper = load_paper_table()
     >>> paper.query("setup == 'GST*' and network == 'cnn' and gesture == 'G1'")
-       setup  task network gesture  paper_f1
-    40  GST*  both     cnn      G1      0.74
+      setup  task network gesture  paper_f1
+    8  GST*  both     cnn      G1      0.74
     >>> load_paper_table("data").query("task == 'both' and gesture == 'all'")
         task gesture  instances  erroneous
     17  both     all       1094        456
@@ -340,7 +340,7 @@ def format_summary(summary, *, blocks=TABLE1_BLOCKS, paper=True):
     ...     "n_instances": 1068, "n_erroneous_instances": 445,
     ...     "instance_error_pct": 41.7, "n_windows": 3375,
     ...     "window_error_pct": 57.4, "train_error_pct": 57.4}])
-    >>> print(format_summary(summary).splitlines()[-5])
+    >>> print(format_summary(summary).splitlines()[-4])
     | LSTM | 0.62 | 0.61 ± 0.04 | 0.67 |
     """
     paper_data = load_paper_table("data")
