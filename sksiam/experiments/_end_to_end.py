@@ -447,7 +447,8 @@ def evaluate_end_to_end(
         - ``summary``: dict of the headline figures: window counts, gesture
           accuracy (over labelled windows and over all windows), micro F1
           over the pooled test windows and mean F1 over folds, with oracle
-          and with predicted gestures, the misrouting rate (labelled windows
+          and with predicted gestures, the F1 of alarming on every labelled
+          window (the baseline to beat), the misrouting rate (labelled windows
           routed to another gesture's detector or to none) and the F1 of
           misrouted and of correctly routed windows, detection delays of the
           erroneous instances (median, quartiles, share detected, share
@@ -714,6 +715,9 @@ def _summarise(
         "normal_windows": int((error[labelled] == 0).sum()),
     }
     s.update(_scores(table, labelled, error, routes_by_gesture))
+    # The baseline any detector must beat: every labelled window alarms.
+    share = error[labelled].mean() if labelled.any() else np.nan
+    s["f1_all_erroneous"] = float(2 * share / (1 + share))
     if routes_by_gesture:
         right = (table["predicted_gesture"] == table["gesture"]).to_numpy()
         wrong = labelled & ~right
@@ -853,7 +857,8 @@ def format_end_to_end(result):
     lines += [
         f"Error-detection F1 (pooled windows): oracle gestures "
         f"{_fmt(s['f1_oracle'])}, predicted gestures {_fmt(s['f1_predicted'])} "
-        f"(cost of misrouting {_fmt(s['misrouting_cost_f1'], '+.3f')}).",
+        f"(cost of misrouting {_fmt(s['misrouting_cost_f1'], '+.3f')}; alarming "
+        f"on every window scores {_fmt(s['f1_all_erroneous'])}).",
         f"Error-detection F1 (mean over folds): oracle "
         f"{_fmt(s['f1_oracle_fold_mean'])} +- {_fmt(s['f1_oracle_fold_std'])}, "
         f"predicted {_fmt(s['f1_predicted_fold_mean'])} +- "

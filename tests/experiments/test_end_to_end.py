@@ -255,6 +255,7 @@ def test_thresholds_bound_the_f1():
     # Every labelled window has a detector with oracle gestures, so all alarm.
     assert labelled["alarm_oracle"].all()
     assert everything.summary["f1_oracle"] == pytest.approx(2 * p / (1 + p))
+    assert everything.summary["f1_all_erroneous"] == pytest.approx(2 * p / (1 + p))
     # Class priors of training windows holding both classes are below 1.
     nothing = evaluate_end_to_end(
         bunch,
