@@ -514,7 +514,9 @@ class RuntimeMonitor:
     :meth:`update` is a copy and those checks), then the new window through
     the steps after it and the final estimator, called directly on the
     window (no pandas, no scikit-learn input validation on this path). The
-    event's latency includes all of it.
+    event's latency includes all of it. Should a step or the final estimator
+    still fail at that point, the error propagates and every later
+    :meth:`update` raises a ``RuntimeError`` until :meth:`reset`.
 
     A stream shorter than one window gives no event (the batch pipeline pads
     such a row into one window, which needs its end to be known), and with
@@ -823,16 +825,22 @@ class RuntimeMonitor:
         if held is not None:
             self._held.extend(held.tolist())
         events, begin = [], 0
-        while True:
-            done = (self.n_windows * self.stride + self.window - 1) * self.factor
-            if done >= first + n:
-                break
-            stop = done - first + 1
-            self._pending.append(a[begin:stop])
-            begin = stop
-            self._flush()
-            g = gestures[stop - 1] if gestures is not None else gesture
-            events.append(self._emit(done, g, t0))
+        try:
+            while True:
+                done = (self.n_windows * self.stride + self.window - 1) * self.factor
+                if done >= first + n:
+                    break
+                stop = done - first + 1
+                self._pending.append(a[begin:stop])
+                begin = stop
+                self._flush()
+                g = gestures[stop - 1] if gestures is not None else gesture
+                events.append(self._emit(done, g, t0))
+        except Exception as exc:
+            # Not expected once the frames passed the checks above; the stream
+            # can no longer be trusted to stay aligned.
+            self._broken = f"{type(exc).__name__}: {exc}"
+            raise
         if begin < n:
             self._pending.append(a[begin:])
         return events
@@ -845,12 +853,8 @@ class RuntimeMonitor:
             else np.concatenate(self._pending)
         )
         self._pending = []
-        try:
-            for stage in self._frame_stages:
-                frames = stage.push(frames)
-        except Exception as exc:
-            self._broken = f"{type(exc).__name__}: {exc}"
-            raise
+        for stage in self._frame_stages:
+            frames = stage.push(frames)
         self._push_samples(frames)
 
     def _push_samples(self, samples):

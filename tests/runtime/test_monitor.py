@@ -492,3 +492,38 @@ def test_real_trial_predicted_gestures_equal_batch(needle_passing):
     ).tolist()
     expected = pipe[-1].predict_proba_windows(rows)[:, 1]
     np.testing.assert_allclose([e.probability for e in events], expected, atol=1e-6)
+
+
+def test_a_failure_inside_a_window_asks_for_a_reset(synthetic):
+    from sklearn.base import BaseEstimator, TransformerMixin
+
+    class FailsOnce(TransformerMixin, BaseEstimator):
+        """Passes window stacks through, but raises on its second call."""
+
+        def fit(self, X, y=None):
+            self.calls_ = 0
+            return self
+
+        def transform(self, X):
+            self.calls_ += 1
+            if self.calls_ == 2:
+                raise ArithmeticError("boom")
+            return X
+
+    pipe = make_pipeline(
+        EulerFeatures(),
+        Downsample(2),
+        SlidingWindows(30, 20),
+        FailsOnce(),
+        WindowRecorder(),
+    ).fit(synthetic.frame, synthetic.frame["error"])
+    pipe[-2].calls_ = 0
+    monitor = RuntimeMonitor(pipe)
+    trial = spinning_trial(synthetic, n_frames=200)
+    assert len(stream(monitor, trial[:60])) == 1
+    with pytest.raises(ArithmeticError, match="boom"):
+        stream(monitor, trial[60:])
+    with pytest.raises(RuntimeError, match=r"ArithmeticError: boom.*call reset\(\)"):
+        monitor.update(trial[150])
+    monitor.reset()
+    assert [e.end_frame for e in stream(monitor, trial)] == [58, 98, 138, 178]
