@@ -290,9 +290,13 @@ def write_report(
             else ""
         )
         + (
-            f"; {attrs.get('n_units', '?')} units, {attrs.get('n_run', '?')} run now "
-            "(the others resumed from an earlier run); fit + predict time of all "
-            f"units {unit_seconds:.0f} s."
+            f"; {attrs.get('n_units', '?')} units, {attrs.get('n_run', '?')} run now"
+            + (
+                " (the others resumed from an earlier run)"
+                if attrs.get("n_run") != attrs.get("n_units")
+                else ""
+            )
+            + f"; fit + predict time of all units {unit_seconds:.0f} s."
         ),
         "## Results: pooled micro F1 [paper]" if paper else "## Results",
         _md_table(

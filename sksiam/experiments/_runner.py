@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from joblib import Parallel, delayed, parallel_config
+from joblib import Parallel, delayed, effective_n_jobs, parallel_config
 from scipy.stats import rankdata
 from sklearn.base import clone
 from sklearn.model_selection import GridSearchCV
@@ -548,6 +548,7 @@ def _results_in_order(frame):
 
 def _parallel_results(tasks, n_jobs, backend, scheduler):
     """Yield the results of `tasks` (delayed calls) as they finish."""
+    tasks = list(tasks)
     client = None
     if backend == "dask":
         try:
@@ -567,18 +568,21 @@ def _parallel_results(tasks, n_jobs, backend, scheduler):
         if backend is not None:
             config["backend"] = backend
         with parallel_config(**config):
-            parallel = Parallel(return_as="generator_unordered", batch_size=1)
             try:
-                yield from parallel(tasks)
-                return
+                parallel = Parallel(return_as="generator_unordered", batch_size=1)
             except ValueError as exc:
                 if "does not support return_as" not in str(exc):
                     raise
-            # A backend without generators: batches of n_jobs units.
-            step = max(1, Parallel().n_jobs if n_jobs is None else abs(n_jobs))
-            tasks = list(tasks)
+                parallel = None
+            if parallel is not None:
+                yield from parallel(tasks)
+                return
+            # A backend without generators: batches of as many units as
+            # workers, each written as soon as its batch is done.
+            plain = Parallel(batch_size=1)
+            step = max(1, effective_n_jobs(n_jobs))
             for start in range(0, len(tasks), step):
-                yield from Parallel(batch_size=1)(tasks[start : start + step])
+                yield from plain(tasks[start : start + step])
     finally:
         if client is not None:
             client.close()

@@ -313,8 +313,9 @@ def test_carry_over_network_differs_from_leak_free(Xy, tmp_path):
 # -- parallel backends ---------------------------------------------------------
 
 
-@pytest.mark.parametrize("backend", ["loky", "threading"])
+@pytest.mark.parametrize("backend", ["loky", "threading", "multiprocessing"])
 def test_parallel_backends_give_the_sequential_results(Xy, tmp_path, backend):
+    # multiprocessing has no result generator: the runner falls back to batches.
     kwargs = {"setups": ["GST*", "G*T*"], "networks": CHEAP}
     seq = _run(Xy, tmp_path / "seq", **kwargs)
     par = _run(Xy, tmp_path / backend, n_jobs=2, backend=backend, **kwargs)
