@@ -4,6 +4,7 @@ import importlib.util
 
 import pandas as pd
 import pytest
+import torch
 
 from sksiam import cli
 from sksiam.datasets import make_surgical_kinematics
@@ -80,6 +81,15 @@ def test_scheduler_needs_the_dask_backend(capsys):
 def test_dask_backend_without_dask_is_a_clear_error(capsys):
     err = _usage_error(capsys, ["reproduce", "--backend", "dask"])
     assert "sksiam[dask]" in err
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="CUDA is available here")
+def test_cuda_without_a_gpu_is_a_clear_error(synthetic_jigsaws, tmp_path, capsys):
+    err = _usage_error(
+        capsys, ["reproduce", "--device", "cuda", "--out", str(tmp_path)]
+    )
+    assert "CUDA is not available" in err
+    assert "data_home" not in synthetic_jigsaws  # refused before loading the data
 
 
 def test_reproduce_writes_the_outputs_and_resumes(synthetic_jigsaws, tmp_path, capsys):

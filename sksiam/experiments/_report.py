@@ -444,6 +444,9 @@ def reproduce(
     if audit not in (None, "carry-over"):
         raise ValueError(f"audit must be None or 'carry-over'; got {audit!r}.")
     protocols = ("leak-free",) if audit is None else ("leak-free", "carry-over")
+    from ..classification._torch_utils import check_device
+
+    check_device(device)  # before minutes of loading, not after
     with warnings.catch_warnings():
         # Said in the report: the instances without kinematics are counted there.
         warnings.simplefilter("ignore", MissingKinematicsWarning)
