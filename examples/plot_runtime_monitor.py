@@ -40,7 +40,9 @@ if os.environ.get("SKSIAM_DATA_HOME"):
         data = load_jigsaws(tasks="Suturing")
     source = "JIGSAWS"
 else:
-    data = make_surgical_kinematics(n_surgeons=4, n_trials=3, random_state=0)
+    data = make_surgical_kinematics(
+        n_surgeons=4, n_trials=3, tasks="Suturing", random_state=0
+    )
     source = "synthetic"
 
 trial = "Suturing_B001"
