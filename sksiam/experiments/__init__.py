@@ -28,9 +28,13 @@ _LAZY = {
     "make_detector": "._profiles",
     "reproduce": "._report",
     "run_demo": "._report",
+    "plot_f1_vs_error_rate": "._figures",
+    "plot_kl_matrix": "._figures",
+    "plot_setup_comparison": "._figures",
     "run_experiments": "._runner",
     "stream_windows": "._end_to_end",
     "summarize_results": "._table",
+    "write_figures": "._figures",
 }
 
 __all__ = sorted(_LAZY)
