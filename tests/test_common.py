@@ -9,6 +9,7 @@ from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from sksiam.classification import (
     CNNClassifier,
+    GestureClassifier,
     LSTMClassifier,
     SiameseVotingClassifier,
     TrivialWindowClassifier,
@@ -52,6 +53,17 @@ TINY_SIAMESE = SiameseVotingClassifier(
     random_state=0,
 )
 
+_TINY_TRAINING = dict(
+    head_hidden=(8,), lr=1e-2, max_epochs=4, batch_size=8, random_state=0
+)
+TINY_GESTURE_CNN = GestureClassifier(
+    network_params={"conv_channels": (8,), "kernel_size": 1, "pool": 1},
+    **_TINY_TRAINING,
+)
+TINY_GESTURE_LSTM = GestureClassifier(
+    network="lstm", network_params={"hidden_sizes": (8,)}, **_TINY_TRAINING
+)
+
 ESTIMATORS = [
     WindowClassifier(),
     WindowClassifier(features="summary", aggregate="majority"),
@@ -61,6 +73,8 @@ ESTIMATORS = [
     TINY_CNN,
     TINY_LSTM,
     TINY_SIAMESE,
+    TINY_GESTURE_CNN,
+    TINY_GESTURE_LSTM,
     # by=None is the G*T* setup: one model, so plain arrays (what the checks pass) work.
     GestureRouter(WindowClassifier(), by=None),
     EulerFeatures(),
