@@ -331,8 +331,14 @@ def test_dask_local_cluster(Xy, tmp_path):
 
     kwargs = {"setups": ["G*T*"], "networks": CHEAP}
     seq = _run(Xy, tmp_path / "seq", **kwargs)
+    # On loopback only: a scheduler and one in-process worker talking over tcp.
     with LocalCluster(
-        n_workers=1, threads_per_worker=1, processes=False, host="127.0.0.1"
+        n_workers=1,
+        threads_per_worker=1,
+        processes=False,
+        protocol="tcp",
+        host="127.0.0.1",
+        dashboard_address=None,
     ) as cluster:
         par = _run(
             Xy,
