@@ -124,4 +124,3 @@ class WindowClassifier(BaseWindowClassifier):
         out = np.zeros((len(windows), len(self.classes_)))
         out[:, self.estimator_.classes_.astype(int)] = proba
         return out
-

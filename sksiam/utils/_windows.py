@@ -65,8 +65,8 @@ def get_sequences(X, *, name="X"):
         seqs = list(X[KINEMATICS].to_numpy())
     elif isinstance(X, np.ndarray) and X.dtype != object:
         raise TypeError(
-            f"{name} is a numeric array of shape {X.shape}; expected a DataFrame with a "
-            f"{KINEMATICS!r} column or a list of per-row arrays."
+            f"{name} is a numeric array of shape {X.shape}; expected a DataFrame "
+            f"with a {KINEMATICS!r} column or a list of per-row arrays."
         )
     elif isinstance(X, (list, tuple, np.ndarray)):
         seqs = list(X)
@@ -173,8 +173,9 @@ def check_windows(X, *, n_channels=None, window=None, name="X", dtype=np.float32
             if s.ndim != 3:
                 raise ValueError(
                     f"{name}: row {i} holds an array of shape {s.shape}; the window "
-                    "protocol expects a stack of shape (n_windows, n_channels, window). "
-                    "Put sksiam.transformations.SlidingWindows before this estimator."
+                    "protocol expects a stack of shape (n_windows, n_channels, "
+                    "window). Put sksiam.transformations.SlidingWindows before this "
+                    "estimator."
                 )
             if s.shape[0] == 0:
                 raise ValueError(f"{name}: row {i} holds no window.")
@@ -233,4 +234,3 @@ def window_rows(X):
     stacks = get_sequences(X)
     counts = np.array([np.asarray(s).shape[0] for s in stacks], dtype=int)
     return np.repeat(np.arange(len(stacks)), counts)
-
