@@ -100,6 +100,25 @@ class BaseWindowClassifier(ClassifierMixin, BaseEstimator):
     Subclasses implement ``_fit_windows(windows, y, rows)`` with integer-encoded
     labels and ``_predict_proba_windows(windows)``, and must have an
     ``aggregate`` parameter.
+
+    Examples
+    --------
+    A detector that calls a window erroneous when its mean is positive:
+
+    >>> import numpy as np
+    >>> from sksiam.classification import BaseWindowClassifier
+    >>> class MeanSign(BaseWindowClassifier):
+    ...     def __init__(self, aggregate="mean"):
+    ...         self.aggregate = aggregate
+    ...     def _fit_windows(self, windows, y, rows):
+    ...         return self
+    ...     def _predict_proba_windows(self, windows):
+    ...         p = (windows.mean(axis=(1, 2)) > 0).astype(float)
+    ...         return np.column_stack([1 - p, p])
+    >>> X = [np.full((2, 3, 4), -1.0), np.full((1, 3, 4), 1.0)]
+    >>> clf = MeanSign().fit(X, [0, 1])
+    >>> clf.predict(X), clf.predict_windows(X)
+    (array([0, 1]), array([0, 0, 1]))
     """
 
     _parameter_constraints: dict = {

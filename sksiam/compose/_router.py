@@ -25,7 +25,19 @@ SETUPS = {
 
 
 class UnknownKeyWarning(UserWarning):
-    """A row's key was not seen in ``fit``, or a key had one class only."""
+    """A row's key was not seen in ``fit``, or a key had one class only.
+
+    Examples
+    --------
+    To make it an error, e.g. in a validation script:
+
+    >>> import warnings
+    >>> from sksiam.compose import UnknownKeyWarning
+    >>> with warnings.catch_warnings():
+    ...     warnings.simplefilter("error", UnknownKeyWarning)
+    ...     issubclass(UnknownKeyWarning, UserWarning)
+    True
+    """
 
 
 def _fit_one(estimator, X, y):
