@@ -11,7 +11,7 @@ from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import _num_samples, check_is_fitted, column_or_1d
 
 from ..classification import TrivialWindowClassifier
-from ..utils import window_rows
+from ..utils._predict import predict_proba_windows as _predict_proba_windows
 
 __all__ = ["GestureRouter", "UnknownKeyWarning", "SETUPS"]
 
@@ -67,9 +67,9 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
     ----------
     estimator : estimator following the window protocol
         Cloned once per key in ``fit``. Any classifier works for ``predict``;
-        ``predict_windows`` needs a window-protocol estimator (a sksiam
-        classifier or a pipeline ending in one is not enough: give the final
-        estimator and put the transformers before the router).
+        ``predict_windows`` needs a window-protocol estimator or a pipeline
+        ending in one (e.g. a per-key ``ChannelStandardScaler`` then a
+        detector).
     by : str, tuple of str or None, default="gesture"
         Column(s) of X that make a row's key; ``None`` fits a single model.
     gesture_classifier : classifier, default=None
@@ -361,14 +361,15 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
             Window probabilities, row after row.
         """
         check_is_fitted(self)
-        rows = window_rows(X)
-        out = np.zeros((len(rows), len(self.classes_)))
+        probas, rows = [], []
         for est, idx, Xr in self._route(X):
-            pos = idx if isinstance(idx, slice) else np.flatnonzero(np.isin(rows, idx))
-            out[pos] = self._expand_proba(
-                est, est.predict_proba_windows(_take(Xr, idx))
-            )
-        return out
+            # A routed pipeline may make the windows itself: take each window's
+            # row from the routed model, then put the windows back in row order.
+            proba, key_rows = _predict_proba_windows(est, _take(Xr, idx))
+            probas.append(self._expand_proba(est, proba))
+            rows.append(key_rows if isinstance(idx, slice) else idx[key_rows])
+        order = np.argsort(np.concatenate(rows), kind="stable")
+        return np.concatenate(probas)[order]
 
     def predict_windows(self, X):
         """Class label of every window.

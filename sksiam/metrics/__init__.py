@@ -13,7 +13,7 @@ Per-gesture scores come from ``window_scoring(gestures=[...])`` in
 scikit-learn's own scorers, e.g. ``scoring="f1"`` or ``"roc_auc"``.
 """
 
-from ._predict import predict_proba_windows, predict_windows
+from ..utils._predict import predict_proba_windows, predict_windows
 from ._report import format_window_report, mean_fold_report, window_report
 from ._scorers import (
     make_window_multi_scorer,

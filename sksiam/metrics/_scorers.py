@@ -32,7 +32,7 @@ from sklearn.metrics import (
 from sklearn.utils.validation import _num_samples
 
 from ..utils import window_rows
-from ._predict import _resolve_window_estimator
+from ..utils._predict import _resolve_window_estimator
 from ._window import _binarize
 
 __all__ = [

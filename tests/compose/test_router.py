@@ -130,3 +130,24 @@ def test_joblib_round_trip(tmp_path):
     joblib.dump(router, tmp_path / "router.joblib")
     loaded = joblib.load(tmp_path / "router.joblib")
     np.testing.assert_array_equal(loaded.predict_proba(X), router.predict_proba(X))
+
+
+def test_routed_pipelines_follow_the_window_protocol():
+    # Per-key pipelines (here a per-gesture scaler, then the detector) answer
+    # per window through the router, in row order.
+    from sklearn.pipeline import make_pipeline
+
+    from sksiam.transformations import ChannelStandardScaler
+
+    X, y = _frame()
+    router = GestureRouter(make_pipeline(ChannelStandardScaler(), WindowClassifier()))
+    router.fit(X, y)
+    proba = router.predict_proba_windows(X)
+    rows = window_rows(X)
+    assert proba.shape == (len(rows), 2)
+    for i in [0, 3, len(X) - 1]:
+        pipe = router.estimators_[X["gesture"].iloc[i]]
+        Xt = pipe[:-1].transform(X.iloc[[i]])
+        np.testing.assert_allclose(
+            proba[rows == i], pipe[-1].predict_proba_windows(Xt), rtol=1e-5
+        )

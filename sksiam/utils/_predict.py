@@ -3,7 +3,7 @@
 import numpy as np
 from sklearn.pipeline import Pipeline
 
-from ..utils import window_rows
+from ._windows import window_rows
 
 __all__ = ["predict_proba_windows", "predict_windows"]
 
