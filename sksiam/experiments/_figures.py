@@ -452,6 +452,9 @@ def plot_setup_comparison(
     )
     rows = _select(results, what, protocol=protocol)
     rows = rows[rows["gesture"] == "all"]
+    # Table I's blocks only: the task-specific setups per task, the others on both.
+    task_specific = rows["setup"].isin(["GSTS", "G*TS"])
+    rows = rows[task_specific != (rows["task"] == "both")]
     if rows.empty:
         raise ValueError(
             f"{what}: no pooled rows (gesture == 'all') for protocol={protocol!r}."

@@ -310,3 +310,25 @@ def test_write_figures_from_csv_and_subsets(results, tmp_path):
     assert [p.name for p in paths] == ["fig3_setups.png"]
     with pytest.raises(ValueError, match="results is empty"):
         write_figures(results.iloc[:0], tmp_path, paper=False)
+
+
+def test_setup_comparison_draws_table1_blocks_only():
+    pytest.importorskip("matplotlib")
+    from sksiam.experiments._figures import plot_setup_comparison
+
+    rows = [
+        {
+            "setup": s,
+            "task": t,
+            "network": "cnn",
+            "gesture": "all",
+            "fold": 1,
+            "protocol": "leak-free",
+            "window_f1": 0.5,
+        }
+        for s in ("GSTS", "GST*", "G*TS", "G*T*")
+        for t in ("Suturing", "Needle_Passing", "both")
+    ]
+    ax = plot_setup_comparison(pd.DataFrame(rows), paper=False)
+    # GSTS and G*TS per task (2 + 2 bars), GST* and G*T* on both tasks (1 + 1).
+    assert len(ax.patches) == 6
