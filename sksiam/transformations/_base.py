@@ -19,7 +19,7 @@ for sequences and for window stacks.
 import numpy as np
 import pandas as pd
 from scipy import sparse
-from sklearn.base import BaseEstimator, TransformerMixin
+from sklearn.base import BaseEstimator, TransformerMixin, _fit_context
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from ..utils import KINEMATICS, get_sequences, replace_sequences
@@ -90,6 +90,42 @@ class _RowTransformer(TransformerMixin, BaseEstimator, auto_wrap_output_keys=Non
 
     def _check_row_channels(self, n_channels, where):
         """Hook: raise if a row's channel count is not acceptable."""
+
+    @_fit_context(prefer_skip_nested_validation=True)
+    def fit(self, X, y=None):
+        """Record the channel count of `X` (the transformation itself is stateless).
+
+        Parameters
+        ----------
+        X : DataFrame with a ``kinematics`` column, list of arrays, or ndarray
+            Rows of sequences ``(n_frames, n_channels)``, or one sequence.
+        y : None
+            Ignored.
+
+        Returns
+        -------
+        self : object
+            Fitted transformer.
+        """
+        arrays, where, _ = self._validate_rows(X, reset=True)
+        self._check_finite(arrays, where)
+        return self
+
+    def get_feature_names_out(self, input_features=None):
+        """Channel names, unchanged.
+
+        Parameters
+        ----------
+        input_features : array-like of str or None, default=None
+            Input channel names; ``None`` means ``feature_names_in_`` if
+            defined, else ``x0, x1, ...``.
+
+        Returns
+        -------
+        feature_names_out : ndarray of str objects
+            The channel names.
+        """
+        return self._channel_names_in(input_features)
 
     def _validate_rows(self, X, *, reset):
         """Validate `X`; return its arrays, a row describer and the input kind.

@@ -171,22 +171,6 @@ class ChannelStandardScaler(_RowTransformer):
         ]
         return self._wrap(X, outputs, kind)
 
-    def get_feature_names_out(self, input_features=None):
-        """Channel names, unchanged.
-
-        Parameters
-        ----------
-        input_features : array-like of str or None, default=None
-            Input channel names; ``None`` means ``feature_names_in_`` if
-            defined, else ``x0, x1, ...``.
-
-        Returns
-        -------
-        feature_names_out : ndarray of str objects
-            The channel names.
-        """
-        return self._channel_names_in(input_features)
-
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
         tags.input_tags.three_d_array = True

@@ -4,7 +4,6 @@ from numbers import Integral
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
-from sklearn.base import _fit_context
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
@@ -170,26 +169,6 @@ class Downsample(_RowTransformer):
     def __init__(self, factor=2):
         self.factor = factor
 
-    @_fit_context(prefer_skip_nested_validation=True)
-    def fit(self, X, y=None):
-        """Record the channel count of `X`.
-
-        Parameters
-        ----------
-        X : DataFrame with a ``kinematics`` column, list of arrays, or ndarray
-            Rows of sequences ``(n_frames, n_channels)``, or one sequence.
-        y : None
-            Ignored.
-
-        Returns
-        -------
-        self : object
-            Fitted transformer.
-        """
-        arrays, where, _ = self._validate_rows(X, reset=True)
-        self._check_finite(arrays, where)
-        return self
-
     def transform(self, X):
         """Keep frames ``0, factor, 2 * factor, ...`` of every row.
 
@@ -208,22 +187,6 @@ class Downsample(_RowTransformer):
         self._check_finite(arrays, where)
         outputs = [a[:: self.factor].copy() for a in arrays]
         return self._wrap(X, outputs, kind)
-
-    def get_feature_names_out(self, input_features=None):
-        """Channel names, unchanged.
-
-        Parameters
-        ----------
-        input_features : array-like of str or None, default=None
-            Input channel names; ``None`` means ``feature_names_in_`` if
-            defined, else ``x0, x1, ...``.
-
-        Returns
-        -------
-        feature_names_out : ndarray of str objects
-            The input channel names.
-        """
-        return self._channel_names_in(input_features)
 
 
 class SlidingWindows(_RowTransformer):
@@ -344,26 +307,6 @@ class SlidingWindows(_RowTransformer):
         """
         return count_windows(n_frames, self.window, self.stride, tail=self.tail)
 
-    @_fit_context(prefer_skip_nested_validation=True)
-    def fit(self, X, y=None):
-        """Record the channel count of `X`.
-
-        Parameters
-        ----------
-        X : DataFrame with a ``kinematics`` column, list of arrays, or ndarray
-            Rows of sequences ``(n_frames, n_channels)``, or one sequence.
-        y : None
-            Ignored.
-
-        Returns
-        -------
-        self : object
-            Fitted transformer.
-        """
-        arrays, where, _ = self._validate_rows(X, reset=True)
-        self._check_finite(arrays, where)
-        return self
-
     def transform(self, X):
         """Give every row its stack of windows.
 
@@ -401,19 +344,3 @@ class SlidingWindows(_RowTransformer):
             view = sliding_window_view(seq, self.window, axis=0)
             outputs.append(view[starts])
         return self._wrap(X, outputs, kind)
-
-    def get_feature_names_out(self, input_features=None):
-        """Channel names (axis 1 of every window), unchanged.
-
-        Parameters
-        ----------
-        input_features : array-like of str or None, default=None
-            Input channel names; ``None`` means ``feature_names_in_`` if
-            defined, else ``x0, x1, ...``.
-
-        Returns
-        -------
-        feature_names_out : ndarray of str objects
-            The channel names.
-        """
-        return self._channel_names_in(input_features)
