@@ -22,6 +22,7 @@ import inspect
 import io
 import json
 import math
+import numbers
 import os
 import re
 import sys
@@ -41,6 +42,11 @@ _MANIFEST = "manifest.json"
 _ARRAY_NAME = re.compile(r"arrays/[0-9]+\.npy")
 # Fixed zip timestamps: the same model gives the same bytes.
 _ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+# sksiam.io stores arrays uncompressed and deflates only the JSON manifest,
+# which compresses about 10x; a member claiming more than this ratio (beyond a
+# small allowance) is a decompression bomb, refused before it is inflated.
+_MAX_RATIO = 100
+_RATIO_ALLOWANCE = 1 << 20
 # Attributes that skorch's ``initialize()`` rebuilds from the net's parameters.
 _SKORCH_REBUILT = frozenset(
     {
@@ -1204,7 +1210,25 @@ def save(estimator, path):
     return path
 
 
-def _open(path):
+def _check_sizes(archive, path, max_bytes):
+    """Refuse members that would inflate far beyond their size on disk."""
+    total = 0
+    for info in archive.infolist():
+        if info.file_size > _MAX_RATIO * info.compress_size + _RATIO_ALLOWANCE:
+            raise ModelFileError(
+                f"{path}: the entry {info.filename} would inflate from "
+                f"{info.compress_size} to {info.file_size} bytes (more than "
+                f"{_MAX_RATIO}x); sksiam.io never writes such entries, so the file "
+                "was refused"
+            )
+        total += info.file_size
+    if max_bytes is not None and total > max_bytes:
+        raise ModelFileError(
+            f"{path}: its entries hold {total} bytes, more than max_bytes={max_bytes}"
+        )
+
+
+def _open(path, max_bytes=None):
     path = Path(os.fspath(path))
     if not path.is_file():
         raise FileNotFoundError(f"No sksiam model file at {path}.")
@@ -1216,6 +1240,11 @@ def _open(path):
             "joblib/pickle file cannot be read by sksiam.io; load it with joblib "
             "only if you trust its source."
         ) from None
+    try:
+        _check_sizes(archive, path, max_bytes)
+    except ModelFileError:
+        archive.close()
+        raise
     try:
         raw = archive.read(_MANIFEST)
     except KeyError:
@@ -1280,19 +1309,26 @@ def read_manifest(path):
     }
 
 
-def load(path):
+def load(path, *, max_bytes=None):
     """Load an estimator saved by :func:`save`, without unpickling anything.
 
     Every class the file names must be on sksiam.io's allow-list; arrays are
     read with ``allow_pickle=False``; networks are rebuilt from the
     estimator's parameters and their weights loaded with
     ``load_state_dict(strict=True)``. Loading does not change torch's or
-    numpy's global random state.
+    numpy's global random state. Memory stays close to the file's size: an
+    entry that would inflate more than 100x (a decompression bomb) is
+    refused before it is read, and every array's header is checked against
+    its data before memory is allocated for it.
 
     Parameters
     ----------
     path : str or path-like
         A file written by :func:`save`.
+    max_bytes : int, default=None
+        Refuse a file whose entries hold more than this many bytes in all
+        (uncompressed), before reading any of them; None sets no limit
+        beyond the inflation check.
 
     Returns
     -------
@@ -1306,8 +1342,9 @@ def load(path):
     ModelFileError
         If the file is not a sksiam model file, was written by another sksiam
         major.minor version, names a class outside the allow-list, holds
-        pickled data, lacks an entry it refers to, or does not fit the
-        rebuilt estimator. Nothing from the file runs.
+        pickled data, lacks an entry it refers to, does not fit the rebuilt
+        estimator, or is larger than `max_bytes` or an entry would inflate
+        more than 100x. Nothing from the file runs.
 
     Warns
     -----
@@ -1331,7 +1368,15 @@ def load(path):
     >>> load(path).class_prior_
     array([0.25, 0.75])
     """
-    archive, manifest, path = _open(path)
+    if max_bytes is not None and (
+        isinstance(max_bytes, bool)
+        or not isinstance(max_bytes, numbers.Integral)
+        or max_bytes < 0
+    ):
+        raise ValueError(
+            f"max_bytes must be a non-negative integer or None; got {max_bytes!r}."
+        )
+    archive, manifest, path = _open(path, max_bytes)
     with archive:
         _check_versions(manifest, path)
         if "root" not in manifest:

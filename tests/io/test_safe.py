@@ -591,6 +591,31 @@ def test_load_refuses_truncated_array_data(siamese_file, tmp_path):
         load(path)
 
 
+def test_load_refuses_a_decompression_bomb_before_inflating_it(siamese_file, tmp_path):
+    path = _copy(siamese_file, tmp_path)
+    entry = _weights_entry(path)
+    with zipfile.ZipFile(path) as archive:
+        members = {name: archive.read(name) for name in archive.namelist()}
+    # 64 MiB of zeros deflates about 1000x: far past what sksiam.io writes.
+    members[entry] = bytes(64 << 20)
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+        for name, data in members.items():
+            archive.writestr(name, data)
+    with pytest.raises(ModelFileError, match=rf"entry {entry} would inflate from"):
+        load(path)
+
+
+def test_load_max_bytes(siamese_file, tmp_path):
+    with zipfile.ZipFile(siamese_file) as archive:
+        total = sum(info.file_size for info in archive.infolist())
+    assert isinstance(load(siamese_file, max_bytes=total), SiameseVotingClassifier)
+    with pytest.raises(ModelFileError, match=rf"hold {total} bytes, more than"):
+        load(siamese_file, max_bytes=total - 1)
+    for bad in (-1, 1.5, True, "10"):
+        with pytest.raises(ValueError, match="max_bytes must be"):
+            load(siamese_file, max_bytes=bad)
+
+
 def _tree_nodes_entry(manifest):
     """Entry name of the ``nodes`` array of the first tree in the manifest."""
     tree = _find(manifest["root"], "object")
