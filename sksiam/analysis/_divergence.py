@@ -12,6 +12,7 @@ from sklearn.utils.validation import check_array
 
 from ..transformations import EulerFeatures
 from ..utils import KINEMATICS, get_sequences
+from ..utils._validation import check_int
 
 __all__ = ["gaussian_kl_divergence", "gesture_kl_matrix", "knn_kl_divergence"]
 
@@ -46,12 +47,6 @@ def _check_real(value, name, low, *, closed_low=True):
         sign = ">=" if closed_low else ">"
         raise ValueError(f"{name} must be a finite number {sign} {low}; got {value!r}.")
     return float(value)
-
-
-def _check_k(k):
-    if isinstance(k, bool) or not isinstance(k, numbers.Integral) or k < 1:
-        raise ValueError(f"k must be an int >= 1; got {k!r}.")
-    return int(k)
 
 
 def _gaussian_stats(X):
@@ -330,7 +325,7 @@ def knn_kl_divergence(
     >>> bool(0.8 < kl < 1.2)
     True
     """
-    k = _check_k(k)
+    k = check_int(k, "k")
     X_p, X_q = _check_pair(
         X_p,
         X_q,
@@ -568,15 +563,8 @@ def gesture_kl_matrix(
     if estimator not in _ESTIMATORS:
         raise ValueError(f"estimator must be one of {_ESTIMATORS}; got {estimator!r}.")
     reg = _check_real(reg, "reg", 0.0)
-    k = _check_k(k)
-    if max_samples is not None and (
-        isinstance(max_samples, bool)
-        or not isinstance(max_samples, numbers.Integral)
-        or max_samples < 2
-    ):
-        raise ValueError(
-            f"max_samples must be None or an int >= 2; got {max_samples!r}."
-        )
+    k = check_int(k, "k")
+    max_samples = check_int(max_samples, "max_samples", low=2, allow_none=True)
     needed = [*by, KINEMATICS] + (["error"] if normal_only else [])
     absent = [c for c in needed if c not in frame.columns]
     if absent:

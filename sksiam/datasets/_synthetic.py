@@ -9,6 +9,7 @@ from scipy.ndimage import gaussian_filter1d
 from sklearn.utils import check_random_state
 
 from ..utils import KINEMATICS, KINEMATICS_FEATURE_NAMES, block_slice
+from ..utils._validation import check_int
 from ._common import ERROR_MODES, empty_missing_frame, make_bunch
 from ._jigsaws import _check_tasks
 
@@ -118,8 +119,8 @@ def make_surgical_kinematics(
     >>> row.kinematics.shape == (row.end - row.start + 1, 76)
     True
     """
-    n_surgeons = _check_int(n_surgeons, "n_surgeons", 1, len(_SURGEONS))
-    n_trials = _check_int(n_trials, "n_trials", 1, 999)
+    n_surgeons = check_int(n_surgeons, "n_surgeons", high=len(_SURGEONS))
+    n_trials = check_int(n_trials, "n_trials", high=999)
     tasks = _check_tasks(tasks)
     if not isinstance(error_rate, numbers.Real) or not 0 < error_rate < 1:
         raise ValueError(f"error_rate must be a float in (0, 1); got {error_rate!r}.")
@@ -173,14 +174,6 @@ def make_surgical_kinematics(
     if return_X_y:
         return bunch.data, bunch.target
     return bunch
-
-
-def _check_int(value, name, low, high):
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"{name} must be an int; got {value!r}.")
-    if not low <= value <= high:
-        raise ValueError(f"{name} must be in [{low}, {high}]; got {value}.")
-    return int(value)
 
 
 def _gesture_sequence(task, rng):

@@ -22,7 +22,6 @@ import inspect
 import io
 import json
 import math
-import numbers
 import os
 import re
 import sys
@@ -33,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
+from ..utils._validation import check_int
 
 __all__ = ["ModelFileError", "ModelVersionWarning", "load", "read_manifest", "save"]
 
@@ -1368,14 +1368,7 @@ def load(path, *, max_bytes=None):
     >>> load(path).class_prior_
     array([0.25, 0.75])
     """
-    if max_bytes is not None and (
-        isinstance(max_bytes, bool)
-        or not isinstance(max_bytes, numbers.Integral)
-        or max_bytes < 0
-    ):
-        raise ValueError(
-            f"max_bytes must be a non-negative integer or None; got {max_bytes!r}."
-        )
+    max_bytes = check_int(max_bytes, "max_bytes", low=0, allow_none=True)
     archive, manifest, path = _open(path, max_bytes)
     with archive:
         _check_versions(manifest, path)

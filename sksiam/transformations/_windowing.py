@@ -7,17 +7,12 @@ from numpy.lib.stride_tricks import sliding_window_view
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
+from ..utils._validation import check_int
 from ._base import _RowTransformer
 
 __all__ = ["Downsample", "SlidingWindows", "count_windows", "window_starts"]
 
 _TAILS = ("drop", "end")
-
-
-def _check_positive_int(value, name, minimum=1):
-    if isinstance(value, bool) or not isinstance(value, Integral) or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}; got {value!r}.")
-    return int(value)
 
 
 def window_starts(n_frames, window=30, stride=20, *, tail="drop"):
@@ -69,9 +64,9 @@ def window_starts(n_frames, window=30, stride=20, *, tail="drop"):
     >>> window_starts(12, 30, 20).tolist()
     [0]
     """
-    n_frames = _check_positive_int(n_frames, "n_frames")
-    window = _check_positive_int(window, "window")
-    stride = _check_positive_int(stride, "stride")
+    n_frames = check_int(n_frames, "n_frames")
+    window = check_int(window, "window")
+    stride = check_int(stride, "stride")
     if tail not in _TAILS:
         raise ValueError(f"tail must be one of {list(_TAILS)}; got {tail!r}.")
     if n_frames <= window:

@@ -46,7 +46,7 @@ def test_window_starts_paper_defaults(n, tail, expected):
 @pytest.mark.parametrize(
     "args, match",
     [
-        ((0, 30, 20), "n_frames must be an integer >= 1"),
+        ((0, 30, 20), "n_frames must be an int >= 1"),
         ((10, 0, 20), "window must be"),
         ((10, 30, 2.5), "stride must be"),
         ((10, 30, True), "stride must be"),
