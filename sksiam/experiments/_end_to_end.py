@@ -334,6 +334,23 @@ def _f1(y_true, alarm):
     return float(f1_score(y_true, alarm, zero_division=0.0))
 
 
+def _overlapping_windows(windows, instances):
+    """Per instance with windows in its trial: its position, its first frame
+    (0-based), its trial's windows and the mask of those overlapping it."""
+    groups = {t: g for t, g in windows.groupby("trial", sort=False)}
+    for i, (trial, start, end) in enumerate(
+        zip(instances["trial"], instances["start"], instances["end"], strict=True)
+    ):
+        g = groups.get(trial)
+        if g is None:
+            continue
+        s0, e0 = start - 1, end - 1
+        overlap = (g["start_frame"].to_numpy() <= e0) & (
+            g["end_frame"].to_numpy() >= s0
+        )
+        yield i, s0, g, overlap
+
+
 def _detection_delays(windows, instances, alarm, frame_rate):
     """First alarm of the windows overlapping each instance, per instance.
 
@@ -344,19 +361,10 @@ def _detection_delays(windows, instances, alarm, frame_rate):
     """
     delay = np.full(len(instances), np.nan)
     earliest = np.full(len(instances), np.nan)
-    groups = {t: g for t, g in windows.groupby("trial", sort=False)}
-    for i, (trial, start, end) in enumerate(
-        zip(instances["trial"], instances["start"], instances["end"], strict=True)
-    ):
-        g = groups.get(trial)
-        if g is None:
-            continue
-        s0, e0 = start - 1, end - 1
-        starts, ends = g["start_frame"].to_numpy(), g["end_frame"].to_numpy()
-        overlap = (starts <= e0) & (ends >= s0)
+    for i, s0, g, overlap in _overlapping_windows(windows, instances):
         if not overlap.any():
             continue
-        ends = ends[overlap]
+        ends = g["end_frame"].to_numpy()[overlap]
         earliest[i] = (ends[0] - s0) / frame_rate
         fired = alarm[g.index.to_numpy()[overlap]]
         if fired.any():
@@ -670,16 +678,8 @@ def evaluate_end_to_end(
 
 def _overlap_counts(table, instances):
     counts = np.zeros(len(instances), dtype=int)
-    groups = {t: g for t, g in table.groupby("trial", sort=False)}
-    for i, (trial, start, end) in enumerate(
-        zip(instances["trial"], instances["start"], instances["end"], strict=True)
-    ):
-        g = groups.get(trial)
-        if g is None:
-            continue
-        counts[i] = int(
-            ((g["start_frame"] <= end - 1) & (g["end_frame"] >= start - 1)).sum()
-        )
+    for i, _, _, overlap in _overlapping_windows(table, instances):
+        counts[i] = int(overlap.sum())
     return counts
 
 
