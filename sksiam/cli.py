@@ -27,6 +27,7 @@ from . import __version__
 from .datasets import MissingKinematicsWarning, load_jigsaws, summarize
 from .datasets._common import gesture_key
 from .experiments._cli import COMMANDS as _EXPERIMENT_COMMANDS
+from .experiments._cli import add_data_home_argument
 
 __all__ = ["main", "register_command"]
 
@@ -146,12 +147,7 @@ def main(argv=None):
 
 
 def _add_info_arguments(parser):
-    parser.add_argument(
-        "--data-home",
-        metavar="DIR",
-        default=None,
-        help="JIGSAWS folder (default: $SKSIAM_DATA_HOME, else ~/sksiam_data/JIGSAWS)",
-    )
+    add_data_home_argument(parser)
 
 
 # The gestures of Table I of Li et al. (2022); its totals leave out G5, G8, G9.
@@ -251,12 +247,7 @@ for _name, _help, _add_arguments, _run in _EXPERIMENT_COMMANDS:
 def _add_end_to_end_arguments(parser):
     # Choices are checked by the command, so that building the parser imports
     # no torch.
-    parser.add_argument(
-        "--data-home",
-        metavar="DIR",
-        default=None,
-        help="JIGSAWS folder (default: $SKSIAM_DATA_HOME, else ~/sksiam_data/JIGSAWS)",
-    )
+    add_data_home_argument(parser)
     parser.add_argument(
         "--synthetic",
         action="store_true",

@@ -15,6 +15,16 @@ __all__ = ["COMMANDS"]
 _BACKENDS = ("loky", "threading", "multiprocessing", "dask")
 
 
+def add_data_home_argument(parser):
+    """Add the ``--data-home`` option every data-reading subcommand takes."""
+    parser.add_argument(
+        "--data-home",
+        metavar="DIR",
+        default=None,
+        help="JIGSAWS folder (default: $SKSIAM_DATA_HOME, else ~/sksiam_data/JIGSAWS)",
+    )
+
+
 def _add_common(parser):
     parser.add_argument(
         "--n-jobs",
@@ -46,12 +56,7 @@ def _add_reproduce_arguments(parser):
         "(Table I beside the paper's values), report.md and figures. Quote "
         "setup names in a shell: --setups 'GST*'."
     )
-    parser.add_argument(
-        "--data-home",
-        metavar="DIR",
-        default=None,
-        help="JIGSAWS folder (default: $SKSIAM_DATA_HOME, else ~/sksiam_data/JIGSAWS)",
-    )
+    add_data_home_argument(parser)
     parser.add_argument(
         "--out",
         metavar="DIR",
