@@ -10,7 +10,7 @@ from sklearn.utils._param_validation import StrOptions
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, column_or_1d, validate_data
 
-from ..utils import KINEMATICS, check_windows
+from ..utils import KINEMATICS, check_side_features, check_windows
 
 __all__ = ["BaseWindowClassifier", "aggregate_rows"]
 
@@ -99,7 +99,11 @@ class BaseWindowClassifier(ClassifierMixin, BaseEstimator):
 
     Subclasses implement ``_fit_windows(windows, y, rows)`` with integer-encoded
     labels and ``_predict_proba_windows(windows)``, and must have an
-    ``aggregate`` parameter.
+    ``aggregate`` parameter. A subclass that reads side features (the
+    ``side_features`` column of a DataFrame, see :mod:`sksiam.utils`) sets
+    ``_supports_side = True`` and takes them as ``side=`` (an array
+    ``(n_windows, n_side)`` or None) in both methods; the others refuse rows
+    that carry side features, with an error naming the class.
 
     Examples
     --------
@@ -125,6 +129,23 @@ class BaseWindowClassifier(ClassifierMixin, BaseEstimator):
         "aggregate": [StrOptions({"mean", "majority", "any"})],
     }
 
+    #: Whether ``_fit_windows`` / ``_predict_proba_windows`` take ``side=``.
+    _supports_side = False
+
+    def _side_kwargs(self, side):
+        """``{"side": side}`` for a subclass that reads side features, else {}."""
+        if side is None and not self._supports_side:
+            return {}
+        if not self._supports_side:
+            raise ValueError(
+                f"{type(self).__name__} does not read side features, but X carries "
+                f"{side.shape[1]} per window (the 'side_features' column made by "
+                "WindowContext, WindowStatistics, ...). Use a detector that reads "
+                "them (WindowClassifier, CNNClassifier, LSTMClassifier) or drop "
+                "those steps."
+            )
+        return {"side": side}
+
     def _validate_windows(self, X, *, reset):
         if not (_holds_stacks(X) or _is_window_array(X)):
             # Plain feature matrices (what scikit-learn's tools pass): one window
@@ -137,15 +158,24 @@ class BaseWindowClassifier(ClassifierMixin, BaseEstimator):
         if reset:
             windows, rows, n_rows = check_windows(X)
             self.n_channels_, self.window_length_ = windows.shape[1:]
+            side = check_side_features(X, rows)
+            self.n_side_features_ = 0 if side is None else side.shape[1]
         else:
             windows, rows, n_rows = check_windows(
                 X, n_channels=self.n_channels_, window=self.window_length_
             )
-        return windows, rows, n_rows
+            side = check_side_features(
+                X, rows, n_side=getattr(self, "n_side_features_", 0)
+            )
+        return windows, rows, n_rows, side
+
+    def _predict_side_proba(self, windows, side):
+        """Window probabilities, side features passed where the class reads them."""
+        return self._predict_proba_windows(windows, **self._side_kwargs(side))
 
     def _fit_prepare(self, X, y):
         """Validate and expand `X`, `y` to windows; set ``classes_``."""
-        windows, rows, n_rows = self._validate_windows(X, reset=True)
+        windows, rows, n_rows, side = self._validate_windows(X, reset=True)
         if y is None:
             raise ValueError(
                 f"{type(self).__name__} requires y to be passed, but the target y "
@@ -161,7 +191,7 @@ class BaseWindowClassifier(ClassifierMixin, BaseEstimator):
         self._label_encoder = LabelEncoder().fit(y)
         self.classes_ = self._label_encoder.classes_
         y_enc = self._label_encoder.transform(y)
-        return windows, y_enc[rows], rows
+        return windows, y_enc[rows], rows, side
 
     def fit(self, X, y):
         """Fit on every window of `X`, each labelled with its row's label.
@@ -180,8 +210,8 @@ class BaseWindowClassifier(ClassifierMixin, BaseEstimator):
             Fitted estimator.
         """
         self._validate_params()
-        windows, y_windows, rows = self._fit_prepare(X, y)
-        self._fit_windows(windows, y_windows, rows)
+        windows, y_windows, rows, side = self._fit_prepare(X, y)
+        self._fit_windows(windows, y_windows, rows, **self._side_kwargs(side))
         return self
 
     @abstractmethod
@@ -206,8 +236,8 @@ class BaseWindowClassifier(ClassifierMixin, BaseEstimator):
             Window probabilities, row after row.
         """
         check_is_fitted(self)
-        windows, _, _ = self._validate_windows(X, reset=False)
-        return self._predict_proba_windows(windows)
+        windows, _, _, side = self._validate_windows(X, reset=False)
+        return self._predict_side_proba(windows, side)
 
     def predict_windows(self, X):
         """Class label of every window.
@@ -239,8 +269,8 @@ class BaseWindowClassifier(ClassifierMixin, BaseEstimator):
             Row probabilities (see ``aggregate``).
         """
         check_is_fitted(self)
-        windows, rows, n_rows = self._validate_windows(X, reset=False)
-        proba = self._predict_proba_windows(windows)
+        windows, rows, n_rows, side = self._validate_windows(X, reset=False)
+        proba = self._predict_side_proba(windows, side)
         return aggregate_rows(proba, rows, n_rows, self.aggregate)
 
     def predict(self, X):

@@ -54,11 +54,16 @@ class WindowClassifier(BaseWindowClassifier):
     estimator : classifier, default=None
         Any scikit-learn classifier with ``predict_proba``. ``None`` means
         ``LogisticRegression(max_iter=1000)``. It is cloned in ``fit``.
-    features : {"flatten", "summary"} or callable, default="flatten"
+    features : {"flatten", "summary"}, callable or None, default="flatten"
         How a window becomes a feature vector: ``"flatten"`` uses all
         ``n_channels * window`` values, ``"summary"`` uses
         :func:`window_summary_features`, a callable maps
-        ``(n_windows, n_channels, window)`` to ``(n_windows, n_features)``.
+        ``(n_windows, n_channels, window)`` to ``(n_windows, n_features)``;
+        ``None`` uses the side features only. Side features (the
+        ``side_features`` column made by
+        :class:`~sksiam.transformations.WindowContext`,
+        :class:`~sksiam.transformations.WindowStatistics`, ...) are appended
+        to these features whenever `X` carries them.
     aggregate : {"mean", "majority", "any"}, default="mean"
         How window probabilities become a row probability; see
         :func:`~sksiam.classification.aggregate_rows`.
@@ -95,31 +100,45 @@ class WindowClassifier(BaseWindowClassifier):
     _parameter_constraints: dict = {
         **BaseWindowClassifier._parameter_constraints,
         "estimator": [HasMethods(["fit", "predict_proba"]), None],
-        "features": [StrOptions({"flatten", "summary"}), callable],
+        "features": [StrOptions({"flatten", "summary"}), callable, None],
     }
+
+    _supports_side = True
 
     def __init__(self, estimator=None, *, features="flatten", aggregate="mean"):
         self.estimator = estimator
         self.features = features
         self.aggregate = aggregate
 
-    def _featurize(self, windows):
-        if self.features == "flatten":
-            return windows.reshape(len(windows), -1)
-        if self.features == "summary":
-            return window_summary_features(windows)
-        return np.asarray(self.features(windows))
+    def _featurize(self, windows, side):
+        if self.features is None:
+            parts = []
+        elif self.features == "flatten":
+            parts = [windows.reshape(len(windows), -1)]
+        elif self.features == "summary":
+            parts = [window_summary_features(windows)]
+        else:
+            parts = [np.asarray(self.features(windows))]
+        if side is not None:
+            parts.append(side)
+        if not parts:
+            raise ValueError(
+                "WindowClassifier(features=None) uses the side features only, but X "
+                "carries none; put WindowContext or WindowStatistics before it, or "
+                "choose features='summary'."
+            )
+        return parts[0] if len(parts) == 1 else np.concatenate(parts, axis=1)
 
-    def _fit_windows(self, windows, y, rows):
+    def _fit_windows(self, windows, y, rows, side=None):
         est = (
             LogisticRegression(max_iter=1000)
             if self.estimator is None
             else clone(self.estimator)
         )
-        self.estimator_ = est.fit(self._featurize(windows), y)
+        self.estimator_ = est.fit(self._featurize(windows, side), y)
 
-    def _predict_proba_windows(self, windows):
-        proba = self.estimator_.predict_proba(self._featurize(windows))
+    def _predict_proba_windows(self, windows, side=None):
+        proba = self.estimator_.predict_proba(self._featurize(windows, side))
         # The inner model may have seen a subset of the encoded classes only.
         out = np.zeros((len(windows), len(self.classes_)))
         out[:, self.estimator_.classes_.astype(int)] = proba

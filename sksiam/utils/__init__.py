@@ -9,6 +9,9 @@ from ._layout import (
 )
 from ._windows import (
     KINEMATICS,
+    SIDE_FEATURES,
+    add_side_features,
+    check_side_features,
     check_windows,
     get_sequences,
     replace_sequences,
@@ -22,6 +25,9 @@ __all__ = [
     "MANIPULATORS",
     "block_slice",
     "KINEMATICS",
+    "SIDE_FEATURES",
+    "add_side_features",
+    "check_side_features",
     "check_windows",
     "get_sequences",
     "replace_sequences",

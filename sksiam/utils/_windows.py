@@ -11,6 +11,14 @@ The other columns (``trial``, ``task``, ``gesture``, ``supertrial``, ...) pass
 through every transformer untouched, so that splitters and the
 :class:`~sksiam.compose.GestureRouter` can read them at the end of a pipeline.
 
+*Side features* travel beside the windows: the ``side_features`` column holds,
+for each row, a 2-D array ``(n_windows, n_side)`` with one line per window
+(context, window statistics, random-kernel features, ...), made by the
+transformers that add them (:class:`~sksiam.transformations.WindowContext`,
+:class:`~sksiam.transformations.WindowStatistics`, ...). Each such step
+appends its columns to those already there; the final estimator reads them
+with the windows (:func:`check_side_features`).
+
 Plain containers are accepted as well:
 
 * a list (or 1-D object array) of such arrays, one per row;
@@ -24,6 +32,9 @@ import pandas as pd
 
 __all__ = [
     "KINEMATICS",
+    "SIDE_FEATURES",
+    "add_side_features",
+    "check_side_features",
     "get_sequences",
     "replace_sequences",
     "check_windows",
@@ -31,6 +42,7 @@ __all__ = [
 ]
 
 KINEMATICS = "kinematics"
+SIDE_FEATURES = "side_features"
 
 
 def get_sequences(X, *, name="X"):
@@ -234,3 +246,110 @@ def window_rows(X):
     stacks = get_sequences(X)
     counts = np.array([np.asarray(s).shape[0] for s in stacks], dtype=int)
     return np.repeat(np.arange(len(stacks)), counts)
+
+
+def check_side_features(X, rows, *, n_side=None, name="X"):
+    """Return the side features of every window of `X`, or None if it has none.
+
+    Parameters
+    ----------
+    X : window-protocol input
+        Rows of window stacks; only a DataFrame can carry side features (in
+        its ``side_features`` column).
+    rows : ndarray of shape (n_windows,)
+        Row position of every window, as :func:`check_windows` returns.
+    n_side : int, default=None
+        Expected number of side features (from a fitted model): a mismatch,
+        or side features missing where a model was fitted with some, raises
+        a ``ValueError``. ``0`` expects none.
+    name : str, default="X"
+        Name used in error messages.
+
+    Returns
+    -------
+    side : ndarray of shape (n_windows, n_side) or None
+        Float32 side features, row after row, aligned with the windows.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import pandas as pd
+    >>> from sksiam.utils import check_side_features, check_windows
+    >>> X = pd.DataFrame({"kinematics": [np.zeros((2, 1, 3))],
+    ...                   "side_features": [np.array([[0.0], [1.0]])]})
+    >>> _, rows, _ = check_windows(X)
+    >>> check_side_features(X, rows).tolist()
+    [[0.0], [1.0]]
+    """
+    side = None
+    if isinstance(X, pd.DataFrame) and SIDE_FEATURES in X.columns:
+        arrays = list(X[SIDE_FEATURES].to_numpy())
+        counts = np.bincount(rows, minlength=len(arrays))
+        for i, a in enumerate(arrays):
+            a = np.asarray(a)
+            if a.ndim != 2 or a.shape[0] != counts[i]:
+                raise ValueError(
+                    f"{name}: row {i} holds side features of shape {a.shape}, but "
+                    f"it has {counts[i]} windows; side features must be "
+                    "(n_windows, n_side), one line per window."
+                )
+        widths = {np.asarray(a).shape[1] for a in arrays}
+        if len(widths) > 1:
+            raise ValueError(
+                f"{name}: rows hold different numbers of side features "
+                f"{sorted(widths)}."
+            )
+        side = np.concatenate(arrays, axis=0).astype(np.float32, copy=False)
+        if not np.isfinite(side).all():
+            bad = int(rows[np.flatnonzero(~np.isfinite(side).all(axis=1))[0]])
+            raise ValueError(
+                f"{name}: the side features hold NaN or infinity (first in row {bad})."
+            )
+    if n_side is not None:
+        got = 0 if side is None else side.shape[1]
+        if got != n_side:
+            raise ValueError(
+                f"{name} carries {got} side features per window, but this model "
+                f"was fitted with {n_side}; use the same feature steps as in fit."
+            )
+    return side
+
+
+def add_side_features(X, features):
+    """Return `X` with `features` appended to its side features.
+
+    Parameters
+    ----------
+    X : DataFrame or list of arrays
+        Rows of window stacks. A list becomes a DataFrame with a
+        ``kinematics`` column, since only a DataFrame carries side features.
+    features : list of ndarray
+        One ``(n_windows, k)`` array per row.
+
+    Returns
+    -------
+    X_new : DataFrame
+        `X` with ``side_features`` holding the old side features (if any)
+        followed by `features`, row by row.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksiam.utils import add_side_features
+    >>> X = add_side_features([np.zeros((2, 1, 3))], [np.ones((2, 1))])
+    >>> X = add_side_features(X, [np.zeros((2, 2))])
+    >>> X["side_features"][0].tolist()
+    [[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]]
+    """
+    if not isinstance(X, pd.DataFrame):
+        X = pd.DataFrame({KINEMATICS: pd.Series(list(get_sequences(X)), dtype=object)})
+    features = [np.asarray(f, dtype=float) for f in features]
+    if SIDE_FEATURES in X.columns:
+        old = list(X[SIDE_FEATURES].to_numpy())
+        features = [
+            np.concatenate([np.asarray(o, dtype=float), f], axis=1)
+            for o, f in zip(old, features, strict=True)
+        ]
+    X_new = X.copy(deep=False)
+    X_new[SIDE_FEATURES] = pd.Series(features, index=X.index, dtype=object)
+    return X_new
