@@ -9,10 +9,22 @@ replaces only the ``kinematics`` column::
 
 from ._euler import EulerFeatures
 from ._scaling import ChannelStandardScaler
+from ._side import (
+    STATISTICS,
+    InstanceHistory,
+    WindowContext,
+    WindowStatistics,
+    window_statistics,
+)
 from ._windowing import Downsample, SlidingWindows, count_windows, window_starts
 
 __all__ = [
     "ChannelStandardScaler",
+    "InstanceHistory",
+    "STATISTICS",
+    "WindowContext",
+    "WindowStatistics",
+    "window_statistics",
     "Downsample",
     "EulerFeatures",
     "SlidingWindows",

@@ -1,0 +1,579 @@
+"""Side features per window: causal context, window statistics, instance history.
+
+These steps come after :class:`~sksiam.transformations.SlidingWindows`. They
+leave the window stacks as they are and append columns to the rows' side
+features (the ``side_features`` column, see :mod:`sksiam.utils`), which every
+detector that reads side features receives beside the windows.
+
+Every feature of window ``k`` of a row depends only on windows ``0..k`` of that
+row (and on the row's task and gesture), so the features are *causal*: at
+runtime they are known when the window's last frame arrives. Each step has a
+streaming form (:meth:`stream`) that the runtime monitor composes: it gets one
+window at a time and whether a new gesture instance began with it, and gives
+the same features as the batch transform.
+"""
+
+import numpy as np
+import pandas as pd
+from sklearn.base import BaseEstimator, TransformerMixin, _fit_context
+from sklearn.utils._param_validation import StrOptions
+from sklearn.utils.validation import check_is_fitted
+
+from ..utils import (
+    add_side_features,
+    check_side_features,
+    check_windows,
+    get_sequences,
+)
+
+__all__ = ["InstanceHistory", "WindowContext", "WindowStatistics"]
+
+#: Offset of a row's first window within its gesture instance (optional column).
+WINDOW_OFFSET = "window_offset"
+
+
+def _stacks(X, name):
+    """The window stacks of `X` (rows only: side features need a DataFrame)."""
+    if isinstance(X, np.ndarray) and X.dtype != object:
+        raise TypeError(
+            f"{name} adds side features to rows of window stacks (a DataFrame with "
+            "a 'kinematics' column or a list of (n_windows, n_channels, window) "
+            f"arrays, as SlidingWindows makes); got a numeric array of shape "
+            f"{X.shape}."
+        )
+    stacks = get_sequences(X, name="X")
+    if not stacks:
+        raise ValueError(f"{name}: X holds no rows.")
+    for i, s in enumerate(stacks):
+        if s.ndim != 3 or s.shape[0] == 0:
+            raise ValueError(
+                f"{name}: X row {i} holds an array of shape {s.shape}; expected a "
+                "stack of windows (n_windows, n_channels, window). Put "
+                f"{name} after SlidingWindows."
+            )
+    return stacks
+
+
+class _SideTransformer(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
+    """Base of the steps that append side features and keep rows as rows.
+
+    Subclasses implement ``_fit_rows(X, stacks)``, ``_row_features(X, stacks,
+    side)`` (a list of ``(n_windows, k)`` arrays) and ``_feature_names()``;
+    and ``stream()``.
+    """
+
+    def __init_subclass__(cls, auto_wrap_output_keys=None, **kwargs):
+        # Rows stay rows: sklearn's set_output wrapping would flatten them.
+        super().__init_subclass__(auto_wrap_output_keys=auto_wrap_output_keys, **kwargs)
+
+    def _fit_rows(self, X, stacks):
+        pass
+
+    @_fit_context(prefer_skip_nested_validation=True)
+    def fit(self, X, y=None):
+        """Learn what the features need from the training rows.
+
+        Parameters
+        ----------
+        X : DataFrame or list of window stacks
+            Rows after :class:`~sksiam.transformations.SlidingWindows`.
+        y : None
+            Ignored.
+
+        Returns
+        -------
+        self : object
+            Fitted transformer.
+        """
+        stacks = _stacks(X, type(self).__name__)
+        _, rows, _ = check_windows(stacks)
+        self.n_channels_in_ = int(stacks[0].shape[1])
+        side = check_side_features(X, rows)
+        self.n_side_in_ = 0 if side is None else side.shape[1]
+        self._fit_rows(X, stacks)
+        return self
+
+    def transform(self, X):
+        """Append this step's features to the side features of every row.
+
+        Parameters
+        ----------
+        X : DataFrame or list of window stacks
+            Rows after :class:`~sksiam.transformations.SlidingWindows`.
+
+        Returns
+        -------
+        Xt : DataFrame
+            `X` (a list becomes a DataFrame) whose ``side_features`` column
+            holds the old side features followed by this step's.
+        """
+        check_is_fitted(self)
+        name = type(self).__name__
+        stacks = _stacks(X, name)
+        _, rows, _ = check_windows(stacks, n_channels=self.n_channels_in_)
+        side = check_side_features(X, rows, n_side=self.n_side_in_)
+        per_row = (
+            [None] * len(stacks)
+            if side is None
+            else np.split(side, np.cumsum([len(s) for s in stacks])[:-1])
+        )
+        return add_side_features(X, self._row_features(X, stacks, per_row))
+
+    def get_feature_names_out(self, input_features=None):
+        """Names of the side features after this step (old ones first).
+
+        Parameters
+        ----------
+        input_features : array-like of str, default=None
+            Names of the incoming side features; ``None`` means ``side0,
+            side1, ...``.
+
+        Returns
+        -------
+        names : ndarray of str objects
+        """
+        check_is_fitted(self)
+        if input_features is None:
+            input_features = [f"side{i}" for i in range(self.n_side_in_)]
+        elif len(input_features) != self.n_side_in_:
+            raise ValueError(
+                f"input_features has {len(input_features)} names; the rows carried "
+                f"{self.n_side_in_} side features in fit."
+            )
+        return np.asarray(list(input_features) + self._feature_names(), dtype=object)
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.input_tags.two_d_array = False
+        tags.input_tags.three_d_array = True
+        tags.requires_fit = True
+        return tags
+
+
+# ------------------------------------------------------------------ context
+
+
+class WindowContext(_SideTransformer):
+    """Causal context of every window: its place in the gesture and its labels.
+
+    Adds, per window, what is known when its last frame arrives:
+
+    * ``position``: windows since the gesture instance began (0 for the first
+      window of a row, plus the row's ``window_offset`` column when X has
+      one). Never the instance's total duration, which lies in the future at
+      runtime.
+    * for each column of `indicators` (e.g. ``"task"``, ``"gesture"``), one
+      0/1 indicator per value seen in ``fit``; a value not seen in ``fit``
+      gets all zeros.
+
+    Parameters
+    ----------
+    position : bool, default=True
+        Add the position feature.
+    indicators : tuple of str, default=()
+        Columns of X to encode as indicators (known to the caller or the
+        gesture classifier at runtime).
+
+    Attributes
+    ----------
+    categories_ : dict
+        Column -> sorted values seen in ``fit``.
+    n_channels_in_ : int
+        Channels of the windows seen in ``fit``.
+    n_side_in_ : int
+        Side features the rows carried in ``fit``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import pandas as pd
+    >>> from sksiam.transformations import WindowContext
+    >>> X = pd.DataFrame({"kinematics": [np.zeros((3, 2, 4)), np.zeros((1, 2, 4))],
+    ...                   "task": ["Suturing", "Needle_Passing"]})
+    >>> Xt = WindowContext(indicators=("task",)).fit_transform(X)
+    >>> Xt["side_features"][0].tolist()
+    [[0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [2.0, 0.0, 1.0]]
+    """
+
+    _parameter_constraints: dict = {
+        "position": ["boolean"],
+        "indicators": [tuple, list],
+    }
+
+    def __init__(self, position=True, indicators=()):
+        self.position = position
+        self.indicators = indicators
+
+    def _fit_rows(self, X, stacks):
+        cols = list(self.indicators)
+        if not self.position and not cols:
+            raise ValueError(
+                "WindowContext(position=False, indicators=()) adds no feature; "
+                "enable position or name indicator columns."
+            )
+        self.categories_ = {c: sorted(set(self._column(X, c))) for c in cols}
+
+    def _column(self, X, col):
+        if not isinstance(X, pd.DataFrame) or col not in X.columns:
+            raise ValueError(
+                f"WindowContext(indicators={tuple(self.indicators)!r}) needs the "
+                f"column {col!r} in X; got "
+                + (
+                    f"columns {list(X.columns)}"
+                    if isinstance(X, pd.DataFrame)
+                    else type(X).__name__
+                )
+                + "."
+            )
+        return X[col].to_numpy(dtype=object)
+
+    def _offsets(self, X, n):
+        if isinstance(X, pd.DataFrame) and WINDOW_OFFSET in X.columns:
+            return X[WINDOW_OFFSET].to_numpy(dtype=float)
+        return np.zeros(n)
+
+    def _indicator_row(self, values):
+        out = []
+        for col in self.indicators:
+            cats = self.categories_[col]
+            out.extend(float(values.get(col) == c) for c in cats)
+        return np.asarray(out, dtype=float)
+
+    def _row_features(self, X, stacks, side):
+        offsets = self._offsets(X, len(stacks))
+        columns = {c: self._column(X, c) for c in self.indicators}
+        out = []
+        for i, s in enumerate(stacks):
+            parts = []
+            if self.position:
+                parts.append((offsets[i] + np.arange(len(s)))[:, None])
+            ind = self._indicator_row({c: v[i] for c, v in columns.items()})
+            parts.append(np.broadcast_to(ind, (len(s), len(ind))))
+            out.append(np.concatenate(parts, axis=1))
+        return out
+
+    def _feature_names(self):
+        names = ["position"] if self.position else []
+        for col in self.indicators:
+            names += [f"{col}={c}" for c in self.categories_[col]]
+        return names
+
+    def stream(self):
+        """The streaming form: one window at a time, as the runtime monitor needs.
+
+        Returns
+        -------
+        stream : object
+            With ``reset()`` and ``push(stack, side, *, new_instance,
+            context)`` returning the side features of the window.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from sksiam.transformations import WindowContext
+        >>> ctx = WindowContext().fit([np.zeros((2, 1, 3))])
+        >>> s = ctx.stream()
+        >>> [s.push(np.zeros((1, 1, 3)), None, new_instance=n, context={}).tolist()
+        ...  for n in (True, False, True)]
+        [[[0.0]], [[1.0]], [[0.0]]]
+        """
+        check_is_fitted(self)
+        return _ContextStream(self)
+
+
+class _ContextStream:
+    def __init__(self, step):
+        self.step = step
+        self.reset()
+
+    def reset(self):
+        self.count = -1
+
+    def push(self, stack, side, *, new_instance, context):
+        self.count = 0 if (new_instance or self.count < 0) else self.count + 1
+        parts = [] if side is None else [np.asarray(side, dtype=float)]
+        if self.step.position:
+            parts.append(np.array([[float(self.count)]]))
+        parts.append(self.step._indicator_row(context)[None])
+        return np.concatenate(parts, axis=1)
+
+
+# --------------------------------------------------------------- statistics
+
+#: Statistics of :class:`WindowStatistics`, in output order.
+STATISTICS = (
+    "mean",
+    "std",
+    "min",
+    "max",
+    "change",
+    "slope",
+    "path",
+    "jerk",
+    "turns",
+    "q10",
+    "q50",
+    "q90",
+)
+
+
+def window_statistics(windows, stats=STATISTICS):
+    """Per-window, per-channel statistics beyond mean and standard deviation.
+
+    Parameters
+    ----------
+    windows : ndarray of shape (n_windows, n_channels, window)
+        Windows.
+    stats : sequence of str, default=STATISTICS
+        Which statistics, among ``"mean"``, ``"std"``, ``"min"``, ``"max"``,
+        ``"change"`` (last minus first sample), ``"slope"`` (least-squares
+        slope per sample), ``"path"`` (summed absolute change: path length
+        of a position, amount of motion of an angle), ``"jerk"`` (mean
+        absolute second difference), ``"turns"`` (direction changes, e.g.
+        gripper open/close events), ``"q10"``, ``"q50"``, ``"q90"``
+        (quantiles).
+
+    Returns
+    -------
+    features : ndarray of shape (n_windows, len(stats) * n_channels)
+        Grouped by statistic, channels within.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksiam.transformations import window_statistics
+    >>> w = np.array([[[0.0, 1.0, 0.0, 1.0]]])
+    >>> window_statistics(w, ("change", "path", "turns")).tolist()
+    [[1.0, 3.0, 2.0]]
+    """
+    windows = np.asarray(windows, dtype=float)
+    length = windows.shape[2]
+    d = np.diff(windows, axis=2)
+    out = []
+    for stat in stats:
+        if stat == "mean":
+            f = windows.mean(axis=2)
+        elif stat == "std":
+            f = windows.std(axis=2)
+        elif stat == "min":
+            f = windows.min(axis=2)
+        elif stat == "max":
+            f = windows.max(axis=2)
+        elif stat == "change":
+            f = windows[:, :, -1] - windows[:, :, 0]
+        elif stat == "slope":
+            t = np.arange(length) - (length - 1) / 2
+            f = windows @ t / max(float(t @ t), 1.0)
+        elif stat == "path":
+            f = np.abs(d).sum(axis=2)
+        elif stat == "jerk":
+            dd = np.diff(d, axis=2)
+            f = np.abs(dd).mean(axis=2) if dd.shape[2] else np.zeros(windows.shape[:2])
+        elif stat == "turns":
+            s = np.sign(d)
+            f = (s[:, :, 1:] * s[:, :, :-1] < 0).sum(axis=2).astype(float)
+        elif stat in ("q10", "q50", "q90"):
+            f = np.percentile(windows, int(stat[1:]), axis=2)
+        else:
+            raise ValueError(f"Unknown statistic {stat!r}; use some of {STATISTICS}.")
+        out.append(f)
+    return np.concatenate(out, axis=1)
+
+
+class WindowStatistics(_SideTransformer):
+    """Rich per-window statistics of every channel, as side features.
+
+    See :func:`window_statistics` for the statistics. They are computed on
+    each window alone (causal by construction).
+
+    Parameters
+    ----------
+    stats : tuple of str or "all", default="all"
+        Statistics to compute (see :data:`STATISTICS`).
+
+    Attributes
+    ----------
+    n_channels_in_ : int
+        Channels of the windows seen in ``fit``.
+    n_side_in_ : int
+        Side features the rows carried in ``fit``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksiam.transformations import WindowStatistics
+    >>> X = [np.arange(8.0).reshape(1, 2, 4)]
+    >>> Xt = WindowStatistics(stats=("mean", "path")).fit_transform(X)
+    >>> Xt["side_features"][0].tolist()
+    [[1.5, 5.5, 3.0, 3.0]]
+    """
+
+    _parameter_constraints: dict = {
+        "stats": [StrOptions({"all"}), tuple, list],
+    }
+
+    def __init__(self, stats="all"):
+        self.stats = stats
+
+    def _stats(self):
+        stats = STATISTICS if self.stats == "all" else tuple(self.stats)
+        unknown = [s for s in stats if s not in STATISTICS]
+        if unknown or not stats:
+            raise ValueError(
+                f"WindowStatistics(stats={self.stats!r}): unknown or no statistics "
+                f"{unknown}; use some of {STATISTICS} or 'all'."
+            )
+        return stats
+
+    def _fit_rows(self, X, stacks):
+        self._stats()
+
+    def _row_features(self, X, stacks, side):
+        stats = self._stats()
+        return [window_statistics(s, stats) for s in stacks]
+
+    def _feature_names(self):
+        return [
+            f"{stat}_c{c}" for stat in self._stats() for c in range(self.n_channels_in_)
+        ]
+
+    def stream(self):
+        """The streaming form (see :meth:`WindowContext.stream`).
+
+        Returns
+        -------
+        stream : object
+            With ``reset()`` and ``push(stack, side, *, new_instance,
+            context)``.
+        """
+        check_is_fitted(self)
+        return _StatisticsStream(self)
+
+
+class _StatisticsStream:
+    def __init__(self, step):
+        self.stats = step._stats()
+
+    def reset(self):
+        pass
+
+    def push(self, stack, side, *, new_instance, context):
+        f = window_statistics(stack, self.stats)
+        return f if side is None else np.concatenate([side, f], axis=1)
+
+
+# ------------------------------------------------------------------ history
+
+_AGGREGATES = ("mean", "max", "min")
+
+
+class InstanceHistory(_SideTransformer):
+    """The gesture instance so far: side features aggregated over its windows.
+
+    For window ``k`` of a row, each incoming side feature is aggregated over
+    windows ``0..k`` of the row (a running mean, maximum or minimum), so that
+    a detector sees how the instance has gone until now, not only the
+    current window. Causal: nothing after window ``k`` is used. Put it after
+    :class:`WindowStatistics` (and before :class:`WindowContext`, whose
+    position needs no history).
+
+    Parameters
+    ----------
+    aggregates : tuple of {"mean", "max", "min"}, default=("mean", "max")
+        Running aggregates to append, each over every incoming side feature.
+
+    Attributes
+    ----------
+    n_channels_in_ : int
+        Channels of the windows seen in ``fit``.
+    n_side_in_ : int
+        Side features the rows carried in ``fit`` (the ones aggregated).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import pandas as pd
+    >>> from sksiam.transformations import InstanceHistory
+    >>> X = pd.DataFrame({"kinematics": [np.zeros((3, 1, 2))],
+    ...                   "side_features": [np.array([[1.0], [3.0], [2.0]])]})
+    >>> InstanceHistory().fit_transform(X)["side_features"][0].tolist()
+    [[1.0, 1.0, 1.0], [3.0, 2.0, 3.0], [2.0, 2.0, 3.0]]
+    """
+
+    _parameter_constraints: dict = {
+        "aggregates": [tuple, list],
+    }
+
+    def __init__(self, aggregates=("mean", "max")):
+        self.aggregates = aggregates
+
+    def _fit_rows(self, X, stacks):
+        bad = [a for a in self.aggregates if a not in _AGGREGATES]
+        if bad or not self.aggregates:
+            raise ValueError(
+                f"InstanceHistory(aggregates={self.aggregates!r}): use some of "
+                f"{_AGGREGATES}."
+            )
+        if self.n_side_in_ == 0:
+            raise ValueError(
+                "InstanceHistory aggregates side features, but X carries none; put "
+                "WindowStatistics (or another side-feature step) before it."
+            )
+
+    def _row_features(self, X, stacks, side):
+        out = []
+        for f in side:
+            f = np.asarray(f, dtype=float)
+            parts = []
+            for agg in self.aggregates:
+                if agg == "mean":
+                    parts.append(
+                        np.cumsum(f, axis=0) / np.arange(1, len(f) + 1)[:, None]
+                    )
+                elif agg == "max":
+                    parts.append(np.maximum.accumulate(f, axis=0))
+                else:
+                    parts.append(np.minimum.accumulate(f, axis=0))
+            out.append(np.concatenate(parts, axis=1))
+        return out
+
+    def _feature_names(self):
+        return [
+            f"{agg}_so_far_side{i}"
+            for agg in self.aggregates
+            for i in range(self.n_side_in_)
+        ]
+
+    def stream(self):
+        """The streaming form (see :meth:`WindowContext.stream`).
+
+        Returns
+        -------
+        stream : object
+            With ``reset()`` and ``push(stack, side, *, new_instance,
+            context)``; its running aggregates restart with every new
+            instance.
+        """
+        check_is_fitted(self)
+        return _HistoryStream(self)
+
+
+class _HistoryStream:
+    def __init__(self, step):
+        self.aggregates = tuple(step.aggregates)
+        self.reset()
+
+    def reset(self):
+        self.count, self.total, self.high, self.low = 0, None, None, None
+
+    def push(self, stack, side, *, new_instance, context):
+        f = np.asarray(side, dtype=float)[0]
+        if new_instance or self.count == 0:
+            self.count, self.total, self.high, self.low = 0, np.zeros_like(f), f, f
+        self.count += 1
+        # The same float operations, in the same order, as np.cumsum in batch.
+        self.total = self.total + f
+        self.high, self.low = np.maximum(self.high, f), np.minimum(self.low, f)
+        values = {"mean": self.total / self.count, "max": self.high, "min": self.low}
+        new = np.concatenate([values[a] for a in self.aggregates])
+        return np.concatenate([side, new[None]], axis=1)
