@@ -8,6 +8,7 @@ replaces only the ``kinematics`` column::
 """
 
 from ._euler import EulerFeatures
+from ._rocket import RocketFeatures
 from ._scaling import ChannelStandardScaler
 from ._side import (
     STATISTICS,
@@ -21,6 +22,7 @@ from ._windowing import Downsample, SlidingWindows, count_windows, window_starts
 __all__ = [
     "ChannelStandardScaler",
     "InstanceHistory",
+    "RocketFeatures",
     "STATISTICS",
     "WindowContext",
     "WindowStatistics",
