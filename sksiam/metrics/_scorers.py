@@ -7,6 +7,15 @@ predictions of the model through :func:`~sksiam.metrics.predict_windows`
 or a fitted search), give every window its row's label and compute the
 metric over windows.
 
+The window scorers are scikit-learn scorers (subclasses of its private
+``_BaseScorer``, with ``_score_func``, ``_sign``, ``_kwargs`` and
+``_response_method`` set), so the tools that read those work with them. One
+of them, :class:`~sklearn.model_selection.TunedThresholdClassifierCV`, builds
+its own curve scorer from ``_score_func``: with ``scoring=window_f1_scorer``
+it tunes the threshold on the row-level (instance) probabilities, scoring F1
+over rows, not windows. To tune on windows, use
+:class:`~sksiam.compose.WindowThresholdClassifierCV`.
+
 Instance-level (one prediction per row) scoring needs nothing from sksiam:
 use scikit-learn's own scorer names, ``"f1"``, ``"roc_auc"``,
 ``"average_precision"``, ``"balanced_accuracy"``, ``"matthews_corrcoef"``,
@@ -16,6 +25,8 @@ mix in one ``scoring`` dict: ``{"f1": "f1", **window_scoring()}``.
 """
 
 import warnings
+from inspect import signature
+from numbers import Integral
 
 import numpy as np
 import pandas as pd
@@ -29,6 +40,7 @@ from sklearn.metrics import (
     recall_score,
     roc_auc_score,
 )
+from sklearn.metrics._scorer import _BaseScorer, _threshold_scores_to_class_labels
 from sklearn.utils.validation import _num_samples
 
 from ..utils import window_rows
@@ -103,8 +115,15 @@ class _WindowPredictions:
         return self._proba[:, col[0]]
 
 
-class _WindowScorer:
-    """Scorer computing a metric over windows; see :func:`make_window_scorer`."""
+class _WindowScorer(_BaseScorer):
+    """Scorer computing a metric over windows; see :func:`make_window_scorer`.
+
+    As a scikit-learn scorer, ``_score_func`` is the metric function,
+    ``_kwargs`` its keyword arguments (with ``pos_label`` for the metrics that
+    take it) and ``_response_method`` ``"predict"`` or ``"predict_proba"``:
+    what scikit-learn's tools that rebuild a scorer from these (such as
+    ``TunedThresholdClassifierCV``) use on rows.
+    """
 
     def __init__(self, metric, *, response, pos_label, subset, sign, kwargs):
         self.metric = metric
@@ -113,6 +132,19 @@ class _WindowScorer:
         self.subset = subset
         self.sign = sign
         self.kwargs = kwargs
+        if callable(metric):
+            func, sk_kwargs = metric, dict(kwargs)
+        else:
+            func, _, pos_mode = _METRICS[metric]
+            sk_kwargs = dict(kwargs)
+            if "pos_label" in signature(func).parameters and pos_mode is not None:
+                sk_kwargs["pos_label"] = pos_label
+        super().__init__(
+            score_func=func,
+            sign=sign,
+            kwargs=sk_kwargs,
+            response_method="predict" if response == "predict" else "predict_proba",
+        )
 
     def __repr__(self):
         name = self.metric if isinstance(self.metric, str) else self.metric.__name__
@@ -125,17 +157,20 @@ class _WindowScorer:
         args += [f"{k}={v!r}" for k, v in self.kwargs.items()]
         return f"make_window_scorer({', '.join(args)})"
 
-    def __call__(self, estimator, X, y):
-        """Score `estimator` on the windows of `X`, labelled by `y` per row.
+    def __call__(self, estimator, X, y_true, **kwargs):
+        """Score `estimator` on the windows of `X`, labelled by `y_true` per row.
 
         Parameters
         ----------
-        estimator : fitted window-protocol estimator, Pipeline or search
-            The model.
+        estimator : fitted window-protocol estimator, Pipeline or meta-estimator
+            The model (see :func:`~sksiam.metrics.predict_windows`).
         X : DataFrame or other window-protocol input
             The rows to score on.
-        y : array-like of shape (n_rows,)
+        y_true : array-like of shape (n_rows,)
             True label of every row.
+        **kwargs : dict
+            ``sample_weight`` (one per row, given to each of its windows) and
+            other metric arguments, routed as scikit-learn's scorers route them.
 
         Returns
         -------
@@ -143,7 +178,12 @@ class _WindowScorer:
             The metric over the windows (``nan`` when `subset` selects no
             row of `X`).
         """
-        return self._score(_WindowPredictions(estimator, X), X, y)
+        return super().__call__(estimator, X, y_true, **kwargs)
+
+    def _score(self, method_caller, estimator, X, y_true, **kwargs):
+        return self._score_windows(
+            _WindowPredictions(estimator, X), X, y_true, **kwargs
+        )
 
     def _row_mask(self, X, n_rows):
         if not self.subset:
@@ -164,7 +204,8 @@ class _WindowScorer:
             mask &= X[col].to_numpy() == value
         return mask
 
-    def _score(self, preds, X, y):
+    def _window_targets(self, preds, X, y, kwargs):
+        """True window labels, the window mask of `subset` and per-window kwargs."""
         if y is None:
             raise ValueError(f"{self!r} needs the true labels y of the rows of X.")
         y = np.asarray(y)
@@ -173,31 +214,92 @@ class _WindowScorer:
                 f"{self!r}: y must hold one label per row of X ({preds.n_rows} "
                 f"rows); got shape {y.shape}."
             )
-        if self.response == "predict":
-            y_windows = preds.labels
-        else:
-            y_windows = preds.positive_score(self.pos_label)
-        y_true = y[preds.rows]
+        kwargs = dict(kwargs)
+        if kwargs.get("sample_weight") is not None:
+            kwargs["sample_weight"] = np.asarray(kwargs["sample_weight"])[preds.rows]
         mask = self._row_mask(X, preds.n_rows)
-        if mask is not None:
-            window_mask = mask[preds.rows]
+        window_mask = None if mask is None else mask[preds.rows]
+        return y[preds.rows], window_mask, kwargs
+
+    def _score_windows(self, preds, X, y, y_windows=None, **kwargs):
+        """The metric over windows; `y_windows` replaces the model's answers."""
+        y_true, window_mask, kwargs = self._window_targets(preds, X, y, kwargs)
+        if y_windows is None:
+            if self.response == "predict":
+                y_windows = preds.labels
+            else:
+                y_windows = preds.positive_score(self.pos_label)
+        if window_mask is not None:
             if not window_mask.any():
                 return np.nan
             y_true, y_windows = y_true[window_mask], y_windows[window_mask]
-        return self.sign * float(self._metric(y_true, y_windows))
+            if kwargs.get("sample_weight") is not None:
+                kwargs["sample_weight"] = kwargs["sample_weight"][window_mask]
+        return self.sign * float(self._metric(y_true, y_windows, **kwargs))
 
-    def _metric(self, y_true, y_windows):
+    def _metric(self, y_true, y_windows, **kwargs):
+        kwargs = {**self.kwargs, **kwargs}
         if callable(self.metric):
-            return self.metric(y_true, y_windows, **self.kwargs)
+            return self.metric(y_true, y_windows, **kwargs)
         func, _, pos_mode = _METRICS[self.metric]
         if pos_mode == "kwarg":
-            return func(y_true, y_windows, pos_label=self.pos_label, **self.kwargs)
+            return func(y_true, y_windows, pos_label=self.pos_label, **kwargs)
         if pos_mode == "binarize":
             y_true = _binarize(y_true, self.pos_label, self.metric)
             if self.response == "predict":
                 # Hard labels as 0/1 scores, whatever the labels are.
                 y_windows = (y_windows == self.pos_label).astype(int)
-        return func(y_true, y_windows, **self.kwargs)
+        return func(y_true, y_windows, **kwargs)
+
+
+class _WindowCurveScorer(_BaseScorer):
+    """Score a window scorer at every decision threshold, over windows.
+
+    The curve scorer of :class:`~sksiam.compose.WindowThresholdClassifierCV`:
+    called as ``curve_scorer(estimator, X, y)`` it gets the window
+    probabilities of `estimator` once, labels every window positive when its
+    probability of ``pos_label`` is at least the threshold (as scikit-learn's
+    threshold classifiers do), and returns ``(scores, thresholds)``.
+    """
+
+    def __init__(self, scorer, thresholds):
+        super().__init__(
+            score_func=scorer._score_func,
+            sign=scorer._sign,
+            kwargs=scorer._kwargs,
+            response_method="predict_proba",
+        )
+        self._scorer = scorer
+        self._thresholds = thresholds
+
+    def __repr__(self):
+        return f"_WindowCurveScorer({self._scorer!r}, thresholds={self._thresholds!r})"
+
+    def _get_pos_label(self):
+        return self._scorer.pos_label
+
+    def _score(self, method_caller, estimator, X, y_true, **kwargs):
+        preds = _WindowPredictions(estimator, X)
+        pos_label = self._get_pos_label()
+        y_score = preds.positive_score(pos_label)
+        if isinstance(self._thresholds, Integral):
+            thresholds = np.linspace(y_score.min(), y_score.max(), self._thresholds)
+        else:
+            thresholds = np.asarray(self._thresholds)
+        classes = np.asarray(preds.estimator.classes_)
+        scores = [
+            self._scorer._score_windows(
+                preds,
+                X,
+                y_true,
+                y_windows=_threshold_scores_to_class_labels(
+                    y_score, th, classes, pos_label
+                ),
+                **kwargs,
+            )
+            for th in thresholds
+        ]
+        return np.array(scores), thresholds
 
 
 def make_window_scorer(
@@ -366,7 +468,7 @@ class _MultiWindowScorer:
         out = {}
         for name, scorer in self.scorers.items():
             try:
-                out[name] = scorer._score(preds, X, y)
+                out[name] = scorer._score_windows(preds, X, y)
             except ValueError as exc:
                 if self.error_score == "raise":
                     raise
