@@ -11,6 +11,7 @@ from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import _num_samples, check_is_fitted, column_or_1d
 
 from ..classification import TrivialWindowClassifier
+from ..utils import SIDE_FEATURES
 from ..utils._predict import predict_proba_windows as _predict_proba_windows
 
 __all__ = ["GestureRouter", "UnknownKeyWarning", "SETUPS"]
@@ -224,7 +225,7 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
                     "of labelled gestures to learn from."
                 )
             self.gesture_classifier_ = clone(self.gesture_classifier).fit(
-                X, X["gesture"].to_numpy()
+                _without_side(X), X["gesture"].to_numpy()
             )
         keys = self._keys(X)
         previous = {}
@@ -278,7 +279,7 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
             raise ValueError("GestureRouter: X holds no rows; nothing to predict.")
         if self.gesture_classifier is not None:
             X = X.copy(deep=False)
-            X["gesture"] = self.gesture_classifier_.predict(X)
+            X["gesture"] = self.gesture_classifier_.predict(_without_side(X))
         if self.by is None:
             yield self.estimators_[None], slice(None), X
             return
@@ -391,6 +392,18 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
         tags = super().__sklearn_tags__()
         tags.input_tags.three_d_array = True
         return tags
+
+
+def _without_side(X):
+    """`X` without side features: the gesture is told from the kinematics alone.
+
+    Side features may hold the gesture itself (WindowContext indicators) or
+    depend on the instance's segmentation, which the gesture classifier must
+    not be given.
+    """
+    if isinstance(X, pd.DataFrame) and SIDE_FEATURES in X.columns:
+        return X.drop(columns=SIDE_FEATURES)
+    return X
 
 
 def _mask(keys, key_set):

@@ -20,7 +20,7 @@ from ..transformations import (
     EulerFeatures,
     SlidingWindows,
 )
-from ..utils import KINEMATICS, KINEMATICS_FEATURE_NAMES, block_slice
+from ..utils import KINEMATICS, KINEMATICS_FEATURE_NAMES, SIDE_FEATURES, block_slice
 
 __all__ = [
     "MonitorEvent",
@@ -268,6 +268,20 @@ class _TransformStage:
         return np.asarray(self.step.transform([stack])[0], dtype=float)
 
 
+class _SideStage:
+    """A side-feature step in its own streaming form (``step.stream()``)."""
+
+    def __init__(self, step):
+        self.stream = step.stream()
+
+    def reset(self):
+        self.stream.reset()
+
+    def push(self, stack):
+        # The stack passes unchanged; the features wait for the gesture.
+        return stack
+
+
 # --------------------------------------------------------------- detectors
 
 
@@ -285,13 +299,13 @@ def _item(value):
 
 
 def _window_proba_function(estimator):
-    """A fast ``stack -> (n_windows, n_classes)`` probability function."""
+    """A fast ``(stack, side) -> (n_windows, n_classes)`` probability function."""
     est = _unfrozen(estimator)
     if isinstance(est, BaseWindowClassifier):
         n_channels, length = est.n_channels_, est.window_length_
         name = type(est).__name__
 
-        def proba(stack):
+        def proba(stack, side=None):
             if stack.shape[1:] != (n_channels, length):
                 raise ValueError(
                     f"RuntimeMonitor: the pipeline makes windows of shape "
@@ -299,11 +313,27 @@ def _window_proba_function(estimator):
                     f"shape {(n_channels, length)}."
                 )
             w = np.asarray(stack, dtype=np.float32)
-            return est._predict_proba_windows(w)
+            if side is not None:
+                side = np.asarray(side, dtype=np.float32)
+            n_side = 0 if side is None else side.shape[1]
+            if n_side != getattr(est, "n_side_features_", 0):
+                raise ValueError(
+                    f"RuntimeMonitor: the pipeline's steps make {n_side} side "
+                    f"features per window but its {name} was fitted with "
+                    f"{est.n_side_features_}."
+                )
+            return est._predict_side_proba(w, side)
 
         return proba
     if hasattr(est, "predict_proba_windows"):
-        return lambda stack: np.asarray(est.predict_proba_windows([stack]))
+
+        def proba(stack, side=None):
+            row = {KINEMATICS: [stack]}
+            if side is not None:
+                row[SIDE_FEATURES] = [side]
+            return np.asarray(est.predict_proba_windows(pd.DataFrame(row)))
+
+        return proba
     raise TypeError(
         f"RuntimeMonitor: the pipeline's final estimator {type(est).__name__} "
         "does not follow the window protocol (no predict_proba_windows); use a "
@@ -349,7 +379,7 @@ class _Detector:
                 # Python objects (str, int), as in the router's keys_.
                 classes = inner.classes_.tolist()
                 self.gesture_classifier = lambda stack, context: classes[
-                    int(np.argmax(fn(stack)[0]))
+                    int(np.argmax(fn(stack, None)[0]))
                 ]
             else:
                 self.gesture_classifier = lambda stack, context: _item(
@@ -363,9 +393,9 @@ class _Detector:
         classes = list(_unfrozen(estimator).classes_)
         if self.pos_label not in classes:
             # A detector trained on normal windows only (single-class key).
-            return lambda stack: 0.0
+            return lambda stack, side: 0.0
         j = classes.index(self.pos_label)
-        return lambda stack: float(proba(stack)[0, j])
+        return lambda stack, side: float(proba(stack, side)[0, j])
 
     @property
     def uses_gesture(self):
@@ -392,13 +422,18 @@ class _Detector:
                 "reset(context=...)."
             )
 
-    def __call__(self, stack, gesture, context):
-        """Return (gesture, gesture_source, probability) of one window."""
-        source = "caller" if gesture is not None else "none"
+    def gesture_of(self, stack, gesture, context):
+        """Return (gesture, gesture_source) of one window."""
+        if gesture is not None:
+            return gesture, "caller"
+        if self.router is not None and self.uses_gesture:
+            return self.gesture_classifier(stack, context), "predicted"
+        return None, "none"
+
+    def __call__(self, stack, side, gesture, source, context):
+        """Return the error probability of one window."""
         if self.router is None:
-            return gesture, source, self.single(stack)
-        if gesture is None and self.uses_gesture:
-            gesture, source = self.gesture_classifier(stack, context), "predicted"
+            return self.single(stack, side)
         values = {**context, "gesture": gesture}
         if len(self.columns) == 0:
             key = None
@@ -419,8 +454,8 @@ class _Detector:
                     UnknownKeyWarning,
                     stacklevel=4,
                 )
-            return gesture, source, math.nan
-        return gesture, source, fn(stack)
+            return math.nan
+        return fn(stack, side)
 
 
 # ----------------------------------------------------------------- monitor
@@ -642,6 +677,8 @@ class RuntimeMonitor:
         self._window_stages = [
             _ScaleStage(step, ndim=3)
             if isinstance(step, ChannelStandardScaler)
+            else _SideStage(step)
+            if hasattr(step, "stream")
             else _TransformStage(step)
             for _, step in steps[w + 1 : -1]
         ]
@@ -708,6 +745,7 @@ class RuntimeMonitor:
         self._n_samples = 0
         self._last_good = None
         self._held = []  # frame indices held since the current window's start
+        self._last_gesture = None
         return self
 
     def __enter__(self):
@@ -872,9 +910,19 @@ class RuntimeMonitor:
         # The last `window` samples, oldest first, channels first.
         order = (self._n_samples + np.arange(self.window)) % self.window
         stack = self._ring[order].T[None]
+        side_inputs = []  # (side stage, the stack as it reaches that stage)
         for stage in self._window_stages:
+            if isinstance(stage, _SideStage):
+                side_inputs.append((stage, stack))
             stack = stage.push(stack)
-        gesture, source, p = self._detector(stack, gesture, self.context)
+        gesture, source = self._detector.gesture_of(stack, gesture, self.context)
+        # A new gesture instance begins where the window's gesture changes.
+        new_instance = k == 0 or gesture != self._last_gesture
+        self._last_gesture = gesture
+        side, values = None, {**self.context, "gesture": gesture}
+        for stage, s in side_inputs:
+            side = stage.stream.push(s, side, new_instance=new_instance, context=values)
+        p = self._detector(stack, side, gesture, source, self.context)
         start = k * self.stride * self.factor
         held = sum(1 for f in self._held if start <= f <= done)
         next_start = (k + 1) * self.stride * self.factor
