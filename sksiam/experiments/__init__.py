@@ -14,6 +14,9 @@ import importlib
 
 _LAZY = {
     "BASELINES": "._constants",
+    "CV_NAMES": "._constants",
+    "LEADERBOARD_DETECTORS": "._constants",
+    "LEADERBOARD_SETUPS": "._constants",
     "NETWORKS": "._constants",
     "PROFILES": "._profiles",
     "PROTOCOLS": "._constants",
@@ -22,7 +25,9 @@ _LAZY = {
     "SETUP_NAMES": "._constants",
     "TABLE1_GESTURES": "._constants",
     "evaluate_end_to_end": "._end_to_end",
+    "benchmark": "._leaderboard",
     "format_end_to_end": "._end_to_end",
+    "format_leaderboard": "._leaderboard",
     "format_summary": "._table",
     "load_paper_table": "._table",
     "make_detector": "._profiles",
@@ -32,9 +37,12 @@ _LAZY = {
     "plot_kl_matrix": "._figures",
     "plot_setup_comparison": "._figures",
     "run_experiments": "._runner",
+    "run_leaderboard": "._leaderboard",
     "stream_windows": "._end_to_end",
+    "summarize_leaderboard": "._leaderboard",
     "summarize_results": "._table",
     "write_figures": "._figures",
+    "write_leaderboard_figures": "._leaderboard",
 }
 
 __all__ = sorted(_LAZY)

@@ -1,4 +1,4 @@
-"""The ``sksiam reproduce`` and ``sksiam demo`` subcommands.
+"""The ``sksiam reproduce``, ``sksiam benchmark`` and ``sksiam demo`` subcommands.
 
 :mod:`sksiam.cli` registers the entries of :data:`COMMANDS`. Only light
 modules are imported here; the runner (and torch) load when a command runs.
@@ -8,7 +8,15 @@ import importlib.util
 import shlex
 import sys
 
-from ._constants import BASELINES, NETWORKS, PROFILE_NAMES, SETUP_NAMES
+from ._constants import (
+    BASELINES,
+    CV_NAMES,
+    LEADERBOARD_DETECTORS,
+    LEADERBOARD_SETUPS,
+    NETWORKS,
+    PROFILE_NAMES,
+    SETUP_NAMES,
+)
 
 __all__ = ["COMMANDS"]
 
@@ -119,6 +127,12 @@ def _add_reproduce_arguments(parser):
         metavar="K",
         help="held-out supertrials to run (default: all)",
     )
+    _add_execution_arguments(parser)
+    _add_common(parser)
+
+
+def _add_execution_arguments(parser):
+    """Where and how units run: device, backend, resume, figures."""
     parser.add_argument(
         "--device",
         default="cpu",
@@ -146,7 +160,6 @@ def _add_reproduce_arguments(parser):
     parser.add_argument(
         "--no-figures", action="store_true", help="do not write the figures"
     )
-    _add_common(parser)
 
 
 def _command_line(args):
@@ -169,7 +182,7 @@ def _command_line(args):
     return shlex.join(parts)
 
 
-def _run_reproduce(args):
+def _check_backend(args):
     if args.scheduler is not None and args.backend != "dask":
         raise ValueError(
             "--scheduler is the address of a dask scheduler; add --backend dask."
@@ -178,6 +191,10 @@ def _run_reproduce(args):
         raise ValueError(
             "--backend dask needs dask.distributed: pip install 'sksiam[dask]'."
         )
+
+
+def _run_reproduce(args):
+    _check_backend(args)
     from ._report import reproduce
     from ._table import overview_table, summarize_results
 
@@ -216,6 +233,134 @@ def _run_reproduce(args):
     print("Pooled micro window F1 [paper] (leak-free):")
     print(table.to_string())
     print(f"\nWrote results.csv, summary.md, summary.csv and report.md to {args.out}")
+    return 0
+
+
+def _add_benchmark_arguments(parser):
+    parser.description = (
+        "A leaderboard of error detectors on a JIGSAWS copy: every detector x "
+        "setup x Leave-One-SuperTrial-Out and Leave-One-User-Out fold, the same "
+        "folds for all, a fresh model per fold and a decision threshold tuned on "
+        "the training rows; writes leaderboard.csv/.md (window and instance ROC "
+        "AUC, average precision, F1, MCC with bootstrap intervals over trials), "
+        "paired.csv (each detector against hgb-summary and context) and ROC / "
+        "precision-recall figures. Quote setup names in a shell: --setups 'GST*'."
+    )
+    add_data_home_argument(parser)
+    parser.add_argument(
+        "--out",
+        metavar="DIR",
+        default="sksiam_benchmark",
+        help="output folder (default: ./sksiam_benchmark)",
+    )
+    parser.add_argument(
+        "--detectors",
+        nargs="+",
+        default=list(LEADERBOARD_DETECTORS),
+        metavar="NAME",
+        help="detectors (names of sksiam.experiments.make_detector; default: "
+        f"{' '.join(LEADERBOARD_DETECTORS)})",
+    )
+    parser.add_argument(
+        "--setups",
+        nargs="+",
+        choices=SETUP_NAMES,
+        default=list(LEADERBOARD_SETUPS),
+        metavar="SETUP",
+        help=f"setups, among {', '.join(SETUP_NAMES)} (default: "
+        f"{' '.join(LEADERBOARD_SETUPS)})",
+    )
+    parser.add_argument(
+        "--cv",
+        nargs="+",
+        choices=CV_NAMES,
+        default=list(CV_NAMES),
+        help="cross-validation: loso (leave one supertrial out), louo (leave one "
+        "user out) (default: both)",
+    )
+    parser.add_argument(
+        "--profile",
+        choices=PROFILE_NAMES,
+        default="quick",
+        help="hyper-parameters, as for reproduce (default: quick)",
+    )
+    parser.add_argument(
+        "--tune-threshold",
+        choices=("inner", "none"),
+        default=None,
+        help="tune every detector's threshold on window F1 by inner folds of the "
+        "training rows (inner), or none (none); default: the profile's choice "
+        "(inner for the baselines, none for the networks)",
+    )
+    parser.add_argument(
+        "--n-bootstraps",
+        type=int,
+        default=1000,
+        metavar="B",
+        help="bootstrap resamples of the trials for the intervals (default: 1000)",
+    )
+    _add_execution_arguments(parser)
+    _add_common(parser)
+
+
+def _benchmark_command_line(args):
+    """The command that reproduces this run, every option spelt out."""
+    parts = ["sksiam", "benchmark"]
+    if args.data_home is not None:
+        parts += ["--data-home", str(args.data_home)]
+    parts += ["--out", str(args.out), "--detectors", *args.detectors]
+    parts += ["--setups", *args.setups, "--cv", *args.cv, "--profile", args.profile]
+    if args.tune_threshold is not None:
+        parts += ["--tune-threshold", args.tune_threshold]
+    parts += ["--n-bootstraps", str(args.n_bootstraps)]
+    parts += ["--random-state", str(args.random_state), "--device", args.device]
+    parts += ["--n-jobs", str(args.n_jobs)]
+    for flag in ("resume", "quiet", "no_figures"):
+        if getattr(args, flag):
+            parts.append("--" + flag.replace("_", "-"))
+    for option in ("backend", "scheduler"):
+        if getattr(args, option) is not None:
+            parts += ["--" + option, str(getattr(args, option))]
+    return shlex.join(parts)
+
+
+def _run_benchmark(args):
+    _check_backend(args)
+    from ._leaderboard import benchmark, format_leaderboard
+
+    try:
+        board = benchmark(
+            args.data_home,
+            args.out,
+            detectors=args.detectors,
+            setups=args.setups,
+            cv=args.cv,
+            profile=args.profile,
+            tune_threshold=args.tune_threshold,
+            n_bootstraps=args.n_bootstraps,
+            random_state=args.random_state,
+            device=args.device,
+            n_jobs=args.n_jobs,
+            backend=args.backend,
+            scheduler=args.scheduler,
+            resume=args.resume,
+            progress=not args.quiet,
+            figures=not args.no_figures,
+            command=_benchmark_command_line(args),
+        )
+    except KeyboardInterrupt:
+        print(
+            f"sksiam benchmark: interrupted; the finished units are in "
+            f"{args.out}/units: run the same command with --resume to continue.",
+            file=sys.stderr,
+        )
+        return 130
+    if args.quiet:
+        print(args.out)
+        return 0
+    both = board[board["task"] == "both"]
+    print(format_leaderboard(both, board.attrs["paired"]))
+    print(f"Wrote leaderboard.csv, leaderboard.md and paired.csv to {args.out}")
     return 0
 
 
@@ -266,6 +411,13 @@ COMMANDS = (
         "Reproduce Table I of the paper on a JIGSAWS copy (leak-free, resumable).",
         _add_reproduce_arguments,
         _run_reproduce,
+    ),
+    (
+        "benchmark",
+        "A leaderboard of error detectors (LOSO and LOUO, thresholds tuned on "
+        "training rows, bootstrap intervals, paired comparisons).",
+        _add_benchmark_arguments,
+        _run_benchmark,
     ),
     (
         "demo",

@@ -21,6 +21,24 @@ PROTOCOLS = ("leak-free", "carry-over")
 #: The gestures of Table I (G5, G8 and G9 are left out there).
 TABLE1_GESTURES = ("G1", "G2", "G3", "G4", "G6")
 
+#: Detectors of ``sksiam benchmark`` (the leaderboard), by default.
+LEADERBOARD_DETECTORS = (
+    "all-erroneous",
+    "hgb-summary",
+    "logreg-summary",
+    "cnn",
+    "lstm",
+    "siamese-cnn",
+    "siamese-lstm",
+)
+
+#: Setups of the leaderboard, by default: one model per task, one for both.
+LEADERBOARD_SETUPS = ("GST*", "G*T*")
+
+#: Cross-validation schemes of the leaderboard: Leave-One-SuperTrial-Out and
+#: Leave-One-User-Out.
+CV_NAMES = ("loso", "louo")
+
 #: Profiles of hyper-parameters (see :data:`sksiam.experiments.PROFILES`).
 PROFILE_NAMES = ("quick", "paper", "demo")
 

@@ -53,6 +53,11 @@ class Profile:
         and :class:`~sksiam.transformations.SlidingWindows`; empty uses
         their defaults (the paper's factor 2, windows of 30 samples, stride
         20).
+    threshold_tuning : dict
+        Detector name -> ``"inner"`` (the leaderboard tunes its decision
+        threshold on window F1 by an inner split of the training rows) or
+        ``"none"`` (no tuned threshold: the inner folds multiply the cost);
+        names not listed are tuned.
 
     Examples
     --------
@@ -66,6 +71,7 @@ class Profile:
     detectors: dict = field(default_factory=dict)
     grids: dict = field(default_factory=dict)
     preprocessing: dict = field(default_factory=dict)
+    threshold_tuning: dict = field(default_factory=dict)
 
 
 _BASELINE_PARAMS = {
@@ -100,6 +106,7 @@ PROFILES = MappingProxyType(
                 **_BASELINE_PARAMS,
             },
             grids=dict.fromkeys(NETWORKS, _PAPER_GRID),
+            threshold_tuning=dict.fromkeys(NETWORKS, "none"),
         ),
         "quick": Profile(
             "quick",
@@ -139,6 +146,7 @@ PROFILES = MappingProxyType(
                 "logreg-summary": {"C": 1.0},
             },
             grids=dict.fromkeys(NETWORKS, {"lr": [1e-3, 1e-2]}),
+            threshold_tuning=dict.fromkeys(NETWORKS, "none"),
         ),
         "demo": Profile(
             "demo",
@@ -178,6 +186,7 @@ PROFILES = MappingProxyType(
                 "logreg-summary": {"C": 1.0},
             },
             grids=dict.fromkeys(NETWORKS, {"lr": [1e-3, 1e-2]}),
+            threshold_tuning=dict.fromkeys(NETWORKS, "none"),
         ),
     }
 )

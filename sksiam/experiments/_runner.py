@@ -462,8 +462,9 @@ def read_unit_info(out_dir):
 class _Progress:
     """A tqdm bar when tqdm is installed, else one stderr line per unit."""
 
-    def __init__(self, total, done, enabled):
+    def __init__(self, total, done, enabled, name="reproduce"):
         self.total, self.done, self.enabled = total, done, enabled
+        self.name = name
         self.start = time.perf_counter()
         self.bar = None
         self.new = 0
@@ -477,13 +478,13 @@ class _Progress:
             self.bar = tqdm(
                 total=total,
                 initial=done,
-                desc="reproduce",
+                desc=name,
                 unit="unit",
                 file=sys.stderr,
                 dynamic_ncols=True,
             )
         elif done:
-            print(f"reproduce: {done}/{total} units already done", file=sys.stderr)
+            print(f"{name}: {done}/{total} units already done", file=sys.stderr)
 
     def update(self, unit, seconds):
         self.done += 1
@@ -497,7 +498,7 @@ class _Progress:
         elapsed = time.perf_counter() - self.start
         eta = elapsed / self.new * (self.total - self.done)
         print(
-            f"reproduce: {self.done}/{self.total} units, {unit.label} in "
+            f"{self.name}: {self.done}/{self.total} units, {unit.label} in "
             f"{seconds:.1f} s; elapsed {_clock(elapsed)}, ETA {_clock(eta)}",
             file=sys.stderr,
             flush=True,
