@@ -24,6 +24,7 @@ from ..classification import aggregate_rows
 from ..classification._base import _holds_stacks
 from ..model_selection import LeaveOneSupertrialOut
 from ..utils import check_side_features
+from ..utils._predict import _resolve_window_estimator
 from ..utils._predict import predict_proba_windows as _predict_proba_windows
 
 __all__ = ["WindowStackingClassifier", "WindowVotingClassifier"]
@@ -62,6 +63,21 @@ def _check_window_member(owner, name, estimator):
                 "an estimator that has them (a sksiam.classification detector or "
                 "a GestureRouter)."
             )
+
+
+class _EnsembleWindows:
+    """Window answers of a fitted ensemble on one `X` (see ``_window_view``)."""
+
+    def __init__(self, ensemble, X):
+        self.ensemble = ensemble
+        self.X = X
+        self.classes_ = ensemble.classes_
+
+    def predict_proba_windows(self, Xt=None):
+        return self.ensemble.predict_proba_windows(self.X)
+
+    def predict_windows(self, Xt=None):
+        return self.ensemble.predict_windows(self.X)
 
 
 class _BaseWindowEnsemble(MetaEstimatorMixin, ClassifierMixin, _BaseComposition):
@@ -173,7 +189,8 @@ class _BaseWindowEnsemble(MetaEstimatorMixin, ClassifierMixin, _BaseComposition)
         if not np.array_equal(np.asarray(classes), self.classes_):
             raise ValueError(
                 f"{type(self).__name__}: member {name!r}{where} has classes_ "
-                f"{list(classes)}, but y has classes {list(self.classes_)}; every "
+                f"{np.asarray(classes).tolist()}, but y has classes "
+                f"{self.classes_.tolist()}; every "
                 "member must learn the same classes."
             )
 
@@ -232,6 +249,20 @@ class _BaseWindowEnsemble(MetaEstimatorMixin, ClassifierMixin, _BaseComposition)
             probas.append(proba)
             rows_list.append(rows)
         return probas, self._same_windows(self.names_, rows_list)
+
+    def _window_view(self, X):
+        """The window answers on `X` and the windows they belong to.
+
+        Members may cut their own windows from `X` (pipelines with
+        :class:`~sksiam.transformations.SlidingWindows`), so the windows are
+        those of the first member's input, not of `X`; this is how
+        :func:`sksiam.metrics.predict_proba_windows` and the window scorers
+        find them.
+        """
+        check_is_fitted(self)
+        X = self._check_X(X, reset=False)
+        _, Xt = _resolve_window_estimator(self.estimators_[0], X)
+        return _EnsembleWindows(self, X), Xt
 
     # -- predictions -------------------------------------------------------
     def predict_proba_windows(self, X):

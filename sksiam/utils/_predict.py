@@ -149,6 +149,10 @@ def _resolve_window_estimator(estimator, X):
             check_is_fitted(est, "calibrated_classifiers_")
             view = _CalibratedWindows(est, X)
             return view, view.Xt
+        if hasattr(est, "_window_view"):
+            # A meta-estimator whose members cut their own windows from X
+            # (sksiam.compose's window ensembles) says which windows it answers.
+            return est._window_view(X)
         if hasattr(est, "predict_windows") and hasattr(est, "predict_proba_windows"):
             return est, X
         if isinstance(est, Pipeline):
