@@ -15,7 +15,11 @@ from sksiam.classification import (
     TrivialWindowClassifier,
     WindowClassifier,
 )
-from sksiam.compose import GestureRouter
+from sksiam.compose import (
+    GestureRouter,
+    WindowStackingClassifier,
+    WindowVotingClassifier,
+)
 from sksiam.transformations import (
     ChannelStandardScaler,
     Downsample,
@@ -77,6 +81,15 @@ ESTIMATORS = [
     TINY_GESTURE_LSTM,
     # by=None is the G*T* setup: one model, so plain arrays (what the checks pass) work.
     GestureRouter(WindowClassifier(), by=None),
+    WindowVotingClassifier(
+        [("lr", WindowClassifier()), ("prior", TrivialWindowClassifier())],
+        weights=[2, 1],
+    ),
+    # cv=3: the checks' data has no supertrial column for the default cv.
+    WindowStackingClassifier(
+        [("lr", WindowClassifier()), ("summary", WindowClassifier(features="summary"))],
+        cv=3,
+    ),
     EulerFeatures(),
     Downsample(),
     SlidingWindows(window=3, stride=2),
