@@ -3,7 +3,12 @@
 from ._base import BaseWindowClassifier, aggregate_rows
 from ._dummy import TrivialWindowClassifier
 from ._gesture import GestureClassifier
-from ._neural import CNNClassifier, LSTMClassifier
+from ._neural import (
+    CNNClassifier,
+    InceptionTimeClassifier,
+    LSTMClassifier,
+    ResNetClassifier,
+)
 from ._siamese import SiameseVotingClassifier
 from ._window import WindowClassifier, window_summary_features
 
@@ -11,7 +16,9 @@ __all__ = [
     "BaseWindowClassifier",
     "CNNClassifier",
     "GestureClassifier",
+    "InceptionTimeClassifier",
     "LSTMClassifier",
+    "ResNetClassifier",
     "SiameseVotingClassifier",
     "TrivialWindowClassifier",
     "WindowClassifier",

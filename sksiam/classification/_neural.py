@@ -1,4 +1,5 @@
-"""The paper's single-input CNN and LSTM error detectors, trained with skorch."""
+"""Single-input window detectors trained with skorch: the paper's CNN and LSTM,
+and two modern time-series networks (ResNet, InceptionTime)."""
 
 from numbers import Integral, Real
 
@@ -9,7 +10,7 @@ from sklearn.utils.class_weight import compute_class_weight
 from sklearn.utils.validation import check_is_fitted
 from skorch import NeuralNetBinaryClassifier, NeuralNetClassifier
 
-from ..networks import CNNNet, LSTMNet
+from ..networks import CNNNet, InceptionNet, LSTMNet, ResNetNet
 from ._base import BaseWindowClassifier
 from ._torch_utils import (
     check_device,
@@ -20,7 +21,12 @@ from ._torch_utils import (
     seeded_torch,
 )
 
-__all__ = ["CNNClassifier", "LSTMClassifier"]
+__all__ = [
+    "CNNClassifier",
+    "InceptionTimeClassifier",
+    "LSTMClassifier",
+    "ResNetClassifier",
+]
 
 
 def _check_sizes(name, sizes, *, allow_empty):
@@ -34,10 +40,19 @@ def _check_sizes(name, sizes, *, allow_empty):
     return tuple(int(s) for s in sizes)
 
 
+def _drop_single_last(n_windows, batch_size):
+    """Whether to drop a last training batch of one window (batch norm needs 2)."""
+    return n_windows > batch_size and n_windows % batch_size == 1
+
+
 class _NeuralWindowClassifier(BaseWindowClassifier):
     """Shared training and inference of the skorch-based window classifiers.
 
-    Subclasses set ``_module_class`` and implement ``_module_kwargs()``.
+    Subclasses set ``_module_class`` and implement ``_module_kwargs()``. A
+    subclass whose module takes ``n_side`` and ``forward(x, side=None)`` sets
+    ``_supports_side = True``: its side features are standardised with the
+    training windows' mean and standard deviation and passed to the module
+    (through skorch as the dict ``{"x": windows, "side": side}``).
     """
 
     _module_class = None
@@ -95,7 +110,7 @@ class _NeuralWindowClassifier(BaseWindowClassifier):
             )
         return {}
 
-    def _fit_windows(self, windows, y, rows):
+    def _fit_windows(self, windows, y, rows, side=None):
         n_classes = len(self.classes_)
         if n_classes < 2:
             raise ValueError(
@@ -112,23 +127,46 @@ class _NeuralWindowClassifier(BaseWindowClassifier):
             "max_epochs": self.max_epochs,
             "iterator_train__drop_last": self._drop_last(len(windows)),
         }
-        if self.warm_start and hasattr(self, "net_"):
+        warm = self.warm_start and hasattr(self, "net_")
+        if warm:
             net = self._warm_net(device, binary, loss_kwargs, training)
             fit = net.partial_fit
         else:
+            self._fit_side_scaling(side)
             net = self._new_net(device, binary, loss_kwargs, training)
             fit = net.fit
         windows = np.require(windows, dtype=np.float32, requirements=["C", "W"])
+        X = windows if side is None else {"x": windows, "side": self._scale_side(side)}
         with seeded_torch(seed_from_random_state(self.random_state), device):
-            fit(windows, target)
+            fit(X, target)
         # Left in eval mode for prediction (skorch switches modes when training).
         net.module_.eval()
         self.net_ = net
         self._net_classes = self.classes_
 
+    def _fit_side_scaling(self, side):
+        """Set ``side_mean_`` / ``side_scale_`` from the training windows."""
+        if side is None:
+            self.side_mean_, self.side_scale_ = None, None
+            return
+        side = side.astype(np.float64)
+        scale = side.std(axis=0)
+        # Constant features (an indicator always off in training) stay as
+        # they are, centred, rather than divided by zero.
+        scale[scale < 10 * np.finfo(np.float32).eps] = 1.0
+        self.side_mean_ = side.mean(axis=0).astype(np.float32)
+        self.side_scale_ = scale.astype(np.float32)
+
+    def _scale_side(self, side):
+        return np.ascontiguousarray(
+            (side - self.side_mean_) / self.side_scale_, dtype=np.float32
+        )
+
     def _new_net(self, device, binary, loss_kwargs, training):
         """A fresh, uninitialised skorch net for the current parameters."""
         module_kwargs = {f"module__{k}": v for k, v in self._module_kwargs().items()}
+        if self.n_side_features_:
+            module_kwargs["module__n_side"] = self.n_side_features_
         if binary:
             net_class, criterion = NeuralNetBinaryClassifier, torch.nn.BCEWithLogitsLoss
         else:
@@ -159,8 +197,10 @@ class _NeuralWindowClassifier(BaseWindowClassifier):
         expected = {
             "module__n_channels": self.n_channels_,
             "module__window": self.window_length_,
+            "module__n_side": self.n_side_features_,
         }
         got = {k: params.get(k) for k in expected}
+        got["module__n_side"] = got["module__n_side"] or 0
         if (
             got != expected
             or previous is None
@@ -170,10 +210,11 @@ class _NeuralWindowClassifier(BaseWindowClassifier):
                 f"{type(self).__name__}(warm_start=True) continues training the "
                 f"fitted network, which was built for windows of "
                 f"{got['module__n_channels']} channels x {got['module__window']} "
-                f"samples and classes {None if previous is None else list(previous)}; "
-                f"this fit has {self.n_channels_} x {self.window_length_} and "
-                f"classes {self.classes_.tolist()}. Use warm_start=False for a new "
-                "network."
+                f"samples with {got['module__n_side']} side features and classes "
+                f"{None if previous is None else list(previous)}; this fit has "
+                f"{self.n_channels_} x {self.window_length_} with "
+                f"{self.n_side_features_} side features and classes "
+                f"{self.classes_.tolist()}. Use warm_start=False for a new network."
             )
         changed = {k: v for k, v in training.items() if params.get(k) != v}
         # skorch's set_params refuses iterator parameters on an initialised
@@ -195,10 +236,20 @@ class _NeuralWindowClassifier(BaseWindowClassifier):
     def _drop_last(self, n_windows):
         return False
 
-    def _predict_proba_windows(self, windows):
+    def _predict_proba_windows(self, windows, side=None):
+        n_side = getattr(self, "n_side_features_", 0)
+        got = 0 if side is None else side.shape[1]
+        if got != n_side:
+            raise ValueError(
+                f"{type(self).__name__} was fitted with {n_side} side features per "
+                f"window, but got {got}."
+            )
+        if side is not None:
+            side = self._scale_side(side)
         module = self.net_.module_
         with eval_mode(module):
-            logits = run_batched(module, windows, self.net_.device).double()
+            logits = run_batched(module, windows, self.net_.device, side=side)
+        logits = logits.double()
         if logits.ndim == 1:
             p = torch.sigmoid(logits).numpy()
             return np.column_stack([1.0 - p, p])
@@ -290,6 +341,13 @@ _COMMON_PARAMS_DOC = """\
     n_features_in_ : int
         Number of features, when ``fit`` got a 2-D array (one single-channel
         window per row).
+    n_side_features_ : int
+        Side features per window seen in ``fit`` (0: none).
+    side_mean_, side_scale_ : ndarray of shape (n_side_features_,) or None
+        Mean and standard deviation (1 for a constant feature) of the
+        training windows' side features, which the network reads
+        standardised; ``None`` without side features. A warm-started ``fit``
+        keeps those of the first.
 """
 
 
@@ -302,6 +360,10 @@ class CNNClassifier(_NeuralWindowClassifier):
     ``fit``; ``predict`` aggregates a row's windows. Binary problems (the
     paper's normal / erroneous) train one logit with a weighted binary cross
     entropy; more classes train a softmax.
+
+    Side features (the ``side_features`` column of a DataFrame, see
+    :mod:`sksiam.utils`) are standardised and appended to the encoded window
+    before the head.
 
     Parameters
     ----------
@@ -321,6 +383,7 @@ class CNNClassifier(_NeuralWindowClassifier):
     See Also
     --------
     LSTMClassifier : The paper's LSTM detector.
+    ResNetClassifier, InceptionTimeClassifier : Modern time-series networks.
     sksiam.networks.CNNNet : The torch module.
 
     Notes
@@ -355,6 +418,8 @@ class CNNClassifier(_NeuralWindowClassifier):
         "pool": [Interval(Integral, 1, None, closed="left")],
         "dropout": [Interval(Real, 0, 1, closed="left")],
     }
+
+    _supports_side = True
 
     def __init__(
         self,
@@ -408,7 +473,7 @@ class CNNClassifier(_NeuralWindowClassifier):
         }
 
     def _drop_last(self, n_windows):
-        return n_windows > self.batch_size and n_windows % self.batch_size == 1
+        return _drop_single_last(n_windows, self.batch_size)
 
 
 class LSTMClassifier(_NeuralWindowClassifier):
@@ -421,6 +486,10 @@ class LSTMClassifier(_NeuralWindowClassifier):
     aggregates a row's windows. Binary problems (the paper's normal /
     erroneous) train one logit with a weighted binary cross entropy; more
     classes train a softmax.
+
+    Side features (the ``side_features`` column of a DataFrame, see
+    :mod:`sksiam.utils`) are standardised and appended to the encoded window
+    before the head.
 
     Parameters
     ----------
@@ -461,6 +530,8 @@ class LSTMClassifier(_NeuralWindowClassifier):
         **_NeuralWindowClassifier._parameter_constraints,
         "hidden_sizes": [tuple, list],
     }
+
+    _supports_side = True
 
     def __init__(
         self,
@@ -505,11 +576,268 @@ class LSTMClassifier(_NeuralWindowClassifier):
         }
 
 
+class ResNetClassifier(_NeuralWindowClassifier):
+    """A time-series ResNet error detector on windows of kinematics.
+
+    The residual network of Wang et al. (2017), a strong baseline of deep
+    time-series classification: residual blocks of three "same"-padded
+    convolutions (kernel sizes 8, 5 and 3) with batch normalisation and ReLU,
+    global average pooling over time, then a linear (or fully connected)
+    head (:class:`sksiam.networks.ResNetNet`), sized from the windows seen in
+    ``fit``. Training and prediction are those of :class:`CNNClassifier`:
+    every window inherits its row's label in ``fit``; ``predict`` aggregates
+    a row's windows; binary problems train one logit with a weighted binary
+    cross entropy, more classes a softmax.
+
+    Side features (the ``side_features`` column of a DataFrame, see
+    :mod:`sksiam.utils`) are standardised and appended to the encoded window
+    before the head.
+
+    Parameters
+    ----------
+    conv_channels : tuple of int, default=(32, 64, 64)
+        Output channels of each residual block. The original's
+        ``(64, 128, 128)`` trains about twice as slowly on the CPU.
+    kernel_sizes : tuple of int, default=(8, 5, 3)
+        Kernel sizes of the convolutions inside every block.
+    head_hidden : tuple of int, default=()
+        Hidden sizes of the fully connected head; empty is the original's
+        single linear layer on the pooled features.
+    head_dropout : float, default=0.0
+        Dropout in the head.
+    {common}
+    See Also
+    --------
+    CNNClassifier : The paper's CNN detector.
+    InceptionTimeClassifier : Inception modules instead of residual blocks.
+    sksiam.networks.ResNetNet : The torch module.
+
+    Notes
+    -----
+    Prediction runs the torch module directly in eval mode under
+    ``torch.inference_mode``, not through skorch. As for the CNN, a last
+    training batch of one window is dropped (batch normalisation).
+
+    References
+    ----------
+    Z. Wang, W. Yan and T. Oates, "Time series classification from scratch
+    with deep neural networks: a strong baseline", IJCNN 2017.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksiam.classification import ResNetClassifier
+    >>> rng = np.random.RandomState(0)
+    >>> y = np.arange(40) % 2
+    >>> X = [rng.normal(size=(3, 2, 12)) + yi for yi in y]
+    >>> clf = ResNetClassifier(conv_channels=(4, 4), lr=1e-2, max_epochs=5,
+    ...                        random_state=0).fit(X, y)
+    >>> clf.predict(X[:4])
+    array([0, 1, 0, 1])
+    """
+
+    _module_class = ResNetNet
+
+    _parameter_constraints: dict = {
+        **_NeuralWindowClassifier._parameter_constraints,
+        "conv_channels": [tuple, list],
+        "kernel_sizes": [tuple, list],
+    }
+
+    _supports_side = True
+
+    def __init__(
+        self,
+        *,
+        conv_channels=(32, 64, 64),
+        kernel_sizes=(8, 5, 3),
+        head_hidden=(),
+        head_dropout=0.0,
+        lr=1e-3,
+        batch_size=32,
+        max_epochs=4,
+        optimizer=torch.optim.Adam,
+        pos_weight="auto",
+        device="cpu",
+        random_state=None,
+        verbose=0,
+        aggregate="mean",
+        warm_start=False,
+    ):
+        self.conv_channels = conv_channels
+        self.kernel_sizes = kernel_sizes
+        self.head_hidden = head_hidden
+        self.head_dropout = head_dropout
+        self.lr = lr
+        self.batch_size = batch_size
+        self.max_epochs = max_epochs
+        self.optimizer = optimizer
+        self.pos_weight = pos_weight
+        self.device = device
+        self.random_state = random_state
+        self.verbose = verbose
+        self.aggregate = aggregate
+        self.warm_start = warm_start
+
+    def _module_kwargs(self):
+        return {
+            "conv_channels": _check_sizes(
+                "conv_channels", self.conv_channels, allow_empty=False
+            ),
+            "kernel_sizes": _check_sizes(
+                "kernel_sizes", self.kernel_sizes, allow_empty=False
+            ),
+            "head_hidden": _check_sizes(
+                "head_hidden", self.head_hidden, allow_empty=True
+            ),
+            "head_dropout": self.head_dropout,
+        }
+
+    def _drop_last(self, n_windows):
+        return _drop_single_last(n_windows, self.batch_size)
+
+
+class InceptionTimeClassifier(_NeuralWindowClassifier):
+    """An InceptionTime error detector on windows of kinematics.
+
+    One Inception network of InceptionTime (Ismail Fawaz et al., 2020):
+    `depth` inception modules (a 1x1 bottleneck, parallel convolutions of
+    several kernel sizes and a max-pooling branch, concatenated, batch
+    normalised and ReLU) with a residual connection around every 3 modules,
+    global average pooling over time, then a linear (or fully connected)
+    head (:class:`sksiam.networks.InceptionNet`), sized from the windows
+    seen in ``fit``. Training and prediction are those of
+    :class:`CNNClassifier`: every window inherits its row's label in
+    ``fit``; ``predict`` aggregates a row's windows; binary problems train
+    one logit with a weighted binary cross entropy, more classes a softmax.
+
+    Side features (the ``side_features`` column of a DataFrame, see
+    :mod:`sksiam.utils`) are standardised and appended to the encoded window
+    before the head.
+
+    Parameters
+    ----------
+    n_filters : int, default=16
+        Filters of each branch of a module (the original has 32); a module
+        outputs ``n_filters * (len(kernel_sizes) + 1)`` channels.
+    depth : int, default=6
+        Number of inception modules (a residual connection every 3).
+    kernel_sizes : tuple of int, default=(3, 7, 15)
+        Kernel sizes of the parallel convolutions. The original's 9, 19 and
+        39 are for series of hundreds of samples; these keep its doubling
+        with the largest kernel about half a 30-sample window.
+    bottleneck : int, default=16
+        Channels of the 1x1 bottleneck before the convolutions (0: none; the
+        original has 32).
+    head_hidden : tuple of int, default=()
+        Hidden sizes of the fully connected head; empty is the original's
+        single linear layer on the pooled features.
+    head_dropout : float, default=0.0
+        Dropout in the head.
+    {common}
+    See Also
+    --------
+    ResNetClassifier : Residual blocks of plain convolutions.
+    CNNClassifier : The paper's CNN detector.
+    sksiam.networks.InceptionNet : The torch module.
+
+    Notes
+    -----
+    InceptionTime proper is an ensemble of five such networks that differ
+    only in their random initialisation; average several fits with different
+    ``random_state`` (for instance with
+    :class:`sklearn.ensemble.VotingClassifier` on row probabilities) to
+    reproduce it. Prediction runs the torch module directly in eval mode; a
+    last training batch of one window is dropped (batch normalisation).
+
+    References
+    ----------
+    H. Ismail Fawaz et al., "InceptionTime: finding AlexNet for time series
+    classification", Data Mining and Knowledge Discovery 34, 2020.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sksiam.classification import InceptionTimeClassifier
+    >>> rng = np.random.RandomState(0)
+    >>> y = np.arange(40) % 2
+    >>> X = [rng.normal(size=(3, 2, 12)) + yi for yi in y]
+    >>> clf = InceptionTimeClassifier(n_filters=4, depth=3, kernel_sizes=(3, 5),
+    ...                               bottleneck=4, lr=1e-2, max_epochs=5,
+    ...                               random_state=0).fit(X, y)
+    >>> clf.predict(X[:4])
+    array([0, 1, 0, 1])
+    """
+
+    _module_class = InceptionNet
+
+    _parameter_constraints: dict = {
+        **_NeuralWindowClassifier._parameter_constraints,
+        "n_filters": [Interval(Integral, 1, None, closed="left")],
+        "depth": [Interval(Integral, 1, None, closed="left")],
+        "kernel_sizes": [tuple, list],
+        "bottleneck": [Interval(Integral, 0, None, closed="left")],
+    }
+
+    _supports_side = True
+
+    def __init__(
+        self,
+        *,
+        n_filters=16,
+        depth=6,
+        kernel_sizes=(3, 7, 15),
+        bottleneck=16,
+        head_hidden=(),
+        head_dropout=0.0,
+        lr=1e-3,
+        batch_size=32,
+        max_epochs=4,
+        optimizer=torch.optim.Adam,
+        pos_weight="auto",
+        device="cpu",
+        random_state=None,
+        verbose=0,
+        aggregate="mean",
+        warm_start=False,
+    ):
+        self.n_filters = n_filters
+        self.depth = depth
+        self.kernel_sizes = kernel_sizes
+        self.bottleneck = bottleneck
+        self.head_hidden = head_hidden
+        self.head_dropout = head_dropout
+        self.lr = lr
+        self.batch_size = batch_size
+        self.max_epochs = max_epochs
+        self.optimizer = optimizer
+        self.pos_weight = pos_weight
+        self.device = device
+        self.random_state = random_state
+        self.verbose = verbose
+        self.aggregate = aggregate
+        self.warm_start = warm_start
+
+    def _module_kwargs(self):
+        return {
+            "n_filters": self.n_filters,
+            "depth": self.depth,
+            "kernel_sizes": _check_sizes(
+                "kernel_sizes", self.kernel_sizes, allow_empty=False
+            ),
+            "bottleneck": self.bottleneck,
+            "head_hidden": _check_sizes(
+                "head_hidden", self.head_hidden, allow_empty=True
+            ),
+            "head_dropout": self.head_dropout,
+        }
+
+    def _drop_last(self, n_windows):
+        return _drop_single_last(n_windows, self.batch_size)
+
+
 # The placeholder sits at the docstrings' own indentation, as the block's lines
 # do, so that formatters leave the docstrings alone.
-CNNClassifier.__doc__ = CNNClassifier.__doc__.replace(
-    "    {common}\n", _COMMON_PARAMS_DOC
-)
-LSTMClassifier.__doc__ = LSTMClassifier.__doc__.replace(
-    "    {common}\n", _COMMON_PARAMS_DOC
-)
+for _cls in (CNNClassifier, LSTMClassifier, ResNetClassifier, InceptionTimeClassifier):
+    _cls.__doc__ = _cls.__doc__.replace("    {common}\n", _COMMON_PARAMS_DOC)
+del _cls

@@ -148,20 +148,22 @@ def eval_mode(module):
             m.training = True
 
 
-def run_batched(fn, windows, device, batch_size=4096):
+def run_batched(fn, windows, device, batch_size=4096, *, side=None):
     """Apply `fn` to `windows` in batches under ``torch.inference_mode``.
 
     Parameters
     ----------
     fn : callable
         Maps a float tensor ``(batch, ...)`` on `device` to a tensor
-        ``(batch, ...)``.
+        ``(batch, ...)``; called as ``fn(x, side)`` when `side` is given.
     windows : ndarray of shape (n, ...)
         Inputs (converted to float32).
     device : str or torch.device
         Where `fn` runs.
     batch_size : int, default=4096
         Inputs per call; bounds memory, not results.
+    side : ndarray of shape (n, n_side), default=None
+        A second input, batched alongside `windows` (converted to float32).
 
     Returns
     -------
@@ -174,14 +176,23 @@ def run_batched(fn, windows, device, batch_size=4096):
     >>> from sksiam.classification._torch_utils import run_batched
     >>> run_batched(lambda x: x.sum(1), np.ones((5, 3)), "cpu", 2).tolist()
     [3.0, 3.0, 3.0, 3.0, 3.0]
+    >>> run_batched(lambda x, s: x.sum(1) + s[:, 0], np.ones((2, 3)), "cpu",
+    ...             side=np.array([[1.0], [2.0]])).tolist()
+    [4.0, 5.0]
     """
     # torch warns on read-only arrays (memmaps); copy those only.
     windows = np.require(windows, dtype=np.float32, requirements=["C", "W"])
+    if side is not None:
+        side = np.require(side, dtype=np.float32, requirements=["C", "W"])
     outs = []
     with torch.inference_mode():
         for start in range(0, len(windows), batch_size):
             x = torch.from_numpy(windows[start : start + batch_size]).to(device)
-            outs.append(fn(x).cpu())
+            if side is None:
+                outs.append(fn(x).cpu())
+            else:
+                s = torch.from_numpy(side[start : start + batch_size]).to(device)
+                outs.append(fn(x, s).cpu())
     return torch.cat(outs)
 
 

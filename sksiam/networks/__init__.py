@@ -1,5 +1,30 @@
-"""The paper's networks as pure torch modules (no scikit-learn here)."""
+"""The paper's networks and modern time-series networks as pure torch modules.
 
-from ._modules import CNNEncoder, CNNNet, LSTMEncoder, LSTMNet, MLPHead, SiameseNet
+No scikit-learn here.
+"""
 
-__all__ = ["CNNEncoder", "CNNNet", "LSTMEncoder", "LSTMNet", "MLPHead", "SiameseNet"]
+from ._modules import (
+    CNNEncoder,
+    CNNNet,
+    InceptionEncoder,
+    InceptionNet,
+    LSTMEncoder,
+    LSTMNet,
+    MLPHead,
+    ResNetEncoder,
+    ResNetNet,
+    SiameseNet,
+)
+
+__all__ = [
+    "CNNEncoder",
+    "CNNNet",
+    "InceptionEncoder",
+    "InceptionNet",
+    "LSTMEncoder",
+    "LSTMNet",
+    "MLPHead",
+    "ResNetEncoder",
+    "ResNetNet",
+    "SiameseNet",
+]

@@ -1,9 +1,13 @@
-"""The paper's networks as plain torch modules.
+"""The paper's networks, and two modern time-series networks, as torch modules.
 
 Every module takes windows of shape ``(batch, n_channels, window)`` and sizes
 its layers from ``n_channels`` and ``window``; nothing here knows about
-scikit-learn or the JIGSAWS layout.
+scikit-learn or the JIGSAWS layout. The single-input networks (``CNNNet``,
+``LSTMNet``, ``ResNetNet``, ``InceptionNet``) optionally take per-window side
+features, appended to the encoded window before the head.
 """
+
+from numbers import Integral
 
 import torch
 from torch import nn
@@ -12,8 +16,12 @@ __all__ = [
     "CNNEncoder",
     "LSTMEncoder",
     "MLPHead",
+    "ResNetEncoder",
+    "InceptionEncoder",
     "CNNNet",
     "LSTMNet",
+    "ResNetNet",
+    "InceptionNet",
     "SiameseNet",
 ]
 
@@ -136,6 +144,218 @@ class LSTMEncoder(nn.Module):
         return h.flatten(1)
 
 
+class _SameConv1d(nn.Conv1d):
+    """A bias-free Conv1d (a batch norm follows) that keeps the length.
+
+    An even kernel is padded by ``k // 2`` on both sides and the last output
+    dropped (one more input sample on the left than on the right); torch's
+    ``padding="same"`` would copy the input, and warn, for it.
+    """
+
+    def __init__(self, in_ch, out_ch, kernel_size):
+        super().__init__(
+            in_ch, out_ch, kernel_size, padding=kernel_size // 2, bias=False
+        )
+        self._trim = kernel_size % 2 == 0
+
+    def forward(self, x):
+        out = super().forward(x)
+        return out[..., :-1] if self._trim else out
+
+
+def _check_window(window, name):
+    if window < 1:
+        raise ValueError(f"{name} needs windows of at least 1 sample; got {window}.")
+
+
+class _ResidualBlock(nn.Module):
+    """Conv-BN-ReLU layers with a shortcut, ReLU after the sum (Wang et al.)."""
+
+    def __init__(self, in_ch, out_ch, kernel_sizes):
+        super().__init__()
+        layers, ch = [], in_ch
+        for i, k in enumerate(kernel_sizes):
+            layers += [_SameConv1d(ch, out_ch, k), nn.BatchNorm1d(out_ch)]
+            if i < len(kernel_sizes) - 1:
+                layers.append(nn.ReLU())
+            ch = out_ch
+        self.body = nn.Sequential(*layers)
+        # A 1x1 convolution matches the channels where they change; batch
+        # normalisation only where they do not, as in the original code.
+        self.shortcut = (
+            nn.BatchNorm1d(out_ch)
+            if in_ch == out_ch
+            else nn.Sequential(
+                nn.Conv1d(in_ch, out_ch, 1, bias=False), nn.BatchNorm1d(out_ch)
+            )
+        )
+
+    def forward(self, x):
+        return torch.relu(self.body(x) + self.shortcut(x))
+
+
+class ResNetEncoder(nn.Module):
+    """The time-series ResNet of Wang et al. (2017), up to global average pooling.
+
+    Residual blocks of "same"-padded convolutions, each followed by batch
+    normalisation and ReLU (the last one's ReLU after the shortcut sum), then
+    the mean over time.
+
+    Parameters
+    ----------
+    n_channels : int
+        Input channels.
+    window : int
+        Window length (any length works: the convolutions keep it).
+    conv_channels : tuple of int, default=(32, 64, 64)
+        Output channels of each residual block (the original has
+        ``(64, 128, 128)``).
+    kernel_sizes : tuple of int, default=(8, 5, 3)
+        Kernel sizes of the convolutions inside every block.
+
+    Attributes
+    ----------
+    output_dim : int
+        ``conv_channels[-1]``.
+
+    References
+    ----------
+    Z. Wang, W. Yan and T. Oates, "Time series classification from scratch
+    with deep neural networks: a strong baseline", IJCNN 2017.
+
+    Examples
+    --------
+    >>> import torch
+    >>> from sksiam.networks import ResNetEncoder
+    >>> enc = ResNetEncoder(26, 30)
+    >>> enc(torch.zeros(4, 26, 30)).shape
+    torch.Size([4, 64])
+    """
+
+    def __init__(
+        self, n_channels, window, conv_channels=(32, 64, 64), kernel_sizes=(8, 5, 3)
+    ):
+        super().__init__()
+        _check_window(window, "ResNetEncoder")
+        blocks, ch = [], n_channels
+        for out_ch in conv_channels:
+            blocks.append(_ResidualBlock(ch, out_ch, kernel_sizes))
+            ch = out_ch
+        self.blocks = nn.Sequential(*blocks)
+        self.output_dim = int(conv_channels[-1])
+
+    def forward(self, x):
+        return self.blocks(x).mean(dim=2)
+
+
+class _InceptionModule(nn.Module):
+    """Bottleneck, parallel convolutions and a max-pool branch, concatenated."""
+
+    def __init__(self, in_ch, n_filters, kernel_sizes, bottleneck):
+        super().__init__()
+        # No bottleneck on a single input channel, as in the original.
+        use_bottleneck = bottleneck > 0 and in_ch > 1
+        self.bottleneck = (
+            nn.Conv1d(in_ch, bottleneck, 1, bias=False)
+            if use_bottleneck
+            else nn.Identity()
+        )
+        mid = bottleneck if use_bottleneck else in_ch
+        self.convs = nn.ModuleList(_SameConv1d(mid, n_filters, k) for k in kernel_sizes)
+        self.pool_conv = nn.Sequential(
+            nn.MaxPool1d(3, stride=1, padding=1),
+            nn.Conv1d(in_ch, n_filters, 1, bias=False),
+        )
+        self.bn = nn.BatchNorm1d(n_filters * (len(kernel_sizes) + 1))
+
+    def forward(self, x):
+        b = self.bottleneck(x)
+        out = torch.cat([conv(b) for conv in self.convs] + [self.pool_conv(x)], 1)
+        return torch.relu(self.bn(out))
+
+
+class InceptionEncoder(nn.Module):
+    """The Inception network of InceptionTime, up to global average pooling.
+
+    `depth` inception modules (a 1x1 bottleneck, parallel convolutions of
+    several kernel sizes and a max-pooling branch, concatenated, batch
+    normalised and ReLU), with a residual connection around every 3 modules,
+    then the mean over time.
+
+    Parameters
+    ----------
+    n_channels : int
+        Input channels.
+    window : int
+        Window length (any length works: the convolutions keep it).
+    n_filters : int, default=16
+        Filters of each branch (the original has 32); a module outputs
+        ``n_filters * (len(kernel_sizes) + 1)`` channels.
+    depth : int, default=6
+        Number of inception modules.
+    kernel_sizes : tuple of int, default=(3, 7, 15)
+        Kernel sizes of the parallel convolutions. The original's 9, 19 and
+        39 are for series of hundreds of samples; these keep its doubling
+        with the largest kernel about half a 30-sample window.
+    bottleneck : int, default=16
+        Channels of the 1x1 bottleneck (0: none; the original has 32).
+
+    Attributes
+    ----------
+    output_dim : int
+        ``n_filters * (len(kernel_sizes) + 1)``.
+
+    References
+    ----------
+    H. Ismail Fawaz et al., "InceptionTime: finding AlexNet for time series
+    classification", Data Mining and Knowledge Discovery 34, 2020.
+
+    Examples
+    --------
+    >>> import torch
+    >>> from sksiam.networks import InceptionEncoder
+    >>> enc = InceptionEncoder(26, 30)
+    >>> enc(torch.zeros(4, 26, 30)).shape
+    torch.Size([4, 64])
+    """
+
+    def __init__(
+        self,
+        n_channels,
+        window,
+        n_filters=16,
+        depth=6,
+        kernel_sizes=(3, 7, 15),
+        bottleneck=16,
+    ):
+        super().__init__()
+        _check_window(window, "InceptionEncoder")
+        width = n_filters * (len(kernel_sizes) + 1)
+        modules, shortcuts, ch, res_ch = [], [], n_channels, n_channels
+        for d in range(depth):
+            modules.append(_InceptionModule(ch, n_filters, kernel_sizes, bottleneck))
+            ch = width
+            if d % 3 == 2:
+                shortcuts.append(
+                    nn.Sequential(
+                        nn.Conv1d(res_ch, width, 1, bias=False), nn.BatchNorm1d(width)
+                    )
+                )
+                res_ch = width
+        self.inception = nn.ModuleList(modules)
+        self.shortcuts = nn.ModuleList(shortcuts)
+        self.output_dim = int(width)
+
+    def forward(self, x):
+        res = x
+        for d, module in enumerate(self.inception):
+            x = module(x)
+            if d % 3 == 2:
+                x = torch.relu(x + self.shortcuts[d // 3](res))
+                res = x
+        return x.mean(dim=2)
+
+
 class MLPHead(nn.Module):
     """Fully connected layers with ReLU (and dropout), ending in raw logits.
 
@@ -176,14 +396,31 @@ class MLPHead(nn.Module):
 
 
 class _EncoderHead(nn.Module):
-    def __init__(self, encoder, head_hidden, dropout, n_outputs):
-        super().__init__()
-        self.encoder = encoder
-        self.head = MLPHead(encoder.output_dim, head_hidden, dropout, n_outputs)
-        self.n_outputs = n_outputs
+    """An encoder, optionally side features appended, then an :class:`MLPHead`."""
 
-    def forward(self, x):
-        out = self.head(self.encoder(x))
+    def __init__(self, encoder, head_hidden, dropout, n_outputs, n_side=0):
+        super().__init__()
+        if isinstance(n_side, bool) or not isinstance(n_side, Integral) or n_side < 0:
+            raise ValueError(f"n_side must be a non-negative int; got {n_side!r}.")
+        n_side = int(n_side)
+        self.encoder = encoder
+        self.head = MLPHead(
+            encoder.output_dim + n_side, head_hidden, dropout, n_outputs
+        )
+        self.n_outputs = n_outputs
+        self.n_side = n_side
+
+    def forward(self, x, side=None):
+        z = self.encoder(x)
+        got = 0 if side is None else side.shape[-1]
+        if got != self.n_side:
+            raise ValueError(
+                f"{type(self).__name__} was built for {self.n_side} side features "
+                f"per window, but forward got {got}."
+            )
+        if side is not None and self.n_side:
+            z = torch.cat([z, side.to(z.dtype)], dim=1)
+        out = self.head(z)
         return out.squeeze(1) if self.n_outputs == 1 else out
 
 
@@ -202,6 +439,9 @@ class CNNNet(_EncoderHead):
         Dropout in the head.
     n_outputs : int, default=1
         1: a binary logit of shape (batch,); k: logits of shape (batch, k).
+    n_side : int, default=0
+        Side features per window: ``forward(x, side)`` appends ``side`` of
+        shape (batch, n_side) to the encoded window before the head.
 
     Examples
     --------
@@ -222,11 +462,12 @@ class CNNNet(_EncoderHead):
         head_hidden=(256, 32, 16),
         head_dropout=0.0,
         n_outputs=1,
+        n_side=0,
     ):
         encoder = CNNEncoder(
             n_channels, window, conv_channels, kernel_size, pool, dropout
         )
-        super().__init__(encoder, head_hidden, head_dropout, n_outputs)
+        super().__init__(encoder, head_hidden, head_dropout, n_outputs, n_side)
 
 
 class LSTMNet(_EncoderHead):
@@ -244,13 +485,15 @@ class LSTMNet(_EncoderHead):
         Dropout in the head.
     n_outputs : int, default=1
         1: a binary logit of shape (batch,); k: logits of shape (batch, k).
+    n_side : int, default=0
+        Side features per window, appended to the encoded window.
 
     Examples
     --------
     >>> import torch
     >>> from sksiam.networks import LSTMNet
-    >>> net = LSTMNet(26, 30, hidden_sizes=(8,), head_hidden=(4,))
-    >>> net(torch.zeros(2, 26, 30)).shape
+    >>> net = LSTMNet(26, 30, hidden_sizes=(8,), head_hidden=(4,), n_side=2)
+    >>> net(torch.zeros(2, 26, 30), torch.zeros(2, 2)).shape
     torch.Size([2])
     """
 
@@ -262,9 +505,98 @@ class LSTMNet(_EncoderHead):
         head_hidden=(960, 480, 16),
         head_dropout=0.55,
         n_outputs=1,
+        n_side=0,
     ):
         encoder = LSTMEncoder(n_channels, window, hidden_sizes)
-        super().__init__(encoder, head_hidden, head_dropout, n_outputs)
+        super().__init__(encoder, head_hidden, head_dropout, n_outputs, n_side)
+
+
+class ResNetNet(_EncoderHead):
+    """A time-series ResNet: :class:`ResNetEncoder`, then a head.
+
+    Parameters
+    ----------
+    n_channels, window : int
+        Input shape.
+    conv_channels, kernel_sizes :
+        See :class:`ResNetEncoder`.
+    head_hidden : tuple of int, default=()
+        Hidden sizes of the fully connected head; empty is the original's
+        single linear layer on the pooled features.
+    head_dropout : float, default=0.0
+        Dropout in the head.
+    n_outputs : int, default=1
+        1: a binary logit of shape (batch,); k: logits of shape (batch, k).
+    n_side : int, default=0
+        Side features per window, appended to the pooled features.
+
+    Examples
+    --------
+    >>> import torch
+    >>> from sksiam.networks import ResNetNet
+    >>> ResNetNet(26, 30)(torch.zeros(5, 26, 30)).shape
+    torch.Size([5])
+    """
+
+    def __init__(
+        self,
+        n_channels,
+        window,
+        conv_channels=(32, 64, 64),
+        kernel_sizes=(8, 5, 3),
+        head_hidden=(),
+        head_dropout=0.0,
+        n_outputs=1,
+        n_side=0,
+    ):
+        encoder = ResNetEncoder(n_channels, window, conv_channels, kernel_sizes)
+        super().__init__(encoder, head_hidden, head_dropout, n_outputs, n_side)
+
+
+class InceptionNet(_EncoderHead):
+    """One InceptionTime network: :class:`InceptionEncoder`, then a head.
+
+    Parameters
+    ----------
+    n_channels, window : int
+        Input shape.
+    n_filters, depth, kernel_sizes, bottleneck :
+        See :class:`InceptionEncoder`.
+    head_hidden : tuple of int, default=()
+        Hidden sizes of the fully connected head; empty is the original's
+        single linear layer on the pooled features.
+    head_dropout : float, default=0.0
+        Dropout in the head.
+    n_outputs : int, default=1
+        1: a binary logit of shape (batch,); k: logits of shape (batch, k).
+    n_side : int, default=0
+        Side features per window, appended to the pooled features.
+
+    Examples
+    --------
+    >>> import torch
+    >>> from sksiam.networks import InceptionNet
+    >>> InceptionNet(26, 30, depth=3)(torch.zeros(5, 26, 30)).shape
+    torch.Size([5])
+    """
+
+    def __init__(
+        self,
+        n_channels,
+        window,
+        n_filters=16,
+        depth=6,
+        kernel_sizes=(3, 7, 15),
+        bottleneck=16,
+        head_hidden=(),
+        head_dropout=0.0,
+        n_outputs=1,
+        n_side=0,
+    ):
+        encoder = InceptionEncoder(
+            n_channels, window, n_filters, depth, kernel_sizes, bottleneck
+        )
+        super().__init__(encoder, head_hidden, head_dropout, n_outputs, n_side)
 
 
 class SiameseNet(nn.Module):
