@@ -621,9 +621,8 @@ class WindowStackingClassifier(_BaseWindowEnsemble):
                 "of the training rows (every row held out exactly once), so that "
                 "every window gets one out-of-fold prediction."
             )
-        jobs = [
-            (est, train, test) for train, test in folds for _, est in members
-        ]  # fold-major: job k is fold k // n_members, member k % n_members
+        # Fold-major: job k is fold k // n_members, member k % n_members.
+        jobs = [(est, train, test) for train, test in folds for _, est in members]
         results = Parallel(n_jobs=self.n_jobs)(
             delayed(_fit_predict_windows)(
                 clone(est),
@@ -650,12 +649,9 @@ class WindowStackingClassifier(_BaseWindowEnsemble):
         meta = self._with_side(self._meta_features(probas), X, rows, fitting=True)
         if not self.passthrough_side:
             self.n_side_features_ = 0
-        final = (
-            LogisticRegression()
-            if self.final_estimator is None
-            else (self.final_estimator)
-        )
-        self.final_estimator_ = clone(final).fit(meta, y[rows])
+        final = self.final_estimator
+        final = LogisticRegression() if final is None else clone(final)
+        self.final_estimator_ = final.fit(meta, y[rows])
         fitted = Parallel(n_jobs=self.n_jobs)(
             delayed(_fit_one)(clone(est), X, y) for _, est in members
         )

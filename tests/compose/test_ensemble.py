@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from joblib import parallel_config
 from sklearn.base import clone
 from sklearn.ensemble import HistGradientBoostingClassifier
 from sklearn.frozen import FrozenEstimator
@@ -278,6 +279,9 @@ def test_stacking_is_reproducible(data):
     np.testing.assert_array_equal(
         clone(stack).fit(Xw, y).predict_proba_windows(Xw), first
     )
+    with parallel_config(backend="threading"):  # no worker processes to start
+        parallel = clone(stack).set_params(n_jobs=2).fit(Xw, y)
+    np.testing.assert_array_equal(parallel.predict_proba_windows(Xw), first)
     other = stack.set_params(cv=KFold(3, shuffle=True, random_state=1)).fit(Xw, y)
     assert not np.array_equal(other.predict_proba_windows(Xw), first)
 
