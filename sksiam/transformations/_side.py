@@ -20,6 +20,7 @@ from sklearn.utils._param_validation import StrOptions
 from sklearn.utils.validation import check_is_fitted
 
 from ..utils import (
+    SIDE_FEATURES,
     add_side_features,
     check_side_features,
     check_windows,
@@ -115,7 +116,8 @@ class _SideTransformer(TransformerMixin, BaseEstimator, auto_wrap_output_keys=No
         per_row = (
             [None] * len(stacks)
             if side is None
-            else np.split(side, np.cumsum([len(s) for s in stacks])[:-1])
+            # The stored arrays, at their own precision (checked above).
+            else [np.asarray(a, dtype=float) for a in X[SIDE_FEATURES]]
         )
         return add_side_features(X, self._row_features(X, stacks, per_row))
 

@@ -1,0 +1,223 @@
+"""Tests of the side-feature steps: causality, streaming equals batch, errors."""
+
+import numpy as np
+import pandas as pd
+import pytest
+from sklearn.ensemble import HistGradientBoostingClassifier
+from sklearn.pipeline import make_pipeline
+
+from sksiam.classification import SiameseVotingClassifier, WindowClassifier
+from sksiam.compose import GestureRouter
+from sksiam.datasets import make_surgical_kinematics
+from sksiam.metrics import predict_proba_windows
+from sksiam.runtime import RuntimeMonitor
+from sksiam.transformations import (
+    STATISTICS,
+    ChannelStandardScaler,
+    Downsample,
+    EulerFeatures,
+    InstanceHistory,
+    SlidingWindows,
+    WindowContext,
+    WindowStatistics,
+    window_statistics,
+)
+from sksiam.utils import SIDE_FEATURES, check_side_features, check_windows
+
+
+@pytest.fixture(scope="module")
+def synthetic():
+    return make_surgical_kinematics(n_surgeons=2, n_trials=2, random_state=0)
+
+
+def side_steps():
+    return [
+        WindowStatistics(),
+        InstanceHistory(aggregates=("mean", "max", "min")),
+        WindowContext(indicators=("task", "gesture")),
+    ]
+
+
+def features(steps, X):
+    Xt = make_pipeline(*steps).fit(X).transform(X)
+    return list(Xt[SIDE_FEATURES])
+
+
+@pytest.fixture(scope="module")
+def windowed(synthetic):
+    pre = make_pipeline(EulerFeatures(), Downsample(2), SlidingWindows(30, 20))
+    return pre.fit_transform(synthetic.frame)
+
+
+def test_rows_stay_rows_and_columns_pass(windowed):
+    Xt = make_pipeline(*side_steps()).fit_transform(windowed)
+    assert list(Xt.index) == list(windowed.index)
+    for a, b in zip(Xt["kinematics"], windowed["kinematics"], strict=True):
+        assert a is b  # the window stacks are untouched
+    n_channels = windowed["kinematics"].iloc[0].shape[1]
+    n_stats = len(STATISTICS) * n_channels
+    n_tasks = windowed["task"].nunique()
+    n_gestures = windowed["gesture"].nunique()
+    width = n_stats * 4 + 1 + n_tasks + n_gestures
+    for s, k in zip(Xt[SIDE_FEATURES], Xt["kinematics"], strict=True):
+        assert s.shape == (len(k), width)
+
+
+def test_statistics_by_hand():
+    w = np.array([[[0.0, 2.0, 1.0, 3.0], [1.0, 1.0, 1.0, 1.0]]])
+    f = window_statistics(w).reshape(len(STATISTICS), 2)
+    got = dict(zip(STATISTICS, f[:, 0], strict=True))
+    assert got["mean"] == 1.5 and got["min"] == 0.0 and got["max"] == 3.0
+    assert got["change"] == 3.0 and got["path"] == 5.0 and got["turns"] == 2.0
+    assert got["jerk"] == pytest.approx((3 + 3) / 2)
+    assert got["slope"] == pytest.approx(np.polyfit(np.arange(4), w[0, 0], 1)[0])
+    assert got["q50"] == 1.5
+    assert np.all(f[[1, 4, 5, 6, 7, 8], 1] == 0.0)  # a constant channel
+
+
+def test_history_is_the_running_aggregate(windowed):
+    Xt = make_pipeline(WindowStatistics(stats=("mean",)), InstanceHistory()).fit(
+        windowed
+    )
+    for s in Xt.transform(windowed)[SIDE_FEATURES][:5]:
+        f, mean, high = np.split(s, 3, axis=1)
+        for k in range(len(f)):
+            np.testing.assert_allclose(mean[k], f[: k + 1].mean(axis=0))
+            np.testing.assert_array_equal(high[k], f[: k + 1].max(axis=0))
+
+
+def test_context_position_and_indicators(windowed):
+    ctx = WindowContext(indicators=("gesture",)).fit(windowed)
+    names = list(ctx.get_feature_names_out())
+    assert names[0] == "position"
+    assert names[1:] == [f"gesture={g}" for g in sorted(windowed["gesture"].unique())]
+    Xt = ctx.transform(windowed)
+    for (_, row), s in zip(windowed.iterrows(), Xt[SIDE_FEATURES], strict=True):
+        np.testing.assert_array_equal(s[:, 0], np.arange(len(s)))
+        assert s[0, 1 + names[1:].index(f"gesture={row['gesture']}")] == 1.0
+        assert s[0, 1:].sum() == 1.0
+    # An offset column shifts positions (windows of an instance streamed in parts).
+    shifted = windowed.assign(window_offset=3)
+    s = ctx.transform(shifted)[SIDE_FEATURES].iloc[0]
+    np.testing.assert_array_equal(s[:, 0], 3 + np.arange(len(s)))
+    # A gesture not seen in fit gets all-zero indicators.
+    unseen = windowed.assign(gesture="G99")
+    assert ctx.transform(unseen)[SIDE_FEATURES].iloc[0][:, 1:].sum() == 0.0
+
+
+@pytest.mark.parametrize("cut_window", [0, 2, 4])
+def test_causal_frames_after_a_window_do_not_change_it(synthetic, cut_window):
+    """Cutting or changing an instance after window k leaves windows 0..k alone."""
+    longest = synthetic.frame["kinematics"].map(len).to_numpy().argmax()
+    row = synthetic.frame.iloc[[longest]].copy()
+    pre = [EulerFeatures(), Downsample(2), SlidingWindows(30, 20)]
+    pipe = make_pipeline(*pre, *side_steps()).fit(synthetic.frame)
+    full = pipe.transform(row)[SIDE_FEATURES].iloc[0]
+    assert len(full) > cut_window + 1
+    # The last raw frame of window k: downsampled samples 0..(20k + 29).
+    last = (20 * cut_window + 29) * 2
+    seq = row["kinematics"].iloc[0]
+    changed = seq.copy()
+    changed[last + 1 :, :3] += 5.0  # move the PSML... and MTML positions later on
+    for variant in (seq[: last + 1], changed):
+        other = row.copy()
+        other["kinematics"] = pd.Series([variant], index=row.index, dtype=object)
+        got = pipe.transform(other)[SIDE_FEATURES].iloc[0]
+        np.testing.assert_array_equal(got[: cut_window + 1], full[: cut_window + 1])
+
+
+def test_streaming_equals_batch(windowed):
+    fitted = make_pipeline(*side_steps()).fit(windowed)
+    steps = [step for _, step in fitted.steps]
+    batch = fitted.transform(windowed)
+    streams = [s.stream() for s in steps]
+    for i in range(len(windowed)):
+        row = windowed.iloc[i]
+        stack = row["kinematics"]
+        context = {"task": row["task"], "gesture": row["gesture"]}
+        for k in range(len(stack)):
+            side = None
+            for s in streams:
+                side = s.push(
+                    stack[k : k + 1], side, new_instance=k == 0, context=context
+                )
+            np.testing.assert_allclose(side[0], batch[SIDE_FEATURES].iloc[i][k])
+
+
+def test_monitor_with_side_steps_equals_batch(synthetic):
+    """Streaming one instance through RuntimeMonitor gives the batch probabilities."""
+    X, y = synthetic.frame, synthetic.frame["error"]
+    hgb = HistGradientBoostingClassifier(max_iter=20, random_state=0)
+    pipe = make_pipeline(
+        EulerFeatures(),
+        Downsample(2),
+        SlidingWindows(30, 20),
+        ChannelStandardScaler(),
+        *side_steps(),
+        GestureRouter(WindowClassifier(hgb, features=None), by="gesture"),
+    ).fit(X, y)
+    monitor = RuntimeMonitor(pipe, context={"task": X["task"].iloc[2]})
+    for i in (2, 3):  # whole instances streamed on their own
+        row = X.iloc[[i]]
+        frames = row["kinematics"].iloc[0]
+        events = list(
+            monitor.replay(
+                frames,
+                gestures=[row["gesture"].iloc[0]] * len(frames),
+                context={"task": row["task"].iloc[0]},
+            )
+        )
+        batch, _ = predict_proba_windows(pipe, row)
+        assert len(events) == len(batch)
+        np.testing.assert_allclose(
+            [e.probability for e in events], batch[:, 1], rtol=1e-6, atol=1e-6
+        )
+    # Two instances back to back: position and history restart at the change.
+    a, b = X.iloc[2]["kinematics"], X.iloc[3]["kinematics"]
+    n_a = (len(a) // 2 - 30) // 20 + 1  # windows wholly inside the first
+    gestures = [X.iloc[2]["gesture"]] * len(a) + [X.iloc[3]["gesture"]] * len(b)
+    events = list(
+        monitor.replay(
+            np.vstack([a, b]), gestures=gestures, context={"task": X["task"].iloc[2]}
+        )
+    )
+    first, _ = predict_proba_windows(pipe, X.iloc[[2]])
+    np.testing.assert_allclose(
+        [e.probability for e in events[:n_a]], first[:n_a, 1], rtol=1e-6, atol=1e-6
+    )
+
+
+def test_errors(windowed):
+    with pytest.raises(ValueError, match="carries none"):
+        InstanceHistory().fit(windowed)
+    with pytest.raises(ValueError, match="unknown or no statistics"):
+        WindowStatistics(stats=("median_ish",)).fit(windowed)
+    with pytest.raises(ValueError, match="needs the column 'hand'"):
+        WindowContext(indicators=("hand",)).fit(windowed)
+    with pytest.raises(ValueError, match="adds no feature"):
+        WindowContext(position=False).fit(windowed)
+    with pytest.raises(TypeError, match="rows of window stacks"):
+        WindowStatistics().fit(np.zeros((4, 3)))
+    with pytest.raises(ValueError, match="after SlidingWindows"):
+        WindowStatistics().fit([np.zeros((10, 3))])
+    ctx = WindowContext().fit(windowed)
+    more = WindowStatistics().fit_transform(windowed)
+    with pytest.raises(ValueError, match="fitted with 0"):
+        ctx.transform(more)
+
+
+def test_detectors_refuse_or_read_side_features(windowed, synthetic):
+    Xt = make_pipeline(
+        WindowStatistics(stats=("mean",)), WindowContext()
+    ).fit_transform(windowed)
+    y = synthetic.frame["error"].to_numpy()
+    clf = WindowClassifier(features=None).fit(Xt, y)
+    assert (
+        clf.n_side_features_ == check_side_features(Xt, check_windows(Xt)[1]).shape[1]
+    )
+    with pytest.raises(ValueError, match="carries 0 side features"):
+        clf.predict(windowed)
+    with pytest.raises(ValueError, match="carries none"):
+        WindowClassifier(features=None).fit(windowed, y)
+    with pytest.raises(ValueError, match="does not read side features"):
+        SiameseVotingClassifier(max_epochs=1).fit(Xt, y)
