@@ -10,7 +10,9 @@ from sklearn.utils.estimator_checks import parametrize_with_checks
 from sksiam.classification import (
     CNNClassifier,
     GestureClassifier,
+    InceptionTimeClassifier,
     LSTMClassifier,
+    ResNetClassifier,
     SiameseVotingClassifier,
     TrivialWindowClassifier,
     WindowClassifier,
@@ -76,6 +78,18 @@ ESTIMATORS = [
     TrivialWindowClassifier(strategy="all_erroneous"),
     TINY_CNN,
     TINY_LSTM,
+    ResNetClassifier(
+        conv_channels=(8,), kernel_sizes=(3,), lr=1e-2, batch_size=8, random_state=0
+    ),
+    InceptionTimeClassifier(
+        n_filters=4,
+        depth=3,
+        kernel_sizes=(3,),
+        bottleneck=4,
+        lr=1e-2,
+        batch_size=8,
+        random_state=0,
+    ),
     TINY_SIAMESE,
     TINY_GESTURE_CNN,
     TINY_GESTURE_LSTM,
