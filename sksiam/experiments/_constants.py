@@ -14,6 +14,13 @@ NETWORKS = ("cnn", "lstm", "siamese-cnn", "siamese-lstm")
 #: Detectors that any network must beat, scored in the same folds.
 BASELINES = ("all-erroneous", "majority", "hgb-summary", "logreg-summary")
 
+#: Detectors beyond the paper: ``context`` (gradient boosting on the causal
+#: context alone: position in the gesture, task and gesture), ``hgb-rich``
+#: (gradient boosting on rich window statistics, the instance so far and the
+#: context), ``resnet`` and ``inceptiontime`` (modern time-series networks),
+#: and ``recommended`` (the detector sksiam recommends; see the docs).
+DETECTORS = ("context", "hgb-rich", "resnet", "inceptiontime", "recommended")
+
 #: ``leak-free``: a fresh model per fold; ``carry-over``: the original code's
 #: protocol, one model per (setup, network) trained on fold after fold (audit).
 PROTOCOLS = ("leak-free", "carry-over")

@@ -11,12 +11,15 @@ from sklearn.preprocessing import StandardScaler
 
 from ..classification import (
     CNNClassifier,
+    InceptionTimeClassifier,
     LSTMClassifier,
+    ResNetClassifier,
     SiameseVotingClassifier,
     TrivialWindowClassifier,
     WindowClassifier,
 )
-from ._constants import BASELINES, NETWORKS
+from ..transformations import InstanceHistory, WindowContext, WindowStatistics
+from ._constants import BASELINES, DETECTORS, NETWORKS
 
 __all__ = ["PROFILES", "Profile", "make_detector"]
 
@@ -192,6 +195,13 @@ PROFILES = MappingProxyType(
 )
 
 
+def _side_detector(steps, params, random_state):
+    """Side-feature steps, then gradient boosting on the side features alone."""
+    params = {"max_iter": 200, "learning_rate": 0.05, **params}
+    hgb = HistGradientBoostingClassifier(**params, random_state=random_state)
+    return make_pipeline(*steps, WindowClassifier(hgb, features=None))
+
+
 def _build(name, params, random_state, device):
     """The estimator of detector `name` with `params`, unseeded parameters set."""
     params = dict(params)
@@ -200,6 +210,10 @@ def _build(name, params, random_state, device):
         return CNNClassifier(**params, **neural)
     if name == "lstm":
         return LSTMClassifier(**params, **neural)
+    if name == "resnet":
+        return ResNetClassifier(**params, **neural)
+    if name == "inceptiontime":
+        return InceptionTimeClassifier(**params, **neural)
     if name in ("siamese-cnn", "siamese-lstm"):
         return SiameseVotingClassifier(name.split("-")[1], **params, **neural)
     if name == "all-erroneous":
@@ -218,8 +232,15 @@ def _build(name, params, random_state, device):
             ),
             features="summary",
         )
+    context = WindowContext(indicators=("task", "gesture"))
+    if name == "context":
+        return _side_detector([context], params, random_state)
+    if name in ("hgb-rich", "recommended"):
+        steps = [WindowStatistics(), InstanceHistory(), context]
+        return _side_detector(steps, params, random_state)
     raise ValueError(
-        f"Unknown detector {name!r}; valid detectors: {list(NETWORKS + BASELINES)}."
+        f"Unknown detector {name!r}; valid detectors: "
+        f"{list(NETWORKS + BASELINES + DETECTORS)}."
     )
 
 
