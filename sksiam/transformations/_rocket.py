@@ -53,7 +53,9 @@ class RocketFeatures(_SideTransformer):
         its first difference (eight per kernel in all).
     num_kernels : int, default=10_000
         Number of kernels, at least 84; sktime rounds it down to a multiple
-        of 84.
+        of 84. The side features take ``8 * n_rocket_features_`` bytes per
+        window (float64): with the default, about 80 kB for MiniRocket and
+        640 kB for MultiRocket.
     n_jobs : int or None, default=1
         Threads of sktime's numba kernels in ``transform``; ``None`` means 1,
         ``-1`` all processors.
