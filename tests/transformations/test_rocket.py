@@ -224,3 +224,28 @@ def test_io_refuses_fitted_joblib_round_trips(tmp_path):
     joblib.dump(pipe, tmp_path / "fitted.joblib")
     loaded = joblib.load(tmp_path / "fitted.joblib")
     np.testing.assert_array_equal(loaded.predict_proba(X), pipe.predict_proba(X))
+
+
+def test_runtime_monitor_equals_batch():
+    from sksiam.metrics import predict_proba_windows
+    from sksiam.runtime import RuntimeMonitor
+
+    X, y = make_surgical_kinematics(
+        n_surgeons=2, n_trials=2, random_state=0, return_X_y=True
+    )
+    pipe = make_pipeline(
+        EulerFeatures(),
+        Downsample(2),
+        SlidingWindows(10, 5),
+        ChannelStandardScaler(),
+        _rocket(),
+        WindowClassifier(features=None),
+    ).fit(X, y)
+    row = X.iloc[[2]]
+    frames = row["kinematics"].iloc[0]
+    events = list(RuntimeMonitor(pipe).replay(frames))
+    batch, _ = predict_proba_windows(pipe, row)
+    assert len(events) == len(batch) > 0
+    np.testing.assert_allclose(
+        [e.probability for e in events], batch[:, 1], rtol=1e-6, atol=1e-6
+    )
