@@ -106,6 +106,7 @@ def test_module_shapes(n_outputs, window):
     assert InceptionEncoder(26, window, 2, 4, (2, 5))(x).shape == (5, 6)
     # A single input channel skips the bottleneck, as in the original.
     assert InceptionEncoder(1, window, 2, 3)(x[:, :1]).shape == (5, 8)
+    assert InceptionEncoder(26, window, 2, 3, bottleneck=0)(x).shape == (5, 8)
 
 
 @pytest.mark.parametrize("module", [CNNNet, LSTMNet, ResNetNet, InceptionNet])
