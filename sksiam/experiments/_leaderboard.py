@@ -400,6 +400,17 @@ def run_leaderboard(
         return det, tune, config
 
     plans = {u: build(u) for u in units}
+    for c in {u.cv for u in units if plans[u][1]}:
+        column = _SPLITTERS[c]._column
+        for fold, (train, _) in datas[c].folds.items():
+            n = data.meta[column].iloc[train].nunique()
+            if n < 2:
+                raise ValueError(
+                    f"A tuned threshold needs inner {c.upper()} folds of the "
+                    f"training rows, but {c} fold {fold} trains on {n} "
+                    f"{column}; pass tune_threshold='none' (--tune-threshold "
+                    "none) or use more data."
+                )
     hashes = {u: _config_hash(plans[u][2]) for u in units}
     stored = sorted(units_dir.glob("*.json"))
     if stored and not resume:
@@ -528,15 +539,6 @@ def _counts_scores(tp, fp, fn, tn):
     return f1, ba, mcc
 
 
-def _confusion(y, pred):
-    return (
-        (y & pred).sum(),
-        (~y & pred).sum(),
-        (y & ~pred).sum(),
-        (~y & ~pred).sum(),
-    )
-
-
 def _point_scores(y, p, threshold):
     """Every metric of :data:`METRICS` on one set of predictions (sklearn)."""
     y = np.asarray(y).astype(int)
@@ -558,10 +560,11 @@ def _point_scores(y, p, threshold):
         out[f"f1{suffix}"] = f1_score(y, pred, zero_division=0.0)
         out[f"f1{suffix}_gain"] = out[f"f1{suffix}"] - flag_all
         with warnings.catch_warnings():
-            # One class in y: the mean recall of the classes present.
-            warnings.simplefilter("ignore")
+            # One class in y (a task's windows of one fold, a constant
+            # detector): the mean recall of the classes present, MCC 0.
+            warnings.simplefilter("ignore", UserWarning)
             out[f"balanced_accuracy{suffix}"] = balanced_accuracy_score(y, pred)
-        out[f"mcc{suffix}"] = matthews_corrcoef(y, pred)
+            out[f"mcc{suffix}"] = matthews_corrcoef(y, pred)
     return {m: float(out[m]) for m in METRICS}
 
 
@@ -788,20 +791,18 @@ def summarize_leaderboard(
                     p = frame["proba"].to_numpy(dtype=float)
                     thr = frame["threshold"].to_numpy(dtype=float)
                     pooled = _point_scores(y, p, thr)
-                    folds = [
-                        _point_scores(
-                            f["label"].to_numpy().astype(int),
-                            f["proba"].to_numpy(dtype=float),
-                            f["threshold"].to_numpy(dtype=float),
-                        )
-                        for _, f in frame.groupby("fold", sort=True)
-                    ]
+                    # The folds' scores at once: one indicator "resample" each
+                    # (the same numbers as sklearn's on each fold, many times
+                    # faster than its validation of the many small inputs).
+                    fold_codes, fold_names = pd.factorize(frame["fold"])
+                    eye = np.eye(len(fold_names))
+                    folds = _bootstrap_scores(eye, fold_codes, y, p, thr)
                     index = np.searchsorted(trials, frame["trial"].astype(str))
                     boot = _bootstrap_scores(mult, index, y, p, thr)
                     if level == "window":
                         boot_auc[det] = (pooled["roc_auc"], boot["roc_auc"])
                     for m in METRICS:
-                        values = np.array([f[m] for f in folds])
+                        values = folds[m]
                         line[f"{level}_{m}"] = pooled[m]
                         line[f"{level}_{m}_fold_mean"] = (
                             float(np.nanmean(values))
