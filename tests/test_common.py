@@ -20,6 +20,7 @@ from sksiam.classification import (
 from sksiam.compose import (
     GestureRouter,
     WindowStackingClassifier,
+    WindowThresholdClassifierCV,
     WindowVotingClassifier,
 )
 from sksiam.transformations import (
@@ -95,6 +96,8 @@ ESTIMATORS = [
     TINY_GESTURE_LSTM,
     # by=None is the G*T* setup: one model, so plain arrays (what the checks pass) work.
     GestureRouter(WindowClassifier(), by=None),
+    # The checks' arrays have no supertrial column: 3-fold instead of LOSO.
+    WindowThresholdClassifierCV(WindowClassifier(), cv=3, thresholds=10),
     WindowVotingClassifier(
         [("lr", WindowClassifier()), ("prior", TrivialWindowClassifier())],
         weights=[2, 1],
@@ -168,6 +171,26 @@ def _expected_failed_checks(estimator):
                 "labels 'one'/'two' do not contain pos_label=1; fit refuses them on "
                 "purpose, like DummyClassifier(strategy='constant')"
             )
+        }
+    if name == "WindowThresholdClassifierCV":
+        # window_rows reads a list of lists, an object array or a DataFrame
+        # without 'kinematics' as rows of windows, while WindowClassifier reads
+        # them as one window per row: the window scoring of the threshold then
+        # meets more windows than labels.
+        tabular = "window_rows disagrees with WindowClassifier on tabular X"
+        return {
+            "check_classifier_data_not_an_array": tabular,
+            "check_classifiers_train": tabular + " (the checks refit on X.tolist())",
+            "check_dtype_object": tabular,
+            "check_methods_sample_order_invariance": (
+                "WindowClassifier's float32 probabilities move by ~1e-7 with row "
+                "order; the check's binary y (this classifier is binary-only) "
+                "shows it, its 3-class y for WindowClassifier alone does not"
+            ),
+            "check_classifiers_classes": (
+                "labels 'one'/'two' do not contain the window F1's pos_label=1; "
+                "pass make_window_scorer('f1', pos_label=...) for such labels"
+            ),
         }
     return {}
 

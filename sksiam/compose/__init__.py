@@ -2,11 +2,13 @@
 
 from ._ensemble import WindowStackingClassifier, WindowVotingClassifier
 from ._router import SETUPS, GestureRouter, UnknownKeyWarning
+from ._threshold import WindowThresholdClassifierCV
 
 __all__ = [
     "SETUPS",
     "GestureRouter",
     "UnknownKeyWarning",
     "WindowStackingClassifier",
+    "WindowThresholdClassifierCV",
     "WindowVotingClassifier",
 ]

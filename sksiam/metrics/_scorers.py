@@ -209,6 +209,8 @@ class _WindowScorer(_BaseScorer):
         if y is None:
             raise ValueError(f"{self!r} needs the true labels y of the rows of X.")
         y = np.asarray(y)
+        if y.ndim == 2 and y.shape[1] == 1:
+            y = y[:, 0]  # a column vector, as scikit-learn's scorers accept it
         if y.ndim != 1 or len(y) != preds.n_rows:
             raise ValueError(
                 f"{self!r}: y must hold one label per row of X ({preds.n_rows} "

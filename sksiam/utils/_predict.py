@@ -184,7 +184,9 @@ def _threshold_view(est, X):
         check_is_fitted(est, "estimator_")
         inner_est = est.estimator_
         threshold = est.best_threshold_
-        pos_label = est._curve_scorer._get_pos_label()
+        # sklearn keeps its curve scorer; WindowThresholdClassifierCV rebuilds it.
+        scorer = getattr(est, "_curve_scorer", None) or est._get_curve_scorer()
+        pos_label = scorer._get_pos_label()
     else:
         inner_est = getattr(est, "estimator_", est.estimator)
         check_is_fitted(inner_est)

@@ -1,0 +1,226 @@
+"""WindowThresholdClassifierCV: a threshold tuned on window scores of training rows."""
+
+import numpy as np
+import pandas as pd
+import pytest
+from sklearn.base import clone
+from sklearn.model_selection import FixedThresholdClassifier, cross_val_score
+from sklearn.pipeline import make_pipeline
+from sklearn.utils._param_validation import InvalidParameterError
+
+from sksiam import io
+from sksiam.classification import BaseWindowClassifier, WindowClassifier
+from sksiam.compose import WindowThresholdClassifierCV
+from sksiam.datasets import make_surgical_kinematics
+from sksiam.metrics import (
+    make_window_scorer,
+    predict_proba_windows,
+    predict_windows,
+    window_f1_scorer,
+)
+from sksiam.model_selection import LeaveOneSupertrialOut
+from sksiam.transformations import (
+    ChannelStandardScaler,
+    Downsample,
+    EulerFeatures,
+    SlidingWindows,
+)
+
+# 0.02 .. 0.98 by 0.02: the grid holds 0.5, where the curve is then exact.
+GRID = np.round(np.linspace(0.02, 0.98, 49), 2)
+
+# Thresholds above every window probability predict no positive window.
+pytestmark = pytest.mark.filterwarnings(
+    "ignore::sklearn.exceptions.UndefinedMetricWarning"
+)
+
+
+def _pipe(detector=None):
+    return make_pipeline(
+        EulerFeatures(),
+        Downsample(2),
+        SlidingWindows(30, 20),
+        ChannelStandardScaler(),
+        WindowClassifier(features="summary") if detector is None else detector,
+    )
+
+
+@pytest.fixture(scope="module")
+def data():
+    # Weak signal, 1 in 4 erroneous: the F1-best threshold is well below 0.5.
+    return make_surgical_kinematics(
+        n_surgeons=2,
+        n_trials=3,
+        tasks="Suturing",
+        signal=0.05,
+        error_rate=0.25,
+        return_X_y=True,
+        random_state=0,
+    )
+
+
+@pytest.fixture(scope="module")
+def tuned(data):
+    X, y = data
+    model = WindowThresholdClassifierCV(_pipe(), thresholds=GRID, store_cv_results=True)
+    return model.fit(X, y)
+
+
+class Shy(BaseWindowClassifier):
+    """Positive probability = each window's first value: 0.3 for errors, 0.1
+    otherwise below, so no window ever reaches 0.5."""
+
+    def __init__(self, aggregate="mean"):
+        self.aggregate = aggregate
+
+    def _fit_windows(self, windows, y, rows):
+        self.fitted_ = True
+
+    def _predict_proba_windows(self, windows):
+        p = windows[:, 0, 0].astype(float)
+        return np.column_stack([1 - p, p])
+
+
+def _shy_frame(labels=(0, 1)):
+    y = np.tile(np.array(labels), 12)
+    kin = [np.full((2, 1, 3), 0.3 if k == 1 else 0.1) for k in np.tile([0, 1], 12)]
+    X = pd.DataFrame({"kinematics": kin, "supertrial": np.arange(24) // 8 + 1})
+    return X, y
+
+
+def test_threshold_moves_where_it_should():
+    X, y = _shy_frame()
+    model = WindowThresholdClassifierCV(Shy(), thresholds=GRID).fit(X, y)
+    assert 0.1 < model.best_threshold_ <= 0.3
+    assert model.best_score_ == 1.0
+    assert window_f1_scorer(model, X, y) == 1.0
+    assert window_f1_scorer(model.estimator_, X, y) == 0.0  # argmax: never 1
+    assert model.cv is None  # the default splitter was not left behind
+
+
+def test_string_labels_and_pos_label():
+    X, y = _shy_frame(("err", "ok"))
+    # classes_ = ["err", "ok"]: Shy's first column, 1 - value, is "err"'s
+    # probability: 0.9 on "err" windows, 0.7 on "ok" ones.
+    scorer = make_window_scorer("f1", pos_label="err")
+    model = WindowThresholdClassifierCV(Shy(), scoring=scorer, thresholds=GRID)
+    model.fit(X, y)
+    assert 0.69 < model.best_threshold_ <= 0.9
+    np.testing.assert_array_equal(model.predict(X), y)
+    assert model.best_score_ == 1.0
+
+
+def test_tuned_beats_half_on_the_inner_folds(tuned, data):
+    X, y = data
+    assert abs(tuned.best_threshold_ - 0.5) > 0.05
+    # Mean window F1 at 0.5 over the same LOSO folds, computed independently.
+    at_half = []
+    for train, test in LeaveOneSupertrialOut().split(X, y):
+        fixed = FixedThresholdClassifier(_pipe(), threshold=0.5)
+        fixed.fit(X.iloc[train], y.iloc[train])
+        at_half.append(window_f1_scorer(fixed, X.iloc[test], y.iloc[test]))
+    scores = tuned.cv_results_["scores"]
+    assert scores[np.flatnonzero(GRID == 0.5)[0]] == pytest.approx(np.mean(at_half))
+    assert tuned.best_score_ == scores.max() > np.mean(at_half)
+
+
+def test_window_and_row_labels_follow_the_threshold(tuned, data):
+    X, y = data
+    proba = tuned.predict_proba_windows(X)
+    np.testing.assert_allclose(proba, predict_proba_windows(tuned.estimator_, X)[0])
+    labels = tuned.predict_windows(X)
+    np.testing.assert_array_equal(labels, (proba[:, 1] >= tuned.best_threshold_) * 1)
+    np.testing.assert_array_equal(predict_windows(tuned, X)[0], labels)
+    row_proba = tuned.predict_proba(X)
+    np.testing.assert_array_equal(
+        tuned.predict(X), (row_proba[:, 1] >= tuned.best_threshold_) * 1
+    )
+    # A lower threshold flags at least the windows that argmax flags.
+    assert tuned.best_threshold_ < 0.5
+    assert (labels >= predict_windows(tuned.estimator_, X)[0]).all()
+
+
+def test_scoring_names_scorers_and_refusals(data):
+    X, y = data
+    by_name = WindowThresholdClassifierCV(_pipe(), scoring="f1", thresholds=20)
+    by_scorer = clone(by_name).set_params(scoring=window_f1_scorer)
+    assert by_name.fit(X, y).best_threshold_ == by_scorer.fit(X, y).best_threshold_
+    g1 = make_window_scorer("f1", subset={"gesture": "G1"})
+    assert np.isfinite(clone(by_name).set_params(scoring=g1).fit(X, y).best_score_)
+    with pytest.raises(InvalidParameterError, match="scoring"):
+        clone(by_name).set_params(scoring="roc_auc").fit(X, y)
+    with pytest.raises(ValueError, match="does not change"):
+        clone(by_name).set_params(scoring=make_window_scorer("roc_auc")).fit(X, y)
+
+
+def test_cross_val_score_with_loso_outer_folds(data):
+    X, y = data
+    model = WindowThresholdClassifierCV(_pipe(), thresholds=20)
+    scores = cross_val_score(
+        model, X, y, cv=LeaveOneSupertrialOut(), scoring=window_f1_scorer
+    )
+    assert scores.shape == (3,) and np.isfinite(scores).all()
+
+
+SEEN = []
+
+
+class Recording(WindowClassifier):
+    """A WindowClassifier that records the supertrials of every X it fits on
+    or gives window probabilities for."""
+
+    def fit(self, X, y):
+        SEEN.append(("fit", frozenset(X["supertrial"])))
+        return super().fit(X, y)
+
+    def predict_proba_windows(self, X):
+        SEEN.append(("predict_proba_windows", frozenset(X["supertrial"])))
+        return super().predict_proba_windows(X)
+
+
+class RecordingSplitter(LeaveOneSupertrialOut):
+    def split(self, X, y=None, groups=None):
+        for train, test in super().split(X, y, groups):
+            SEEN.append(("split", frozenset(X["supertrial"].iloc[np.r_[train, test]])))
+            yield train, test
+
+
+@pytest.mark.parametrize("inner_cv", [None, RecordingSplitter()])
+def test_no_leak_from_the_outer_test_supertrial(data, inner_cv):
+    X, y = data
+    model = WindowThresholdClassifierCV(
+        _pipe(Recording(features="summary")), cv=inner_cv, thresholds=20
+    )
+    for train, test in LeaveOneSupertrialOut().split(X, y):
+        (held_out,) = set(X["supertrial"].iloc[test])
+        SEEN.clear()
+        model.fit(X.iloc[train], y.iloc[train])
+        kinds = {kind for kind, _ in SEEN}
+        # Inner fits and the threshold's scoring happened, on 1 supertrial each.
+        assert {"fit", "predict_proba_windows"} <= kinds
+        assert any(kind == "predict_proba_windows" and len(s) == 1 for kind, s in SEEN)
+        if inner_cv is not None:
+            assert "split" in kinds
+        assert all(held_out not in seen for _, seen in SEEN), (held_out, SEEN)
+    SEEN.clear()
+
+
+def test_prefit(data):
+    X, y = data
+    train = (X["supertrial"] != 3).to_numpy()
+    fitted = _pipe().fit(X[train], y[train])
+    model = WindowThresholdClassifierCV(fitted, cv="prefit", refit=False)
+    model.fit(X[~train], y[~train])
+    assert model.estimator_ is fitted
+    assert 0 < model.best_threshold_ < 1
+
+
+def test_save_load_round_trip(tuned, data, tmp_path):
+    X, y = data
+    path = tmp_path / "tuned.zip"
+    io.save(tuned, path)
+    loaded = io.load(path)
+    assert loaded.best_threshold_ == tuned.best_threshold_
+    assert loaded.best_score_ == tuned.best_score_
+    np.testing.assert_array_equal(loaded.predict_windows(X), tuned.predict_windows(X))
+    np.testing.assert_array_equal(loaded.predict(X), tuned.predict(X))
