@@ -358,6 +358,19 @@ def make_window_scorer(
     --------
     window_scoring : A dict of window scorers for ``cross_validate``.
     make_window_multi_scorer : Several window metrics from one prediction.
+    sksiam.compose.WindowThresholdClassifierCV : Tune a threshold on windows.
+
+    Notes
+    -----
+    The scorer is a scikit-learn scorer (``_score_func``, ``_kwargs``,
+    ``_response_method`` set). scikit-learn's
+    :class:`~sklearn.model_selection.TunedThresholdClassifierCV` rebuilds its
+    own curve scorer from these, so with ``scoring=window_f1_scorer`` it tunes
+    the threshold on F1 over the rows' (instances') probabilities, not over
+    windows; :class:`~sksiam.compose.WindowThresholdClassifierCV` tunes it over
+    windows. The window predictions see through FrozenEstimator,
+    CalibratedClassifierCV and the threshold classifiers (see
+    :func:`~sksiam.metrics.predict_windows`).
 
     Examples
     --------

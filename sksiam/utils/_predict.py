@@ -204,9 +204,17 @@ def predict_windows(estimator, X):
     Works with an estimator that follows the window protocol, a
     :class:`~sklearn.pipeline.Pipeline` whose last step does (`X` is
     transformed through all other steps first, so `X` may hold raw
-    sequences), and a fitted search such as
+    sequences), a fitted search such as
     :class:`~sklearn.model_selection.GridSearchCV` (through its
-    ``best_estimator_``), nested in any order.
+    ``best_estimator_``), a :class:`~sklearn.frozen.FrozenEstimator`, and
+    scikit-learn's meta-estimators that decide from probabilities, answered
+    per window as they decide per row: a
+    :class:`~sklearn.calibration.CalibratedClassifierCV` (mean over its
+    calibrated members of the calibrated window probabilities) and the
+    threshold classifiers :class:`~sklearn.model_selection.FixedThresholdClassifier`
+    and :class:`~sklearn.model_selection.TunedThresholdClassifierCV` (a window
+    is positive when its probability is at least the threshold); nested in
+    any order.
 
     Parameters
     ----------
