@@ -141,8 +141,8 @@ class BaseWindowClassifier(ClassifierMixin, BaseEstimator):
                 f"{type(self).__name__} does not read side features, but X carries "
                 f"{side.shape[1]} per window (the 'side_features' column made by "
                 "WindowContext, WindowStatistics, ...). Use a detector that reads "
-                "them (WindowClassifier, CNNClassifier, LSTMClassifier) or drop "
-                "those steps."
+                "them (WindowClassifier, CNNClassifier, LSTMClassifier, "
+                "ResNetClassifier, InceptionTimeClassifier) or drop those steps."
             )
         return {"side": side}
 
