@@ -159,7 +159,7 @@ def _run_unit(unit, data, detector, tune):
     train, test = data.folds[unit.fold]
     X_train, y_train = X.iloc[train], data.y[train]
     info = {}
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         model = _make_model(detector, unit.setup, None, False)
@@ -208,6 +208,9 @@ def _run_unit(unit, data, detector, tune):
         columns=list(PREDICTION_COLUMNS),
     )
     info["seconds"] = time.perf_counter() - start
+    # Processor time of this worker: the unit's cost whatever else shares the
+    # cores (the networks train on one thread with OMP_NUM_THREADS=1).
+    info["cpu_seconds"] = time.process_time() - cpu
     info["threshold"] = None if np.isnan(threshold) else threshold
     messages = Counter(f"{w.category.__name__}: {w.message}" for w in caught)
     info["warnings"] = dict(messages.most_common(20))
@@ -448,17 +451,19 @@ def run_leaderboard(
     _atomic_write(out_dir / "predictions.csv", predictions.to_csv(index=False))
     _atomic_write(out_dir / "leaderboard.csv", board.to_csv(index=False))
     _atomic_write(out_dir / "paired.csv", paired.to_csv(index=False))
-    seconds = [
-        json.loads(_unit_paths(units_dir, u)[1].read_text(encoding="utf-8"))["seconds"]
+    infos = [
+        json.loads(_unit_paths(units_dir, u)[1].read_text(encoding="utf-8"))
         for u in units
     ]
-    wall = time.perf_counter() - started
+    seconds = sum(i["seconds"] for i in infos)
+    cpu = sum(i.get("cpu_seconds", np.nan) for i in infos)
     note = ""
     if figures:
         try:
             write_leaderboard_figures(predictions, out_dir)
         except ImportError as exc:
-            note = str(exc)
+            note = f" Figures not drawn: {exc}."
+    wall = time.perf_counter() - started
     _atomic_write(
         out_dir / "leaderboard.md",
         format_leaderboard(
@@ -466,20 +471,22 @@ def run_leaderboard(
             paired,
             command=command,
             footer=(
-                f"{len(units)} units ({len(todo)} run now, {sum(seconds):.0f} s of "
-                f"unit time; this call {wall:.0f} s wall); {len(data.y)} rows, "
-                f"{int(data.counts.sum())} windows; profile {profile.name}; "
-                f"{n_bootstraps} bootstrap resamples of the trials."
+                f"{len(units)} units ({len(todo)} run now, {seconds:.0f} s of unit "
+                f"time, {cpu:.0f} s of processor time; this call {wall:.0f} s "
+                f"wall); {len(data.y)} rows, {int(data.counts.sum())} windows; "
+                f"profile {profile.name}; {n_bootstraps} bootstrap resamples of "
+                f"the trials.{note}"
             ),
         ),
     )
     board.attrs.update(
         paired=paired,
         wall_seconds=wall,
-        unit_seconds=float(sum(seconds)),
+        unit_seconds=float(seconds),
+        cpu_seconds=float(cpu),
         n_units=len(units),
         n_run=len(todo),
-        figures=note,
+        figures=note.strip(),
     )
     return board
 
@@ -742,9 +749,10 @@ def summarize_leaderboard(
     ...     "task": "Suturing", "label": [1, 1, 0, 0],
     ...     "proba": [0.9, 0.6, 0.4, 0.7], "threshold": 0.65})
     >>> board, paired = summarize_leaderboard(pred, n_bootstraps=20)
-    >>> board.loc[board["task"] == "both", ["window_roc_auc", "window_f1"]]
-       window_roc_auc  window_f1
-    1            0.75       0.75
+    >>> board.loc[board["task"] == "both", ["window_roc_auc", "window_f1",
+    ...                                     "window_f1_tuned"]]
+       window_roc_auc  window_f1  window_f1_tuned
+    1            0.75        0.8              0.5
     """
     _check_predictions(predictions)
     if not 0 < confidence < 1:
