@@ -27,7 +27,10 @@ from sksiam.transformations import (
     ChannelStandardScaler,
     Downsample,
     EulerFeatures,
+    InstanceHistory,
     SlidingWindows,
+    WindowContext,
+    WindowStatistics,
 )
 
 # Tiny networks that still pass check_classifiers_train's accuracy threshold.
@@ -111,6 +114,9 @@ ESTIMATORS = [
     Downsample(),
     SlidingWindows(window=3, stride=2),
     ChannelStandardScaler(),
+    WindowContext(),
+    WindowStatistics(),
+    InstanceHistory(),
 ]
 
 # A 2-D array is one sequence of frames for these transformers: fewer output rows
@@ -173,15 +179,12 @@ def _expected_failed_checks(estimator):
             )
         }
     if name == "WindowThresholdClassifierCV":
-        # window_rows reads a list of lists, an object array or a DataFrame
-        # without 'kinematics' as rows of windows, while WindowClassifier reads
-        # them as one window per row: the window scoring of the threshold then
-        # meets more windows than labels.
-        tabular = "window_rows disagrees with WindowClassifier on tabular X"
         return {
-            "check_classifier_data_not_an_array": tabular,
-            "check_classifiers_train": tabular + " (the checks refit on X.tolist())",
-            "check_dtype_object": tabular,
+            "check_classifiers_train": (
+                "predict applies the tuned threshold, not the argmax of "
+                "predict_proba the check compares it with (as for sklearn's "
+                "TunedThresholdClassifierCV)"
+            ),
             "check_methods_sample_order_invariance": (
                 "WindowClassifier's float32 probabilities move by ~1e-7 with row "
                 "order; the check's binary y (this classifier is binary-only) "

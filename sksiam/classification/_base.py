@@ -3,14 +3,14 @@
 from abc import abstractmethod
 
 import numpy as np
-import pandas as pd
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.preprocessing import LabelEncoder
 from sklearn.utils._param_validation import StrOptions
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, column_or_1d, validate_data
 
-from ..utils import KINEMATICS, check_side_features, check_windows
+from ..utils import check_side_features, check_windows
+from ..utils._windows import _holds_stacks
 
 __all__ = ["BaseWindowClassifier", "aggregate_rows"]
 
@@ -62,24 +62,6 @@ def aggregate_rows(proba, rows, n_rows, how="mean"):
         pos = np.maximum.reduceat(proba[:, 1], starts)
         return np.column_stack([1.0 - pos, pos])
     raise ValueError(f"Unknown aggregation {how!r}; use 'mean', 'majority' or 'any'.")
-
-
-def _holds_stacks(X):
-    """Whether `X` is a container of per-row arrays (window stacks or not).
-
-    A DataFrame with a ``kinematics`` column, or a list / object array whose
-    items are numpy arrays of two or more dimensions, is a container of rows:
-    ``check_windows`` then insists on (n_windows, n_channels, window) stacks and
-    names the row that is not one, instead of reading a list of equal-length
-    sequences as one 3-D array with its axes the wrong way round.
-    """
-    if isinstance(X, pd.DataFrame):
-        return KINEMATICS in X.columns
-    if isinstance(X, (list, tuple)) or (
-        isinstance(X, np.ndarray) and X.dtype == object and X.ndim == 1
-    ):
-        return len(X) > 0 and all(isinstance(x, np.ndarray) and x.ndim >= 2 for x in X)
-    return False
 
 
 def _is_window_array(X):

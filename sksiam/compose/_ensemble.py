@@ -21,11 +21,11 @@ from sklearn.utils.validation import (
 )
 
 from ..classification import aggregate_rows
-from ..classification._base import _holds_stacks
 from ..model_selection import LeaveOneSupertrialOut
 from ..utils import check_side_features
 from ..utils._predict import _resolve_window_estimator
 from ..utils._predict import predict_proba_windows as _predict_proba_windows
+from ..utils._windows import _holds_stacks
 
 __all__ = ["WindowStackingClassifier", "WindowVotingClassifier"]
 

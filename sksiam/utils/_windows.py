@@ -29,6 +29,7 @@ Plain containers are accepted as well:
 
 import numpy as np
 import pandas as pd
+from sklearn.utils.validation import _num_samples
 
 __all__ = [
     "KINEMATICS",
@@ -129,6 +130,24 @@ def replace_sequences(X, sequences):
         X_new[KINEMATICS] = col
         return X_new
     return list(sequences)
+
+
+def _holds_stacks(X):
+    """Whether `X` is a container of per-row arrays (window stacks or not).
+
+    A DataFrame with a ``kinematics`` column, or a list / object array whose
+    items are numpy arrays of two or more dimensions, is a container of rows:
+    ``check_windows`` then insists on (n_windows, n_channels, window) stacks and
+    names the row that is not one, instead of reading a list of equal-length
+    sequences as one 3-D array with its axes the wrong way round.
+    """
+    if isinstance(X, pd.DataFrame):
+        return KINEMATICS in X.columns
+    if isinstance(X, (list, tuple)) or (
+        isinstance(X, np.ndarray) and X.dtype == object and X.ndim == 1
+    ):
+        return len(X) > 0 and all(isinstance(x, np.ndarray) and x.ndim >= 2 for x in X)
+    return False
 
 
 def _is_numeric_array(X):
@@ -241,8 +260,10 @@ def window_rows(X):
     >>> window_rows([np.zeros((2, 3, 5)), np.zeros((1, 3, 5))]).tolist()
     [0, 0, 1]
     """
-    if _is_numeric_array(X):
-        return np.arange(np.asarray(X).shape[0])
+    if not _holds_stacks(X):
+        # One window per row, as the window classifiers read such input
+        # (numeric arrays, lists of lists, tabular DataFrames).
+        return np.arange(_num_samples(X))
     stacks = get_sequences(X)
     counts = np.array([np.asarray(s).shape[0] for s in stacks], dtype=int)
     return np.repeat(np.arange(len(stacks)), counts)
