@@ -13,10 +13,12 @@ window at a time and whether a new gesture instance began with it, and gives
 the same features as the batch transform.
 """
 
+from numbers import Integral
+
 import numpy as np
 import pandas as pd
 from sklearn.base import BaseEstimator, TransformerMixin, _fit_context
-from sklearn.utils._param_validation import StrOptions
+from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
 from ..utils import (
@@ -482,7 +484,12 @@ class InstanceHistory(_SideTransformer):
     Parameters
     ----------
     aggregates : tuple of {"mean", "max", "min"}, default=("mean", "max")
-        Running aggregates to append, each over every incoming side feature.
+        Running aggregates to append, each over every aggregated feature.
+    last : int, default=None
+        Aggregate only the last `last` incoming side features (e.g. ``1``
+        for the score that :class:`~sksiam.compose.CrossFitScores` just
+        appended: causal mean and max pooling of window scores); ``None``
+        aggregates all of them.
 
     Attributes
     ----------
@@ -504,10 +511,16 @@ class InstanceHistory(_SideTransformer):
 
     _parameter_constraints: dict = {
         "aggregates": [tuple, list],
+        "last": [Interval(Integral, 1, None, closed="left"), None],
     }
 
-    def __init__(self, aggregates=("mean", "max")):
+    def __init__(self, aggregates=("mean", "max"), last=None):
         self.aggregates = aggregates
+        self.last = last
+
+    def _first(self):
+        """Index of the first aggregated side feature."""
+        return 0 if self.last is None else self.n_side_in_ - self.last
 
     def _fit_rows(self, X, stacks):
         bad = [a for a in self.aggregates if a not in _AGGREGATES]
@@ -521,11 +534,16 @@ class InstanceHistory(_SideTransformer):
                 "InstanceHistory aggregates side features, but X carries none; put "
                 "WindowStatistics (or another side-feature step) before it."
             )
+        if self._first() < 0:
+            raise ValueError(
+                f"InstanceHistory(last={self.last}) aggregates the last {self.last} "
+                f"side features, but X carries {self.n_side_in_}."
+            )
 
     def _row_features(self, X, stacks, side):
         out = []
         for f in side:
-            f = np.asarray(f, dtype=float)
+            f = np.asarray(f, dtype=float)[:, self._first() :]
             parts = []
             for agg in self.aggregates:
                 if agg == "mean":
@@ -543,7 +561,7 @@ class InstanceHistory(_SideTransformer):
         return [
             f"{agg}_so_far_side{i}"
             for agg in self.aggregates
-            for i in range(self.n_side_in_)
+            for i in range(self._first(), self.n_side_in_)
         ]
 
     def stream(self):
@@ -563,13 +581,14 @@ class InstanceHistory(_SideTransformer):
 class _HistoryStream:
     def __init__(self, step):
         self.aggregates = tuple(step.aggregates)
+        self.first = step._first()
         self.reset()
 
     def reset(self):
         self.count, self.total, self.high, self.low = 0, None, None, None
 
     def push(self, stack, side, *, new_instance, context):
-        f = np.asarray(side, dtype=float)[0]
+        f = np.asarray(side, dtype=float)[0, self.first :]
         if new_instance or self.count == 0:
             self.count, self.total, self.high, self.low = 0, np.zeros_like(f), f, f
         self.count += 1

@@ -1,0 +1,252 @@
+"""CrossFitScores: a detector's window scores as a side feature, cross-fitted."""
+
+import numpy as np
+import pandas as pd
+from sklearn.base import BaseEstimator, TransformerMixin, clone
+from sklearn.utils import _safe_indexing
+from sklearn.utils._param_validation import HasMethods
+from sklearn.utils.validation import _num_samples, check_is_fitted
+
+from ..classification import BaseWindowClassifier
+from ..model_selection import LeaveOneSupertrialOut
+from ..utils import SIDE_FEATURES, add_side_features, check_side_features, window_rows
+from ..utils._predict import predict_proba_windows
+
+__all__ = ["CrossFitScores"]
+
+
+def _positive(estimator, proba, pos_label):
+    classes = np.asarray(estimator.classes_)
+    col = np.flatnonzero(classes == pos_label)
+    if len(col) != 1:
+        # A model that saw one class (e.g. no erroneous window in a fold).
+        return np.full(len(proba), float(classes[0] == pos_label))
+    return proba[:, col[0]]
+
+
+def _split_per_row(values, X):
+    rows = window_rows(X)
+    return np.split(values, np.cumsum(np.bincount(rows, minlength=_num_samples(X))))[
+        :-1
+    ]
+
+
+class CrossFitScores(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
+    """Append a window detector's error probability to the side features.
+
+    A step of a pipeline, after the window and side-feature steps: its
+    detector scores every window, and the score becomes a side feature that
+    later steps can use, e.g. :class:`~sksiam.transformations.InstanceHistory`
+    for the running mean and maximum of the score over the gesture instance
+    so far (causal window-score pooling), then a final detector that learns
+    from the pooled scores and the context.
+
+    In ``fit_transform`` (what a Pipeline calls while fitting) the training
+    rows get *cross-fitted* scores: each from a clone of `estimator` fitted
+    on the other folds of `cv`, so the next step learns from scores the
+    detector gives rows it has not seen, as at test time; ``estimator_``,
+    fitted on all training rows, scores in ``transform``. scikit-learn's
+    ``TargetEncoder`` and ``StackingClassifier`` work the same way. Only the
+    rows given to ``fit`` are ever used.
+
+    Parameters
+    ----------
+    estimator : window-protocol classifier
+        The detector (a sksiam classifier, or a Pipeline ending in one).
+    cv : cross-validation generator, default=None
+        Folds for the cross-fitted scores; ``None`` means
+        :class:`~sksiam.model_selection.LeaveOneSupertrialOut` (rows of one
+        supertrial together), which needs a ``supertrial`` column in X.
+    pos_label : int or str, default=1
+        The class whose probability is the score.
+
+    Attributes
+    ----------
+    estimator_ : estimator
+        `estimator` fitted on all rows given to ``fit``.
+    n_side_in_ : int
+        Side features the rows carried in ``fit``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import pandas as pd
+    >>> from sklearn.model_selection import KFold
+    >>> from sksiam.classification import WindowClassifier
+    >>> from sksiam.compose import CrossFitScores
+    >>> rng = np.random.RandomState(0)
+    >>> X = [rng.normal(size=(2, 1, 4)) + i % 2 for i in range(12)]
+    >>> y = np.arange(12) % 2
+    >>> step = CrossFitScores(WindowClassifier(), cv=KFold(3))
+    >>> Xt = step.fit_transform(X, y)
+    >>> Xt["side_features"][0].shape
+    (2, 1)
+    >>> bool(step.transform(X)["side_features"][1][0, 0] > 0.5)
+    True
+    """
+
+    _parameter_constraints: dict = {
+        "estimator": [HasMethods(["fit", "predict_proba"])],
+        "cv": ["cv_object"],
+        "pos_label": [str, int, np.integer, bool],
+    }
+
+    def __init__(self, estimator, *, cv=None, pos_label=1):
+        self.estimator = estimator
+        self.cv = cv
+        self.pos_label = pos_label
+
+    def __init_subclass__(cls, auto_wrap_output_keys=None, **kwargs):
+        super().__init_subclass__(auto_wrap_output_keys=auto_wrap_output_keys, **kwargs)
+
+    def _cv(self):
+        return LeaveOneSupertrialOut() if self.cv is None else self.cv
+
+    def _start(self, X, y):
+        self._validate_params()
+        if y is None:
+            raise ValueError("CrossFitScores needs y, the row labels, to fit.")
+        side = check_side_features(X, window_rows(X))
+        self.n_side_in_ = 0 if side is None else side.shape[1]
+        return np.asarray(y)
+
+    def fit(self, X, y, **fit_params):
+        """Fit `estimator` on all rows.
+
+        Parameters
+        ----------
+        X : DataFrame
+            Rows of window stacks (with side features, if any).
+        y : array-like of shape (n_rows,)
+            Row labels.
+        **fit_params : dict
+            Passed to ``estimator.fit``.
+
+        Returns
+        -------
+        self : object
+            Fitted step.
+        """
+        y = self._start(X, y)
+        self.estimator_ = clone(self.estimator).fit(X, y, **fit_params)
+        return self
+
+    def fit_transform(self, X, y, **fit_params):
+        """Fit on all rows; return `X` with cross-fitted scores appended.
+
+        Parameters
+        ----------
+        X : DataFrame
+            Rows of window stacks.
+        y : array-like of shape (n_rows,)
+            Row labels.
+        **fit_params : dict
+            Passed to ``estimator.fit``.
+
+        Returns
+        -------
+        Xt : DataFrame
+            `X` whose side features end with the cross-fitted score.
+        """
+        y = self._start(X, y)
+        n_rows = _num_samples(X)
+        per_row = [None] * n_rows
+        covered = np.zeros(n_rows, dtype=bool)
+        for train, test in self._cv().split(X, y):
+            est = clone(self.estimator).fit(
+                _safe_indexing(X, train), y[train], **fit_params
+            )
+            X_test = _safe_indexing(X, test)
+            proba, _ = predict_proba_windows(est, X_test)
+            scores = _split_per_row(_positive(est, proba, self.pos_label), X_test)
+            for i, s in zip(test, scores, strict=True):
+                per_row[i] = s[:, None]
+            covered[test] = True
+        if not covered.all():
+            raise ValueError(
+                f"CrossFitScores: the test folds of cv={self._cv()!r} leave "
+                f"{int((~covered).sum())} row(s) without a cross-fitted score; use "
+                "a cv whose test folds cover every row (e.g. LeaveOneSupertrialOut)."
+            )
+        self.estimator_ = clone(self.estimator).fit(X, y, **fit_params)
+        return add_side_features(X, per_row)
+
+    def transform(self, X):
+        """Append the score of ``estimator_`` to every window's side features.
+
+        Parameters
+        ----------
+        X : DataFrame
+            Rows of window stacks.
+
+        Returns
+        -------
+        Xt : DataFrame
+            `X` whose side features end with the score.
+        """
+        check_is_fitted(self)
+        check_side_features(X, window_rows(X), n_side=self.n_side_in_)
+        proba, _ = predict_proba_windows(self.estimator_, X)
+        scores = _positive(self.estimator_, proba, self.pos_label)
+        return add_side_features(X, [s[:, None] for s in _split_per_row(scores, X)])
+
+    def get_feature_names_out(self, input_features=None):
+        """The incoming side-feature names, then ``"score"``.
+
+        Parameters
+        ----------
+        input_features : array-like of str, default=None
+            Names of the incoming side features.
+
+        Returns
+        -------
+        names : ndarray of str objects
+        """
+        check_is_fitted(self)
+        if input_features is None:
+            input_features = [f"side{i}" for i in range(self.n_side_in_)]
+        return np.asarray([*input_features, "score"], dtype=object)
+
+    def stream(self):
+        """The streaming form: the score of one window at a time.
+
+        Returns
+        -------
+        stream : object
+            With ``reset()`` and ``push(stack, side, *, new_instance,
+            context)``, as the side-feature steps of
+            :mod:`sksiam.transformations` have.
+        """
+        check_is_fitted(self)
+        return _ScoreStream(self)
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.input_tags.two_d_array = False
+        tags.input_tags.three_d_array = True
+        tags.target_tags.required = True
+        return tags
+
+
+class _ScoreStream:
+    def __init__(self, step):
+        self.step = step
+        est = step.estimator_
+        self.fast = isinstance(est, BaseWindowClassifier)
+
+    def reset(self):
+        pass
+
+    def push(self, stack, side, *, new_instance, context):
+        est = self.step.estimator_
+        if self.fast:
+            w = np.asarray(stack, dtype=np.float32)
+            s = None if side is None else np.asarray(side, dtype=np.float32)
+            proba = est._predict_side_proba(w, s)
+        else:
+            row = {"kinematics": [stack]}
+            if side is not None:
+                row[SIDE_FEATURES] = [side]
+            proba, _ = predict_proba_windows(est, pd.DataFrame(row))
+        score = _positive(est, proba, self.step.pos_label)[:, None]
+        return score if side is None else np.concatenate([side, score], axis=1)
