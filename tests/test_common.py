@@ -18,6 +18,7 @@ from sksiam.classification import (
     WindowClassifier,
 )
 from sksiam.compose import (
+    CrossFitScores,
     GestureRouter,
     WindowStackingClassifier,
     WindowThresholdClassifierCV,
@@ -117,6 +118,8 @@ ESTIMATORS = [
     WindowContext(),
     WindowStatistics(),
     InstanceHistory(),
+    # cv=3: the checks' data has no supertrial column for the default cv.
+    CrossFitScores(WindowClassifier(), cv=3),
 ]
 
 # A 2-D array is one sequence of frames for these transformers: fewer output rows

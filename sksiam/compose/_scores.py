@@ -2,14 +2,25 @@
 
 import numpy as np
 import pandas as pd
-from sklearn.base import BaseEstimator, TransformerMixin, clone
+from sklearn.base import BaseEstimator, TransformerMixin, _fit_context, clone
+from sklearn.model_selection import check_cv
 from sklearn.utils import _safe_indexing
 from sklearn.utils._param_validation import HasMethods
-from sklearn.utils.validation import _num_samples, check_is_fitted
+from sklearn.utils.validation import (
+    _check_method_params,
+    _num_samples,
+    check_is_fitted,
+)
 
 from ..classification import BaseWindowClassifier
 from ..model_selection import LeaveOneSupertrialOut
-from ..utils import SIDE_FEATURES, add_side_features, check_side_features, window_rows
+from ..utils import (
+    KINEMATICS,
+    SIDE_FEATURES,
+    add_side_features,
+    check_side_features,
+    window_rows,
+)
 from ..utils._predict import predict_proba_windows
 
 __all__ = ["CrossFitScores"]
@@ -24,11 +35,12 @@ def _positive(estimator, proba, pos_label):
     return proba[:, col[0]]
 
 
-def _split_per_row(values, X):
-    rows = window_rows(X)
-    return np.split(values, np.cumsum(np.bincount(rows, minlength=_num_samples(X))))[
-        :-1
-    ]
+def _scores_per_row(estimator, X, pos_label):
+    """The positive-class probability of every window, one (n_windows, 1) per row."""
+    proba, rows = predict_proba_windows(estimator, X)
+    scores = _positive(estimator, proba, pos_label)[:, None]
+    counts = np.bincount(rows, minlength=_num_samples(X))
+    return np.split(scores, np.cumsum(counts)[:-1])
 
 
 class CrossFitScores(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
@@ -53,10 +65,12 @@ class CrossFitScores(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None
     ----------
     estimator : window-protocol classifier
         The detector (a sksiam classifier, or a Pipeline ending in one).
-    cv : cross-validation generator, default=None
-        Folds for the cross-fitted scores; ``None`` means
+    cv : int, cross-validation generator or iterable, default=None
+        Folds for the cross-fitted scores, whose test folds must hold out
+        every row exactly once; ``None`` means
         :class:`~sksiam.model_selection.LeaveOneSupertrialOut` (rows of one
-        supertrial together), which needs a ``supertrial`` column in X.
+        supertrial together), which needs a ``supertrial`` column in X; an
+        int, that many stratified folds.
     pos_label : int or str, default=1
         The class whose probability is the score.
 
@@ -99,18 +113,25 @@ class CrossFitScores(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None
     def __init_subclass__(cls, auto_wrap_output_keys=None, **kwargs):
         super().__init_subclass__(auto_wrap_output_keys=auto_wrap_output_keys, **kwargs)
 
-    def _cv(self):
-        return LeaveOneSupertrialOut() if self.cv is None else self.cv
-
     def _start(self, X, y):
-        self._validate_params()
         if y is None:
             raise ValueError("CrossFitScores needs y, the row labels, to fit.")
         side = check_side_features(X, window_rows(X))
         self.n_side_in_ = 0 if side is None else side.shape[1]
         return np.asarray(y)
 
-    def fit(self, X, y, **fit_params):
+    def _fit_all(self, X, y, fit_params):
+        self.estimator_ = clone(self.estimator).fit(X, y, **fit_params)
+        classes = np.asarray(self.estimator_.classes_)
+        if not np.any(classes == self.pos_label):
+            raise ValueError(
+                f"CrossFitScores: pos_label={self.pos_label!r} is not among the "
+                f"classes {classes.tolist()} of y; set pos_label to the erroneous "
+                "class."
+            )
+
+    @_fit_context(prefer_skip_nested_validation=False)
+    def fit(self, X, y=None, **fit_params):
         """Fit `estimator` on all rows.
 
         Parameters
@@ -128,10 +149,11 @@ class CrossFitScores(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None
             Fitted step.
         """
         y = self._start(X, y)
-        self.estimator_ = clone(self.estimator).fit(X, y, **fit_params)
+        self._fit_all(X, y, fit_params)
         return self
 
-    def fit_transform(self, X, y, **fit_params):
+    @_fit_context(prefer_skip_nested_validation=False)
+    def fit_transform(self, X, y=None, **fit_params):
         """Fit on all rows; return `X` with cross-fitted scores appended.
 
         Parameters
@@ -149,26 +171,36 @@ class CrossFitScores(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None
             `X` whose side features end with the cross-fitted score.
         """
         y = self._start(X, y)
+        cv = check_cv(
+            LeaveOneSupertrialOut() if self.cv is None else self.cv, y, classifier=True
+        )
+        folds = list(cv.split(X, y))
         n_rows = _num_samples(X)
+        tested = np.bincount(
+            np.concatenate([test for _, test in folds]).astype(int), minlength=n_rows
+        )
+        if np.any(tested != 1):
+            never, twice = int((tested == 0).sum()), int((tested > 1).sum())
+            raise ValueError(
+                f"CrossFitScores: the test folds of cv={cv!r} must be a partition of "
+                f"the rows (every row held out exactly once); {never} row(s) are "
+                f"never held out and {twice} more than once. Use e.g. "
+                "LeaveOneSupertrialOut or KFold."
+            )
+        # Before the folds: a pos_label that y lacks is refused at once.
+        self._fit_all(X, y, fit_params)
         per_row = [None] * n_rows
-        covered = np.zeros(n_rows, dtype=bool)
-        for train, test in self._cv().split(X, y):
+        for train, test in folds:
             est = clone(self.estimator).fit(
-                _safe_indexing(X, train), y[train], **fit_params
+                _safe_indexing(X, train),
+                y[train],
+                **_check_method_params(X, fit_params, train),
             )
             X_test = _safe_indexing(X, test)
-            proba, _ = predict_proba_windows(est, X_test)
-            scores = _split_per_row(_positive(est, proba, self.pos_label), X_test)
-            for i, s in zip(test, scores, strict=True):
-                per_row[i] = s[:, None]
-            covered[test] = True
-        if not covered.all():
-            raise ValueError(
-                f"CrossFitScores: the test folds of cv={self._cv()!r} leave "
-                f"{int((~covered).sum())} row(s) without a cross-fitted score; use "
-                "a cv whose test folds cover every row (e.g. LeaveOneSupertrialOut)."
-            )
-        self.estimator_ = clone(self.estimator).fit(X, y, **fit_params)
+            for i, s in zip(
+                test, _scores_per_row(est, X_test, self.pos_label), strict=True
+            ):
+                per_row[i] = s
         return add_side_features(X, per_row)
 
     def transform(self, X):
@@ -186,9 +218,7 @@ class CrossFitScores(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None
         """
         check_is_fitted(self)
         check_side_features(X, window_rows(X), n_side=self.n_side_in_)
-        proba, _ = predict_proba_windows(self.estimator_, X)
-        scores = _positive(self.estimator_, proba, self.pos_label)
-        return add_side_features(X, [s[:, None] for s in _split_per_row(scores, X)])
+        return add_side_features(X, _scores_per_row(self.estimator_, X, self.pos_label))
 
     def get_feature_names_out(self, input_features=None):
         """The incoming side-feature names, then ``"score"``.
@@ -205,6 +235,11 @@ class CrossFitScores(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None
         check_is_fitted(self)
         if input_features is None:
             input_features = [f"side{i}" for i in range(self.n_side_in_)]
+        elif len(input_features) != self.n_side_in_:
+            raise ValueError(
+                f"input_features has {len(input_features)} names; the rows carried "
+                f"{self.n_side_in_} side features in fit."
+            )
         return np.asarray([*input_features, "score"], dtype=object)
 
     def stream(self):
@@ -244,7 +279,10 @@ class _ScoreStream:
             s = None if side is None else np.asarray(side, dtype=np.float32)
             proba = est._predict_side_proba(w, s)
         else:
-            row = {"kinematics": [stack]}
+            # A one-row frame with the context columns (task, gesture), which a
+            # router inside `estimator_` may route by.
+            row = {k: [v] for k, v in context.items()}
+            row[KINEMATICS] = [stack]
             if side is not None:
                 row[SIDE_FEATURES] = [side]
             proba, _ = predict_proba_windows(est, pd.DataFrame(row))
