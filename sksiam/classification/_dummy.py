@@ -79,7 +79,12 @@ class TrivialWindowClassifier(BaseWindowClassifier):
         self.pos_label = pos_label
         self.aggregate = aggregate
 
-    def _fit_windows(self, windows, y, rows):
+    # A constant reads nothing; it takes side features and ignores them, so
+    # that it can stand in for a side-feature detector (a GestureRouter's
+    # single-class keys).
+    _supports_side = True
+
+    def _fit_windows(self, windows, y, rows, side=None):
         counts = np.bincount(y, minlength=len(self.classes_))
         self.class_prior_ = counts / counts.sum()
         if self.strategy == "all_erroneous":
@@ -93,7 +98,7 @@ class TrivialWindowClassifier(BaseWindowClassifier):
         else:
             self._constant = int(np.argmax(counts))
 
-    def _predict_proba_windows(self, windows):
+    def _predict_proba_windows(self, windows, side=None):
         n = len(windows)
         if self.strategy == "prior":
             return np.tile(self.class_prior_, (n, 1))

@@ -23,6 +23,7 @@ from sklearn.utils import Bunch
 
 from ..classification import CNNClassifier, GestureClassifier
 from ..compose import SETUPS, GestureRouter
+from ..metrics import predict_proba_windows
 from ..model_selection import LeaveOneSupertrialOut
 from ..transformations import (
     ChannelStandardScaler,
@@ -96,6 +97,18 @@ def _check_data(data):
             "data.trials."
         )
     return frame, trials
+
+
+def _frame_owner(rows, n_frames):
+    """Position (in `rows`, sorted by start) of the instance covering each frame.
+
+    -1 for frames outside every instance; where instances overlap, the later
+    one owns the frame.
+    """
+    owner = np.full(n_frames, -1)
+    for pos, (s, e) in enumerate(zip(rows["start"], rows["end"], strict=True)):
+        owner[max(s - 1, 0) : min(e, n_frames)] = pos
+    return owner
 
 
 def _window_owners(owner, sample_frames):
@@ -253,9 +266,7 @@ def stream_windows(
         k = np.arange(n_monitor)
         sample_frames = (k[:, None] * stride + np.arange(window)) * factor
         rows = by_trial.get(trial, frame.iloc[:0]).sort_values("start")
-        owner = np.full(n_frames, -1)
-        for pos, (s, e) in enumerate(zip(rows["start"], rows["end"], strict=True)):
-            owner[max(s - 1, 0) : min(e, n_frames)] = pos
+        owner = _frame_owner(rows, n_frames)
         best, coverage = _window_owners(owner, sample_frames)
         labelled = best >= 0
         gesture = np.full(n_monitor, other, dtype=object)
@@ -381,6 +392,7 @@ def evaluate_end_to_end(
     preprocessing=None,
     cv=None,
     threshold=0.5,
+    alarm_recall=0.8,
     gestures=None,
     other="other",
     frame_rate=30.0,
@@ -408,7 +420,26 @@ def evaluate_end_to_end(
     instance `other`) raises no alarm. A window alarms when its error
     probability is at least `threshold`.
 
-    Parameters
+    *Monitor mode.* A detector that is a Pipeline of side-feature steps (steps
+    with a ``stream()`` method: :class:`~sksiam.transformations.WindowContext`,
+    :class:`~sksiam.transformations.InstanceHistory`,
+    :class:`~sksiam.compose.CrossFitScores`, ...) and a final classifier reads
+    the gesture instance's structure (windows since the instance began,
+    running aggregates over it), which one-window rows do not have. It is
+    scored as it runs: in each fold, ``preprocessing steps,
+    ChannelStandardScaler, its side steps, GestureRouter(its final step)`` is
+    fitted on the gesture instances (``data.frame`` rows, label ``error``) of
+    the training trials, the gesture classifier on the training trials'
+    windows (scaled by that pipeline's scaler), and every test trial is
+    replayed in a :class:`~sksiam.runtime.RuntimeMonitor` of the fitted
+    pipeline: once with the oracle gesture of every frame (the labelled
+    instance covering it, `other` outside them, whose windows get no
+    detector: NaN, no alarm), once with the gestures the router's classifier
+    predicts. The monitor restarts the side features where the gesture
+    changes. Its windows are the stream windows (checked), so every figure
+    below is computed the same way in both modes.
+
+        Parameters
     ----------
     data : Bunch
         What :func:`~sksiam.datasets.load_jigsaws` or
@@ -432,8 +463,21 @@ def evaluate_end_to_end(
         Splits the windows table (a DataFrame with the trial columns); None
         is :class:`~sksiam.model_selection.LeaveOneSupertrialOut`, which keeps
         every trial's windows on one side.
-    threshold : float, default=0.5
-        Alarm threshold on the error probability.
+    threshold : float or "recall", default=0.5
+        Alarm threshold on the error probability. ``"recall"`` sets one
+        threshold per fold from its training trials only: by leave one
+        supertrial out over them, a model fitted on the inner training trials
+        (as the fold's model is: instance rows in monitor mode, stream
+        windows otherwise, routed by the true gesture) scores the erroneous
+        instances of the inner validation trials, each by its largest window
+        probability (monitor mode: the batch windows of its instance row;
+        otherwise the stream windows labelled with it); the threshold is the
+        largest value that at least `alarm_recall` of these instances, pooled
+        over the inner folds, reach. Instances without a detector for their
+        gesture (not seen in the inner training trials) are left out.
+    alarm_recall : float in (0, 1], default=0.8
+        Share of the erroneous inner-validation instances that must alarm,
+        with ``threshold="recall"``; ignored otherwise.
     gestures : sequence of str, default=None
         Gestures that count as labelled (see :func:`stream_windows`).
     other : str, default="other"
@@ -466,7 +510,10 @@ def evaluate_end_to_end(
         - ``per_gesture``: DataFrame indexed by true gesture (`other`
           included): windows, gesture accuracy, error-detection F1 with
           oracle and predicted gestures, misrouting rate;
-        - ``per_fold``: DataFrame, one row per fold;
+        - ``per_fold``: DataFrame, one row per fold; with
+          ``threshold="recall"`` also its ``threshold``, the erroneous
+          inner-validation instances it was set on (``inner_erroneous``) and
+          the share of them reaching it (``inner_recall``);
         - ``windows``: the windows table (without kinematics) with ``fold``,
           ``predicted_gesture``, ``proba_oracle``, ``proba_predicted``,
           ``alarm_oracle`` and ``alarm_predicted``;
@@ -474,9 +521,15 @@ def evaluate_end_to_end(
           ``fold``, ``n_windows`` (windows overlapping them),
           ``delay_oracle``, ``delay_predicted`` (seconds, NaN when no
           overlapping window alarms) and ``earliest_delay``;
-        - ``params``: setup, window, stride, factor, frame_rate, threshold,
-          window_period;
-        - ``models``: list of fitted pipelines, with ``return_models=True``.
+        - ``params``: setup, window, stride, factor, frame_rate, threshold
+          (a number or ``"recall"``), alarm_recall, window_period, detector,
+          mode (``"monitor"`` or ``"windows"``);
+        - ``inner_folds`` and ``inner_instances`` (``threshold="recall"``
+          only): one row per inner fold (its training and validation trials)
+          and per scored erroneous inner-validation instance (``max_proba``,
+          ``reaches_threshold``);
+        - ``models``: list of fitted pipelines, with ``return_models=True``
+          (in monitor mode, the pipeline the monitor replayed).
 
     See Also
     --------
@@ -490,7 +543,11 @@ def evaluate_end_to_end(
     are tested on: trial-level windows (EulerFeatures unwrapped over the
     trial, windows straddling instance boundaries), labelled by the
     majority rule; the paper's offline setting trains on instance-level
-    windows instead.
+    windows instead. Monitor-mode detectors are the exception: they learn
+    from instance rows, whose windows carry the instance structure their
+    side features need; at test time the oracle replay routes a window by
+    the gesture of its last frame (what a caller knows when it completes),
+    which can differ from its majority label near a boundary.
 
     Timeliness: an erroneous instance counts as detected when a window
     overlapping it alarms; its delay runs from the instance's first frame to
@@ -517,13 +574,24 @@ def evaluate_end_to_end(
     """
     if setup not in SETUPS:
         raise ValueError(f"setup must be one of {list(SETUPS)}; got {setup!r}.")
-    if not isinstance(threshold, Real) or not 0 <= threshold <= 1:
-        raise ValueError(f"threshold must be in [0, 1]; got {threshold!r}.")
+    recall_mode = isinstance(threshold, str) and threshold == "recall"
+    if not recall_mode and (
+        isinstance(threshold, str)
+        or not isinstance(threshold, Real)
+        or not 0 <= threshold <= 1
+    ):
+        raise ValueError(f"threshold must be in [0, 1] or 'recall'; got {threshold!r}.")
+    if isinstance(alarm_recall, bool) or not isinstance(alarm_recall, Real):
+        raise ValueError(f"alarm_recall must be in (0, 1]; got {alarm_recall!r}.")
+    if not 0 < alarm_recall <= 1:
+        raise ValueError(f"alarm_recall must be in (0, 1]; got {alarm_recall!r}.")
     by = SETUPS[setup]
     routes_by_gesture = by is not None and "gesture" in (
         (by,) if isinstance(by, str) else tuple(by)
     )
     detector = CNNClassifier() if detector is None else detector
+    side_steps = _side_steps(detector)
+    monitor_mode = side_steps is not None
     if gesture_classifier is None:
         gesture_classifier = GestureClassifier()
     cv = LeaveOneSupertrialOut() if cv is None else cv
@@ -541,12 +609,25 @@ def evaluate_end_to_end(
     labelled = (windows["gesture"] != other).to_numpy()
     error = windows["error"].fillna(0).to_numpy(dtype=int)
     true_gesture = windows["gesture"].to_numpy(dtype=object)
+    frame = data.frame
+    if gestures is not None:
+        kept = [gestures] if isinstance(gestures, str) else list(gestures)
+        frame = frame[frame["gesture"].isin(kept)]
+    if monitor_mode and KINEMATICS not in frame.columns:
+        raise ValueError(
+            f"detector {_detector_name(detector)} has side-feature steps, which are "
+            "trained on the gesture instances: data.frame needs their "
+            f"{KINEMATICS!r} column."
+        )
+    window_trials = windows["trial"].to_numpy(dtype=object)
 
     n = len(windows)
     fold_of = np.zeros(n, dtype=int)
     predicted = np.full(n, None, dtype=object)
     proba_oracle = np.full(n, np.nan)
     proba_predicted = np.full(n, np.nan)
+    fold_threshold = {}
+    inner_folds, inner_instances = [], []
     models, fold_rows = [], []
     # Name what each fold holds out (the supertrial of LOSO, the surgeon of
     # LOUO) when the splitter reads a column.
@@ -556,31 +637,59 @@ def evaluate_end_to_end(
         t0 = time.perf_counter()
         fold = i
         fold_of[test] = fold
-        scaler = ChannelStandardScaler().fit(windows.iloc[train])
-        X_train = scaler.transform(windows.iloc[train])
-        X_test = scaler.transform(windows.iloc[test])
-        train_labelled = X_train[labelled[train]]
-        frozen = None
-        if routes_by_gesture:
-            gc = clone(gesture_classifier).fit(X_train, true_gesture[train])
-            frozen = FrozenEstimator(gc)
-            predicted[test] = np.asarray(gc.predict(X_test), dtype=object)
-        router = GestureRouter(clone(detector), by=by, gesture_classifier=frozen)
-        with warnings.catch_warnings():
-            # Single-class keys (e.g. a gesture never erroneous in a fold)
-            # are expected here; they predict their class.
-            warnings.filterwarnings("ignore", message=".*hold one class only")
-            router.fit(train_labelled, error[train][labelled[train]])
-        proba_oracle[test] = _routed_proba(router, X_test, true_gesture[test])
-        if routes_by_gesture:
-            proba_predicted[test] = _routed_proba(router, X_test, predicted[test])
-        else:
-            proba_predicted[test] = proba_oracle[test]
-        if return_models:
-            prep = clone(preprocessing).fit([first_trial])
-            models.append(
-                Pipeline([*prep.steps, ("scale", scaler), ("detect", router)])
+        gc_fit = gesture_classifier if routes_by_gesture else None
+        if monitor_mode:
+            train_trials = set(window_trials[train])
+            model = _fit_monitor_model(
+                preprocessing,
+                detector,
+                by,
+                frame[frame["trial"].isin(train_trials)],
+                gesture_classifier=gc_fit,
+                gesture_windows=windows.iloc[train],
+                gesture_labels=true_gesture[train],
             )
+            replayed = _replay_trials(
+                model,
+                data,
+                windows.iloc[test],
+                frame,
+                other=other,
+                routes_by_gesture=routes_by_gesture,
+                frame_rate=frame_rate,
+            )
+            proba_oracle[test], proba_predicted[test], gestures_seen = replayed
+            if routes_by_gesture:
+                predicted[test] = gestures_seen
+        else:
+            scaler, gc, router = _fit_window_router(
+                windows, train, labelled, error, detector, by, gc_fit, true_gesture
+            )
+            X_test = scaler.transform(windows.iloc[test])
+            if routes_by_gesture:
+                predicted[test] = np.asarray(gc.predict(X_test), dtype=object)
+            proba_oracle[test] = _routed_proba(router, X_test, true_gesture[test])
+            if routes_by_gesture:
+                proba_predicted[test] = _routed_proba(router, X_test, predicted[test])
+            else:
+                proba_predicted[test] = proba_oracle[test]
+            if return_models:
+                prep = clone(preprocessing).fit([first_trial])
+                model = Pipeline([*prep.steps, ("scale", scaler), ("detect", router)])
+        if return_models:
+            models.append(model)
+        if recall_mode:
+            if monitor_mode:
+                score = _instance_maxima_monitor(preprocessing, detector, by, frame)
+            else:
+                score = _instance_maxima_windows(
+                    windows, labelled, error, detector, by, true_gesture
+                )
+            fold_threshold[fold], folds_i, maxima_i = _recall_threshold(
+                windows.iloc[train], score, alarm_recall, fold
+            )
+            inner_folds.append(folds_i)
+            inner_instances.append(maxima_i)
         held_out = ""
         if group_col is not None and group_col in windows.columns:
             held_out = ", ".join(
@@ -588,14 +697,21 @@ def evaluate_end_to_end(
             )
         fold_rows.append((fold, held_out, test))
         if verbose:
+            chosen = f"; threshold {fold_threshold[fold]:.4f}" if recall_mode else ""
             print(
                 f"end-to-end {setup}: fold {i}/{len(splits)} (held out: "
-                f"{group_col} {held_out}) done in {time.perf_counter() - t0:.1f} s",
+                f"{group_col} {held_out}) done in {time.perf_counter() - t0:.1f} s"
+                + chosen,
                 file=sys.stderr,
             )
 
-    alarm_oracle = np.nan_to_num(proba_oracle, nan=-1.0) >= threshold
-    alarm_predicted = np.nan_to_num(proba_predicted, nan=-1.0) >= threshold
+    if recall_mode:
+        # Each window alarms at its own fold's threshold (inf: in no fold).
+        cut = np.array([fold_threshold.get(f, np.inf) for f in fold_of])
+    else:
+        cut = threshold
+    alarm_oracle = np.nan_to_num(proba_oracle, nan=-1.0) >= cut
+    alarm_predicted = np.nan_to_num(proba_predicted, nan=-1.0) >= cut
     table = windows.drop(columns=KINEMATICS).assign(
         fold=fold_of,
         predicted_gesture=predicted if routes_by_gesture else None,
@@ -606,10 +722,6 @@ def evaluate_end_to_end(
     )
 
     # Instances of the evaluated trials, with their delays.
-    frame = data.frame
-    if gestures is not None:
-        kept = [gestures] if isinstance(gestures, str) else list(gestures)
-        frame = frame[frame["gesture"].isin(kept)]
     fold_by_trial = table.drop_duplicates("trial").set_index("trial")["fold"]
     columns = [
         c
@@ -649,6 +761,17 @@ def evaluate_end_to_end(
             for fold, held_out, test in fold_rows
         ]
     )
+    if recall_mode:
+        inner = pd.concat(inner_instances, ignore_index=True)
+        inner["reaches_threshold"] = inner["max_proba"].to_numpy() >= inner["fold"].map(
+            fold_threshold
+        ).to_numpy(dtype=float)
+        by_fold = inner.groupby("fold")["reaches_threshold"]
+        per_fold["threshold"] = per_fold["fold"].map(fold_threshold)
+        per_fold["inner_erroneous"] = (
+            per_fold["fold"].map(by_fold.size()).fillna(0).astype(int)
+        )
+        per_fold["inner_recall"] = per_fold["fold"].map(by_fold.mean())
     summary["f1_oracle_fold_mean"] = float(per_fold["f1_oracle"].mean())
     summary["f1_oracle_fold_std"] = float(per_fold["f1_oracle"].std(ddof=0))
     summary["f1_predicted_fold_mean"] = float(per_fold["f1_predicted"].mean())
@@ -663,17 +786,297 @@ def evaluate_end_to_end(
         params={
             "setup": setup,
             **attrs,
-            "threshold": float(threshold),
+            "threshold": "recall" if recall_mode else float(threshold),
+            "alarm_recall": float(alarm_recall) if recall_mode else None,
             "window_period": period,
-            "detector": type(detector).__name__,
+            "detector": _detector_name(detector),
+            "mode": "monitor" if monitor_mode else "windows",
             "gesture_classifier": type(gesture_classifier).__name__
             if routes_by_gesture
             else None,
         },
     )
+    if recall_mode:
+        result.inner_folds = pd.concat(inner_folds, ignore_index=True)
+        result.inner_instances = inner
     if return_models:
         result.models = models
     return result
+
+
+def _detector_name(detector):
+    """``CNNClassifier``; a pipeline's steps joined, e.g. ``WindowContext+...``."""
+    if isinstance(detector, Pipeline):
+        return "+".join(
+            type(s).__name__
+            for _, s in detector.steps
+            if s not in (None, "passthrough")
+        )
+    return type(detector).__name__
+
+
+def _side_steps(detector):
+    """The steps before a Pipeline detector's last, when one has ``stream()``.
+
+    Such steps (the side-feature steps of :mod:`sksiam.transformations`,
+    :class:`~sksiam.compose.CrossFitScores`) read the gesture instance's
+    structure, so the detector is evaluated in monitor mode; None otherwise.
+    """
+    if not isinstance(detector, Pipeline) or len(detector.steps) < 2:
+        return None
+    steps = detector.steps[:-1]
+    if not any(hasattr(step, "stream") for _, step in steps):
+        return None
+    return steps
+
+
+def _fit_window_router(
+    windows, train, labelled, error, detector, by, gesture_classifier, gestures
+):
+    """Scaler, gesture classifier and router fitted on some stream windows.
+
+    The windows path: the scaler on all of them, the gesture classifier (when
+    given) on all of them with their `gestures`, the router of `detector`
+    clones on the labelled ones.
+    """
+    scaler = ChannelStandardScaler().fit(windows.iloc[train])
+    X_train = scaler.transform(windows.iloc[train])
+    train_labelled = X_train[labelled[train]]
+    gc = frozen = None
+    if gesture_classifier is not None:
+        gc = clone(gesture_classifier).fit(X_train, gestures[train])
+        frozen = FrozenEstimator(gc)
+    router = GestureRouter(clone(detector), by=by, gesture_classifier=frozen)
+    with warnings.catch_warnings():
+        # Single-class keys (e.g. a gesture never erroneous in a fold) are
+        # expected here; they predict their class.
+        warnings.filterwarnings("ignore", message=".*hold one class only")
+        router.fit(train_labelled, error[train][labelled[train]])
+    return scaler, gc, router
+
+
+def _fit_monitor_model(
+    preprocessing,
+    detector,
+    by,
+    rows,
+    *,
+    gesture_classifier=None,
+    gesture_windows=None,
+    gesture_labels=None,
+):
+    """The runtime pipeline of a side-feature detector, fitted on instance rows.
+
+    ``preprocessing steps, ChannelStandardScaler, the detector's side steps,
+    GestureRouter(its final step)``, fitted on the gesture instances `rows`
+    (label ``error``). The gesture classifier, when given, learns from the
+    stream windows `gesture_windows` (their `gesture_labels`, `other`
+    included) scaled by the pipeline's scaler, and is frozen in the router.
+    """
+    head = Pipeline([*clone(preprocessing).steps, ("scale", ChannelStandardScaler())])
+    X = head.fit_transform(rows)
+    frozen = None
+    if gesture_classifier is not None:
+        gc = clone(gesture_classifier).fit(
+            head[-1].transform(gesture_windows), gesture_labels
+        )
+        frozen = FrozenEstimator(gc)
+    router = GestureRouter(
+        clone(detector.steps[-1][1]), by=by, gesture_classifier=frozen
+    )
+    tail = Pipeline(
+        [
+            *((name, clone(step)) for name, step in detector.steps[:-1]),
+            ("detect", router),
+        ]
+    )
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*hold one class only")
+        tail.fit(X, rows["error"].to_numpy(dtype=int))
+    # Fitted steps make a fitted pipeline; refitting would redo the head.
+    return Pipeline([*head.steps, *tail.steps])
+
+
+def _stream_context(windows):
+    """The trial columns other than ``trial`` of a trial's windows, as a dict."""
+    first = windows.iloc[0]
+    return {c: _plain(first[c]) for c in _TRIAL_COLUMNS[1:] if c in windows.columns}
+
+
+def _plain(value):
+    return value.item() if isinstance(value, np.generic) else value
+
+
+def _replay_trials(
+    model, data, windows, frame, *, other, routes_by_gesture, frame_rate
+):
+    """Replay the trials of `windows` in a RuntimeMonitor of `model`.
+
+    Returns the oracle and predicted probabilities and the predicted
+    gestures, in the order of `windows` (trial after trial, as
+    :func:`stream_windows` makes them). The oracle replay gives every frame
+    the gesture of the labelled instance covering it, `other` outside them.
+    """
+    from ..compose import UnknownKeyWarning
+    from ..runtime import RuntimeMonitor
+
+    monitor = RuntimeMonitor(model, frame_rate=frame_rate)
+    n = len(windows)
+    oracle, predicted = np.full(n, np.nan), np.full(n, np.nan)
+    gestures = np.full(n, None, dtype=object)
+    by_trial = dict(tuple(frame.groupby("trial", sort=False)))
+    trials = windows["trial"].to_numpy(dtype=object)
+    for trial in dict.fromkeys(trials.tolist()):
+        at = np.flatnonzero(trials == trial)
+        frames = np.asarray(data.trials[trial], dtype=float)
+        rows = by_trial.get(trial, frame.iloc[:0]).sort_values("start")
+        owner = _frame_owner(rows, len(frames))
+        names = np.append(rows["gesture"].to_numpy(dtype=object), other)
+        frame_gestures = names[owner].tolist()  # owner -1 picks `other`
+        context = _stream_context(windows.iloc[at])
+        expected = windows["end_frame"].to_numpy()[at].tolist()
+        runs = [("oracle", frame_gestures)]
+        if routes_by_gesture:
+            runs.append(("predicted", None))
+        for mode, given in runs:
+            with warnings.catch_warnings():
+                # Oracle `other` frames have no detector: NaN, no alarm.
+                warnings.simplefilter("ignore", UnknownKeyWarning)
+                events = list(
+                    monitor.replay(
+                        frames, gestures=given, context=context, batch=len(frames)
+                    )
+                )
+            ends = [e.end_frame for e in events]
+            if ends != expected:
+                raise RuntimeError(
+                    f"evaluate_end_to_end: the monitor's windows of trial {trial!r} "
+                    f"(ending at frames {ends[:3]}..., {len(ends)} in all) are not "
+                    f"the stream windows ({expected[:3]}..., {len(expected)})."
+                )
+            proba = np.array([e.probability for e in events], dtype=float)
+            if mode == "oracle":
+                oracle[at] = proba
+            else:
+                predicted[at] = proba
+                gestures[at] = [e.gesture for e in events]
+    if not routes_by_gesture:
+        predicted = oracle.copy()
+    return oracle, predicted, gestures
+
+
+def _positive_proba(model, proba, pos_label=1):
+    classes = list(model.classes_)
+    if pos_label not in classes:
+        return np.zeros(len(proba))
+    return proba[:, classes.index(pos_label)]
+
+
+def _known(router, X):
+    """Mask of the rows of `X` whose routing key has a detector."""
+    return np.fromiter(
+        (k in router.estimators_ for k in router._keys(X)), dtype=bool, count=len(X)
+    )
+
+
+def _instance_maxima_monitor(preprocessing, detector, by, frame):
+    """Inner scorer of monitor mode: batch windows of the instance rows."""
+
+    def score(train_trials, val_trials):
+        model = _fit_monitor_model(
+            preprocessing, detector, by, frame[frame["trial"].isin(train_trials)]
+        )
+        val = frame[frame["trial"].isin(val_trials) & (frame["error"] == 1)]
+        known = _known(model[-1], val) if len(val) else np.zeros(0, dtype=bool)
+        scored = val[known]
+        maxima = np.full(len(scored), -np.inf)
+        if len(scored):
+            proba, rows = predict_proba_windows(model, scored)
+            np.maximum.at(maxima, rows, _positive_proba(model, proba))
+        out = scored[["trial", "gesture"]].assign(
+            instance=scored.index.to_numpy(), max_proba=maxima
+        )
+        return out, int((~known).sum())
+
+    return score
+
+
+def _instance_maxima_windows(windows, labelled, error, detector, by, gestures):
+    """Inner scorer of the windows path: stream windows of the instances."""
+    trials = windows["trial"].to_numpy(dtype=object)
+
+    def score(train_trials, val_trials):
+        train = np.flatnonzero(np.isin(trials, list(train_trials)))
+        scaler, _, router = _fit_window_router(
+            windows, train, labelled, error, detector, by, None, None
+        )
+        val = np.flatnonzero(
+            np.isin(trials, list(val_trials)) & labelled & (error == 1)
+        )
+        X_val = scaler.transform(windows.iloc[val])
+        p = _routed_proba(router, X_val, gestures[val])
+        table = windows.iloc[val][["trial", "gesture", "instance"]].assign(proba=p)
+        maxima = table.groupby("instance", sort=True).agg(
+            trial=("trial", "first"),
+            gesture=("gesture", "first"),
+            max_proba=("proba", "max"),
+        )
+        # An instance whose windows all lack a detector cannot be alarmed.
+        unscored = int(maxima["max_proba"].isna().sum())
+        maxima = maxima.dropna(subset=["max_proba"]).reset_index()
+        return maxima[["trial", "gesture", "instance", "max_proba"]], unscored
+
+    return score
+
+
+def _recall_threshold(train_windows, score, alarm_recall, fold):
+    """A fold's alarm threshold, by leave-one-supertrial-out over its trials.
+
+    `score(train_trials, val_trials)` fits on the first and returns each
+    erroneous instance of the second with its largest window probability.
+    The threshold is the largest value that at least `alarm_recall` of the
+    pooled erroneous instances reach.
+    """
+    trial_table = train_windows.drop_duplicates("trial")[["trial", "supertrial"]]
+    supertrials = sorted(set(trial_table["supertrial"]))
+    if len(supertrials) < 2:
+        raise ValueError(
+            "threshold='recall' sets each fold's threshold by leave-one-supertrial-"
+            "out over the fold's training trials, which needs two supertrials or "
+            f"more; fold {fold} trains on supertrial(s) {supertrials} only."
+        )
+    folds, parts = [], []
+    trials = trial_table["trial"].to_numpy(dtype=object)
+    inner = LeaveOneSupertrialOut().split(trial_table.reset_index(drop=True))
+    for j, (tr, va) in enumerate(inner, start=1):
+        train_trials, val_trials = sorted(trials[tr]), sorted(trials[va])
+        maxima, unscored = score(train_trials, val_trials)
+        parts.append(maxima.assign(fold=fold, inner_fold=j))
+        folds.append(
+            {
+                "fold": fold,
+                "inner_fold": j,
+                "held_out": ", ".join(
+                    str(v)
+                    for v in sorted(set(trial_table["supertrial"].to_numpy()[va]))
+                ),
+                "train_trials": tuple(train_trials),
+                "validation_trials": tuple(val_trials),
+                "erroneous": int(len(maxima)),
+                "unscored": unscored,
+            }
+        )
+    pooled = pd.concat(parts, ignore_index=True)
+    m = np.sort(pooled["max_proba"].to_numpy(dtype=float))[::-1]
+    if len(m) == 0:
+        raise ValueError(
+            f"threshold='recall': fold {fold}'s inner validation trials hold no "
+            "erroneous instance that a detector scores; no threshold to set."
+        )
+    # The k-th largest maximum: k = ceil(alarm_recall * n) instances reach it.
+    k = min(max(int(np.ceil(alarm_recall * len(m) - 1e-9)), 1), len(m))
+    columns = ["fold", "inner_fold", "trial", "gesture", "instance", "max_proba"]
+    return float(m[k - 1]), pd.DataFrame(folds), pooled[columns]
 
 
 def _overlap_counts(table, instances):
@@ -806,6 +1209,19 @@ def _fmt(value, spec=".3f"):
     return format(value, spec)
 
 
+def _threshold_text(result):
+    p = result.params
+    if p["threshold"] != "recall":
+        return f"alarm at p >= {p['threshold']:g}"
+    t = result.per_fold["threshold"]
+    return (
+        f"alarm at the threshold each fold's training trials set for recall "
+        f"{p['alarm_recall']:g} of their erroneous instances (median "
+        f"{_fmt(float(t.median()), '.3g')}, range {_fmt(float(t.min()), '.3g')}-"
+        f"{_fmt(float(t.max()), '.3g')})"
+    )
+
+
 def format_end_to_end(result):
     """The result of :func:`evaluate_end_to_end` as a plain-text report.
 
@@ -835,12 +1251,20 @@ def format_end_to_end(result):
     """
     s, p = result.summary, result.params
     routed = p["gesture_classifier"] is not None
+    mode = p.get("mode", "windows")
     lines = [
-        f"End-to-end evaluation, setup {p['setup']}: {p['detector']} detectors, "
+        f"End-to-end evaluation, setup {p['setup']}: {p['detector']} detectors"
+        + (
+            " (monitor mode: trained on instances, trials replayed)"
+            if mode == "monitor"
+            else ""
+        )
+        + ", "
         + (f"{p['gesture_classifier']} gestures" if routed else "no gesture routing")
         + f"; windows of {p['window']} samples every {p['stride']} "
         f"(x{p['factor']} downsampling, one every {p['window_period']:.2f} s), "
-        f"alarm at p >= {p['threshold']:g}.",
+        + _threshold_text(result)
+        + ".",
         f"Windows: {s['windows']} ({s['labelled_windows']} in labelled instances, "
         f"{s['erroneous_windows']} erroneous; {s['other_windows']} other), "
         f"{len(result.per_fold)} folds.",
