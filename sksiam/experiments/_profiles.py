@@ -6,7 +6,7 @@ from types import MappingProxyType
 from sklearn.base import clone
 from sklearn.ensemble import HistGradientBoostingClassifier
 from sklearn.linear_model import LogisticRegression
-from sklearn.pipeline import make_pipeline
+from sklearn.pipeline import Pipeline, make_pipeline
 from sklearn.preprocessing import StandardScaler
 
 from ..classification import (
@@ -18,10 +18,25 @@ from ..classification import (
     TrivialWindowClassifier,
     WindowClassifier,
 )
-from ..transformations import InstanceHistory, WindowContext, WindowStatistics
+from ..transformations import (
+    ChannelStandardScaler,
+    Downsample,
+    EulerFeatures,
+    InstanceHistory,
+    SlidingWindows,
+    WindowContext,
+    WindowStatistics,
+)
 from ._constants import BASELINES, DETECTORS, NETWORKS
 
-__all__ = ["PROFILES", "Profile", "make_detector"]
+__all__ = [
+    "PROFILES",
+    "Profile",
+    "make_detector",
+    "make_detector_pipeline",
+    "preprocessing_steps",
+    "split_side_steps",
+]
 
 # The paper's search space (Section IV-B: learning rate of Adam, batch size and
 # epochs tuned by nested cross-validation; the values as the classifiers'
@@ -286,6 +301,114 @@ def make_detector(
     if warm_start and "warm_start" in est.get_params():
         est.set_params(warm_start=True)
     return est
+
+
+def split_side_steps(detector):
+    """Split a detector into its side-feature steps and its final estimator.
+
+    A detector built as a Pipeline of side-feature steps (steps with a
+    ``stream`` method, such as :class:`~sksiam.transformations.WindowContext`
+    or :class:`~sksiam.compose.CrossFitScores`) followed by a classifier
+    returns ``([steps...], classifier)``; any other detector returns
+    ``([], detector)``.
+
+    Parameters
+    ----------
+    detector : estimator
+        An unfitted detector, e.g. from :func:`make_detector`.
+
+    Returns
+    -------
+    side_steps : list of estimators
+    final : estimator
+
+    Examples
+    --------
+    >>> from sksiam.experiments import make_detector, split_side_steps
+    >>> steps, final = split_side_steps(make_detector("context"))
+    >>> [type(s).__name__ for s in steps], type(final).__name__
+    (['WindowContext'], 'WindowClassifier')
+    """
+    if isinstance(detector, Pipeline) and all(
+        hasattr(step, "stream") for _, step in detector.steps[:-1]
+    ):
+        return [step for _, step in detector.steps[:-1]], detector.steps[-1][1]
+    return [], detector
+
+
+def preprocessing_steps(profile="quick"):
+    """The stateless steps before scaling, as `profile` sets them.
+
+    Parameters
+    ----------
+    profile : str or Profile, default="quick"
+        See :data:`PROFILES`.
+
+    Returns
+    -------
+    steps : list of estimators
+        EulerFeatures, Downsample and SlidingWindows.
+    """
+    pre = get_profile(profile).preprocessing
+    return [
+        EulerFeatures(**pre.get("euler", {})),
+        Downsample(**pre.get("downsample", {})),
+        SlidingWindows(**pre.get("windows", {})),
+    ]
+
+
+def make_detector_pipeline(
+    name="recommended", setup="GST*", profile="quick", *, random_state=0, device="cpu"
+):
+    """A whole unfitted detector that takes the rows of ``load_jigsaws`` as they are.
+
+    ``EulerFeatures -> Downsample -> SlidingWindows -> ChannelStandardScaler``,
+    then the detector's side-feature steps (see :func:`split_side_steps`),
+    then a :class:`~sksiam.compose.GestureRouter` of its final estimator for
+    `setup`. This is the form the Table I runner and the leaderboard fit in
+    every fold, and the one :class:`~sksiam.runtime.RuntimeMonitor` streams.
+    Also available as :func:`sksiam.make_detector`.
+
+    Parameters
+    ----------
+    name : str, default="recommended"
+        A detector name of :func:`make_detector`.
+    setup : {"GSTS", "GST*", "G*TS", "G*T*"}, default="GST*"
+        The context setup (one model per gesture for ``"GST*"``).
+    profile : str or Profile, default="quick"
+        Hyper-parameters (see :data:`PROFILES`).
+    random_state : int, default=0
+        Seed of the detector.
+    device : str, default="cpu"
+        Where networks train.
+
+    Returns
+    -------
+    pipeline : Pipeline
+        Unfitted.
+
+    Examples
+    --------
+    >>> import sksiam
+    >>> pipe = sksiam.make_detector("recommended")
+    >>> [name for name, _ in pipe.steps][:4]
+    ['eulerfeatures', 'downsample', 'slidingwindows', 'channelstandardscaler']
+    >>> type(pipe.steps[-1][1]).__name__
+    'GestureRouter'
+    """
+    from ..compose import SETUPS, GestureRouter
+
+    if setup not in SETUPS:
+        raise ValueError(f"Unknown setup {setup!r}; valid setups: {list(SETUPS)}.")
+    side, final = split_side_steps(
+        make_detector(name, profile, random_state=random_state, device=device)
+    )
+    return make_pipeline(
+        *preprocessing_steps(profile),
+        ChannelStandardScaler(),
+        *side,
+        GestureRouter(final, by=SETUPS[setup]),
+    )
 
 
 def get_profile(profile):

@@ -32,9 +32,6 @@ from ..metrics import make_window_scorer, predict_proba_windows
 from ..model_selection import LeaveOneSupertrialOut
 from ..transformations import (
     ChannelStandardScaler,
-    Downsample,
-    EulerFeatures,
-    SlidingWindows,
 )
 from ..utils import KINEMATICS, get_sequences
 from ._constants import (
@@ -48,7 +45,13 @@ from ._constants import (
     TABLE1_GESTURES,
     setup_slug,
 )
-from ._profiles import clone_detector, get_profile, make_detector
+from ._profiles import (
+    clone_detector,
+    get_profile,
+    make_detector,
+    preprocessing_steps,
+    split_side_steps,
+)
 
 __all__ = ["run_experiments"]
 
@@ -135,12 +138,7 @@ class _Data:
 
 
 def _preprocessing_steps(profile):
-    pre = profile.preprocessing
-    return [
-        EulerFeatures(**pre.get("euler", {})),
-        Downsample(**pre.get("downsample", {})),
-        SlidingWindows(**pre.get("windows", {})),
-    ]
+    return preprocessing_steps(profile)
 
 
 def _prepare(X, y, profile, gestures, folds):
@@ -327,8 +325,10 @@ _SCORE_NAMES = ("f1", "precision", "recall", "roc_auc", "balanced_accuracy", "mc
 
 
 def _make_model(detector, setup, grid, warm_start):
-    router = GestureRouter(detector, by=SETUPS[setup], warm_start=warm_start)
-    pipe = make_pipeline(ChannelStandardScaler(), router)
+    # Side-feature steps run before the router, on all rows, as at runtime.
+    side, final = split_side_steps(detector)
+    router = GestureRouter(final, by=SETUPS[setup], warm_start=warm_start)
+    pipe = make_pipeline(ChannelStandardScaler(), *side, router)
     if not grid:
         return pipe
     return GridSearchCV(
