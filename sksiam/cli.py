@@ -253,28 +253,78 @@ def _add_end_to_end_arguments(parser):
         action="store_true",
         help="use make_surgical_kinematics instead of a JIGSAWS folder (a demo)",
     )
-    parser.add_argument("--tasks", default="Suturing,Needle_Passing", metavar="LIST")
+    parser.add_argument(
+        "--tasks",
+        default="Suturing,Needle_Passing",
+        metavar="LIST",
+        help="comma-separated tasks to load (default: Suturing,Needle_Passing)",
+    )
     parser.add_argument(
         "--gestures", default=None, metavar="LIST", help="labelled gestures (all)"
     )
-    parser.add_argument("--setup", default="GST*", help="GSTS, GST*, G*TS or G*T*")
+    parser.add_argument(
+        "--setup", default="GST*", help="GSTS, GST*, G*TS or G*T* (default: GST*)"
+    )
     parser.add_argument(
         "--detector",
         default="cnn",
-        help="cnn, lstm, siamese-cnn, siamese-lstm or logreg (default: cnn)",
+        help="cnn, lstm, siamese-cnn, siamese-lstm or logreg (sized by --quick), "
+        "or a detector of sksiam.experiments.make_detector sized by --profile "
+        "(e.g. context, hgb-rich, recommended, hgb-summary, resnet); detectors "
+        "with side-feature steps are scored in monitor mode (default: cnn)",
+    )
+    parser.add_argument(
+        "--profile",
+        default=None,
+        help="hyper-parameter profile of the make_detector detectors: quick, "
+        "paper or demo (default: quick with --quick, else paper)",
     )
     parser.add_argument(
         "--gesture-network", default="cnn", help="cnn or lstm (default: cnn)"
     )
-    parser.add_argument("--epochs", type=int, default=None, metavar="N")
-    parser.add_argument("--gesture-epochs", type=int, default=None, metavar="N")
+    parser.add_argument(
+        "--epochs",
+        type=int,
+        default=None,
+        metavar="N",
+        help="training epochs of a network detector (default: its own)",
+    )
+    parser.add_argument(
+        "--gesture-epochs",
+        type=int,
+        default=None,
+        metavar="N",
+        help="training epochs of the gesture classifier (default: its own)",
+    )
     parser.add_argument(
         "--quick", action="store_true", help="small networks, for a fast run"
     )
-    parser.add_argument("--threshold", type=float, default=0.5)
+    parser.add_argument(
+        "--threshold",
+        default="0.5",
+        metavar="P|recall",
+        help="alarm threshold on the error probability, or 'recall' to set it per "
+        "fold from the training trials (inner leave-one-supertrial-out) so that "
+        "--alarm-recall of their erroneous instances alarm (default: 0.5)",
+    )
+    parser.add_argument(
+        "--alarm-recall",
+        type=float,
+        default=0.8,
+        metavar="R",
+        help="share of erroneous training instances that must alarm, with "
+        "--threshold recall (default: 0.8)",
+    )
     parser.add_argument("--cv", default="loso", help="loso or louo (default: loso)")
-    parser.add_argument("--device", default="cpu")
-    parser.add_argument("--random-state", type=int, default=0)
+    parser.add_argument(
+        "--device", default="cpu", help="torch device of the networks (default: cpu)"
+    )
+    parser.add_argument(
+        "--random-state",
+        type=int,
+        default=0,
+        help="seed of the models and of the synthetic data (default: 0)",
+    )
     parser.add_argument(
         "--output", metavar="DIR", default=None, help="write the tables as CSV here"
     )

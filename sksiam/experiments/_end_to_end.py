@@ -334,7 +334,7 @@ def _routed_proba(router, X, gestures, pos_label=1):
         if pos_label not in classes:
             out[rows] = 0.0
             continue
-        proba = est.predict_proba_windows(X.iloc[rows])
+        proba, _ = predict_proba_windows(est, X.iloc[rows])
         out[rows] = proba[:, classes.index(pos_label)]
     return out
 
@@ -920,7 +920,10 @@ def _replay_trials(
     from ..compose import UnknownKeyWarning
     from ..runtime import RuntimeMonitor
 
-    monitor = RuntimeMonitor(model, frame_rate=frame_rate)
+    # Built with a context: a router by task checks it has one.
+    monitor = RuntimeMonitor(
+        model, context=_stream_context(windows), frame_rate=frame_rate
+    )
     n = len(windows)
     oracle, predicted = np.full(n, np.nan), np.full(n, np.nan)
     gestures = np.full(n, None, dtype=object)
@@ -1333,8 +1336,22 @@ def _split_list(text):
     return None if text is None else [t.strip() for t in text.split(",") if t.strip()]
 
 
-def _make_detector(name, *, epochs, device, random_state, quick):
-    """A detector by name; ``quick`` shrinks the networks for a fast run."""
+def _factory_names():
+    """Detector names of :func:`make_detector` that `_DETECTOR_NAMES` lacks."""
+    from ._constants import BASELINES, DETECTORS, NETWORKS
+
+    return tuple(
+        n for n in NETWORKS + BASELINES + DETECTORS if n not in _DETECTOR_NAMES
+    )
+
+
+def _make_detector(name, *, epochs, device, random_state, quick, profile=None):
+    """A detector by name; ``quick`` shrinks the networks for a fast run.
+
+    The names of :data:`_DETECTOR_NAMES` are built here; the other names of
+    :func:`~sksiam.experiments.make_detector` come from it, with `profile`
+    (None: ``"quick"`` when `quick`, else ``"paper"``).
+    """
     from sklearn.linear_model import LogisticRegression
 
     from ..classification import (
@@ -1344,9 +1361,19 @@ def _make_detector(name, *, epochs, device, random_state, quick):
     )
 
     if name not in _DETECTOR_NAMES:
-        raise ValueError(
-            f"--detector must be one of {list(_DETECTOR_NAMES)}; got {name!r}."
-        )
+        if name not in _factory_names():
+            raise ValueError(
+                f"--detector must be one of {list(_DETECTOR_NAMES)} or of "
+                f"make_detector's {list(_factory_names())}; got {name!r}."
+            )
+        from ._profiles import make_detector
+
+        if profile is None:
+            profile = "quick" if quick else "paper"
+        est = make_detector(name, profile, random_state=random_state, device=device)
+        if epochs is not None and "max_epochs" in est.get_params():
+            est.set_params(max_epochs=epochs)
+        return est
     if name == "logreg":
         return WindowClassifier(LogisticRegression(max_iter=1000), features="summary")
     common = {"device": device, "random_state": random_state}
@@ -1388,6 +1415,18 @@ def _make_gesture_classifier(network, *, epochs, device, random_state, quick):
     return GestureClassifier(network, **params)
 
 
+def _parse_threshold(value):
+    """``--threshold``: a probability, or ``"recall"``."""
+    if isinstance(value, str) and value.strip().lower() == "recall":
+        return "recall"
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"--threshold must be a probability in [0, 1] or 'recall'; got {value!r}."
+        ) from None
+
+
 def run_end_to_end_command(args):
     """``sksiam end-to-end``: evaluate, print the report, write the tables.
 
@@ -1419,8 +1458,14 @@ def run_end_to_end_command(args):
         value = getattr(args, name)
         if value is not None and value < 1:
             raise ValueError(f"--{name.replace('_', '-')} must be >= 1; got {value}.")
+    threshold = _parse_threshold(args.threshold)
     options = dict(device=args.device, random_state=args.random_state, quick=args.quick)
-    detector = _make_detector(args.detector, epochs=args.epochs, **options)
+    detector = _make_detector(
+        args.detector,
+        epochs=args.epochs,
+        profile=getattr(args, "profile", None),
+        **options,
+    )
     gesture_classifier = _make_gesture_classifier(
         args.gesture_network, epochs=args.gesture_epochs, **options
     )
@@ -1439,7 +1484,8 @@ def run_end_to_end_command(args):
         gesture_classifier=gesture_classifier,
         setup=args.setup,
         cv=cvs[args.cv](),
-        threshold=args.threshold,
+        threshold=threshold,
+        alarm_recall=getattr(args, "alarm_recall", 0.8),
         gestures=_split_list(args.gestures),
         verbose=1,
     )
