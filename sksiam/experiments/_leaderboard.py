@@ -225,7 +225,13 @@ def _write_unit(units_dir, unit, frame, info, config, config_hash):
     _atomic_write(sidecar, json.dumps(record, indent=1, sort_keys=True, default=repr))
 
 
+#: Detectors whose probabilities are constant: no threshold to tune.
+_CONSTANT = ("all-erroneous", "majority")
+
+
 def _tunes(profile, detector, tune_threshold):
+    if detector in _CONSTANT:
+        return False
     choice = tune_threshold or profile.threshold_tuning.get(detector, "inner")
     if choice not in ("inner", "none"):
         raise ValueError(
@@ -295,8 +301,10 @@ def run_leaderboard(
         ``threshold_tuning`` says which detectors get a tuned threshold.
     tune_threshold : {"inner", "none"}, default=None
         Tune every detector's threshold (``"inner"``) or none (``"none"``);
-        ``None`` follows the profile. Inner folds multiply a unit's cost by
-        about the number of training supertrials (or surgeons) plus one.
+        ``None`` follows the profile. The constant baselines
+        (``"all-erroneous"``, ``"majority"``) have none to tune. Inner folds
+        multiply a unit's cost by about the number of training supertrials
+        (or surgeons) plus one.
     gestures : sequence of str, default=("G1", "G2", "G3", "G4", "G6")
         Rows of other gestures are left out.
     n_bootstraps : int, default=1000
@@ -306,7 +314,7 @@ def run_leaderboard(
         bootstrap.
     device : str, default="cpu"
         Where the networks train.
-    n_jobs, backend, scheduler :
+    n_jobs, backend, scheduler : int, str or None, str or None
         Parallel units, as in :func:`~sksiam.experiments.run_experiments`.
     resume : bool, default=False
         Skip the units already stored with the same configuration.
@@ -456,7 +464,8 @@ def run_leaderboard(
         for u in units
     ]
     seconds = sum(i["seconds"] for i in infos)
-    cpu = sum(i.get("cpu_seconds", np.nan) for i in infos)
+    cpu = [i["cpu_seconds"] for i in infos if "cpu_seconds" in i]
+    cpu_text = f", {sum(cpu):.0f} s of processor time in {len(cpu)}" if cpu else ""
     note = ""
     if figures:
         try:
@@ -471,9 +480,9 @@ def run_leaderboard(
             paired,
             command=command,
             footer=(
-                f"{len(units)} units ({len(todo)} run now, {seconds:.0f} s of unit "
-                f"time, {cpu:.0f} s of processor time; this call {wall:.0f} s "
-                f"wall); {len(data.y)} rows, {int(data.counts.sum())} windows; "
+                f"{len(units)} units ({len(todo)} run now; {seconds:.0f} s of unit "
+                f"time{cpu_text}; this call {wall:.0f} s wall); "
+                f"{len(data.y)} rows, {int(data.counts.sum())} windows; "
                 f"profile {profile.name}; {n_bootstraps} bootstrap resamples of "
                 f"the trials.{note}"
             ),
@@ -483,7 +492,7 @@ def run_leaderboard(
         paired=paired,
         wall_seconds=wall,
         unit_seconds=float(seconds),
-        cpu_seconds=float(cpu),
+        cpu_seconds=float(sum(cpu)),
         n_units=len(units),
         n_run=len(todo),
         figures=note.strip(),

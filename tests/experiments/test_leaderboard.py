@@ -352,7 +352,7 @@ def test_threshold_comes_from_training_supertrials_only(Xy, tmp_path, monkeypatc
 def test_real_threshold_tuner(Xy, tmp_path):
     with pytest.raises(ValueError, match="trains on 1 surgeon"):
         # 2 surgeons: one left to train on, no inner LOUO.
-        _run(Xy, tmp_path, cv=["louo"], detectors=CHEAP[:1], tune_threshold="inner")
+        _run(Xy, tmp_path, cv=["louo"], detectors=CHEAP[2:], tune_threshold="inner")
     board = _run(
         Xy,
         tmp_path,
@@ -374,6 +374,7 @@ def test_profile_decides_the_tuning():
     assert lb._tunes(quick, "hgb-summary", None)
     assert not lb._tunes(quick, "cnn", None)
     assert lb._tunes(quick, "cnn", "inner") and not lb._tunes(quick, "hgb", "none")
+    assert not lb._tunes(quick, "all-erroneous", "inner")  # constant
     assert set(LEADERBOARD_DETECTORS) >= set(CHEAP)
 
 
