@@ -211,8 +211,11 @@ PROFILES = MappingProxyType(
 
 
 def _side_detector(steps, params, random_state):
-    """Side-feature steps, then gradient boosting on the side features alone."""
-    params = {"max_iter": 200, "learning_rate": 0.05, **params}
+    """Side-feature steps, then gradient boosting on the side features alone.
+
+    scikit-learn's default hyper-parameters (100 trees, learning rate 0.1),
+    chosen before any result was seen, unless a profile sets others.
+    """
     hgb = HistGradientBoostingClassifier(**params, random_state=random_state)
     return make_pipeline(*steps, WindowClassifier(hgb, features=None))
 
