@@ -15,10 +15,10 @@ NETWORKS = ("cnn", "lstm", "siamese-cnn", "siamese-lstm")
 BASELINES = ("all-erroneous", "majority", "hgb-summary", "logreg-summary")
 
 #: Detectors beyond the paper: ``context`` (gradient boosting on the causal
-#: context alone: position in the gesture, task and gesture), ``hgb-rich``
-#: (gradient boosting on rich window statistics, the instance so far and the
-#: context), ``resnet`` and ``inceptiontime`` (modern time-series networks),
-#: and ``recommended`` (the detector sksiam recommends; see the docs).
+#: context alone: position in the gesture, task and gesture), ``recommended``
+#: (gradient boosting on rich window statistics and that context; see the
+#: docs), ``hgb-rich`` (the same plus running aggregates over the instance
+#: so far), ``resnet`` and ``inceptiontime`` (modern time-series networks).
 DETECTORS = ("context", "hgb-rich", "resnet", "inceptiontime", "recommended")
 
 #: ``leak-free``: a fresh model per fold; ``carry-over``: the original code's
@@ -37,6 +37,10 @@ LEADERBOARD_DETECTORS = (
     "lstm",
     "siamese-cnn",
     "siamese-lstm",
+    "resnet",
+    "context",
+    "recommended",
+    "hgb-rich",
 )
 
 #: Setups of the leaderboard, by default: one model per task, one for both.

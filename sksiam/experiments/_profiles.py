@@ -92,6 +92,10 @@ class Profile:
     threshold_tuning: dict = field(default_factory=dict)
 
 
+# Networks get no tuned threshold in the leaderboard: the inner folds would
+# multiply their training cost.
+_UNTUNED = (*NETWORKS, "resnet", "inceptiontime")
+
 _BASELINE_PARAMS = {
     "hgb-summary": {"max_iter": 100, "learning_rate": 0.1},
     "logreg-summary": {"C": 1.0},
@@ -124,7 +128,7 @@ PROFILES = MappingProxyType(
                 **_BASELINE_PARAMS,
             },
             grids=dict.fromkeys(NETWORKS, _PAPER_GRID),
-            threshold_tuning=dict.fromkeys(NETWORKS, "none"),
+            threshold_tuning=dict.fromkeys(_UNTUNED, "none"),
         ),
         "quick": Profile(
             "quick",
@@ -164,7 +168,7 @@ PROFILES = MappingProxyType(
                 "logreg-summary": {"C": 1.0},
             },
             grids=dict.fromkeys(NETWORKS, {"lr": [1e-3, 1e-2]}),
-            threshold_tuning=dict.fromkeys(NETWORKS, "none"),
+            threshold_tuning=dict.fromkeys(_UNTUNED, "none"),
         ),
         "demo": Profile(
             "demo",
@@ -204,7 +208,7 @@ PROFILES = MappingProxyType(
                 "logreg-summary": {"C": 1.0},
             },
             grids=dict.fromkeys(NETWORKS, {"lr": [1e-3, 1e-2]}),
-            threshold_tuning=dict.fromkeys(NETWORKS, "none"),
+            threshold_tuning=dict.fromkeys(_UNTUNED, "none"),
         ),
     }
 )
@@ -253,7 +257,9 @@ def _build(name, params, random_state, device):
     context = WindowContext(indicators=("task", "gesture"))
     if name == "context":
         return _side_detector([context], params, random_state)
-    if name in ("hgb-rich", "recommended"):
+    if name == "recommended":
+        return _side_detector([WindowStatistics(), context], params, random_state)
+    if name == "hgb-rich":
         steps = [WindowStatistics(), InstanceHistory(), context]
         return _side_detector(steps, params, random_state)
     raise ValueError(
@@ -361,7 +367,7 @@ def preprocessing_steps(profile="quick"):
 
 
 def make_detector_pipeline(
-    name="recommended", setup="GST*", profile="quick", *, random_state=0, device="cpu"
+    name="recommended", setup=None, profile="quick", *, random_state=0, device="cpu"
 ):
     """A whole unfitted detector that takes the rows of ``load_jigsaws`` as they are.
 
@@ -376,8 +382,11 @@ def make_detector_pipeline(
     ----------
     name : str, default="recommended"
         A detector name of :func:`make_detector`.
-    setup : {"GSTS", "GST*", "G*TS", "G*T*"}, default="GST*"
-        The context setup (one model per gesture for ``"GST*"``).
+    setup : {"GSTS", "GST*", "G*TS", "G*T*"}, default=None
+        The context setup (one model per gesture for ``"GST*"``). ``None``
+        means ``"G*T*"`` for the detectors that read the gesture and task as
+        features (``"recommended"``, ``"context"``, ``"hgb-rich"``: one
+        model that knows the gesture, as GST* does) and ``"GST*"`` otherwise.
     profile : str or Profile, default="quick"
         Hyper-parameters (see :data:`PROFILES`).
     random_state : int, default=0
@@ -401,6 +410,8 @@ def make_detector_pipeline(
     """
     from ..compose import SETUPS, GestureRouter
 
+    if setup is None:
+        setup = "G*T*" if name in ("recommended", "context", "hgb-rich") else "GST*"
     if setup not in SETUPS:
         raise ValueError(f"Unknown setup {setup!r}; valid setups: {list(SETUPS)}.")
     side, final = split_side_steps(
