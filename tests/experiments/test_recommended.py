@@ -1,0 +1,106 @@
+"""The recommended detector and the side-feature detectors of the one factory."""
+
+import io as _io
+
+import joblib
+import numpy as np
+import pytest
+from sklearn.base import clone
+
+import sksiam
+from sksiam import io as skio
+from sksiam.compose import GestureRouter
+from sksiam.datasets import make_surgical_kinematics
+from sksiam.experiments import (
+    DETECTORS,
+    make_detector,
+    make_detector_pipeline,
+    split_side_steps,
+)
+from sksiam.experiments._runner import _make_model
+from sksiam.metrics import predict_proba_windows
+from sksiam.runtime import RuntimeMonitor
+from sksiam.transformations import WindowContext, WindowStatistics
+
+
+@pytest.fixture(scope="module")
+def data():
+    return make_surgical_kinematics(n_surgeons=2, n_trials=2, random_state=0)
+
+
+@pytest.fixture(scope="module")
+def fitted(data):
+    pipe = sksiam.make_detector("recommended", profile="demo")
+    return pipe.fit(data.frame, data.frame["error"])
+
+
+def test_every_new_name_builds():
+    for name in DETECTORS:
+        est = make_detector(name, "demo")
+        assert clone(est).get_params()
+
+
+def test_split_side_steps():
+    steps, final = split_side_steps(make_detector("recommended"))
+    assert [type(s) for s in steps] == [WindowStatistics, WindowContext]
+    assert final.features is None  # learns from the side features alone
+    cnn = make_detector("cnn")
+    assert split_side_steps(cnn) == ([], cnn)
+
+
+def test_pipeline_form_and_default_setup():
+    pipe = make_detector_pipeline("recommended")
+    assert sksiam.make_detector is make_detector_pipeline
+    assert isinstance(pipe.steps[-1][1], GestureRouter)
+    assert pipe.steps[-1][1].by is None  # one model that reads the gesture
+    assert make_detector_pipeline("cnn").steps[-1][1].by == "gesture"
+    assert make_detector_pipeline("recommended", "GST*").steps[-1][1].by == "gesture"
+    with pytest.raises(ValueError, match="Unknown setup"):
+        make_detector_pipeline("recommended", "G**")
+
+
+def test_runner_hoists_side_steps_before_the_router():
+    model = _make_model(make_detector("context"), "GST*", None, False)
+    names = [type(s).__name__ for _, s in model.steps]
+    assert names == ["ChannelStandardScaler", "WindowContext", "GestureRouter"]
+    assert type(model.steps[-1][1].estimator).__name__ == "WindowClassifier"
+
+
+def test_recommended_takes_load_jigsaws_rows(fitted, data):
+    proba = fitted.predict_proba(data.frame)
+    assert proba.shape == (len(data.frame), 2)
+    windows, rows = predict_proba_windows(fitted, data.frame)
+    assert len(windows) == len(rows) and rows.max() == len(data.frame) - 1
+    # It learns from the window statistics and the context (position, task, gesture).
+    stats, context = fitted.steps[-3][1], fitted.steps[-2][1]
+    final = fitted.steps[-1][1].estimators_[None]
+    n_context = 1 + data.frame["task"].nunique() + data.frame["gesture"].nunique()
+    assert final.n_side_features_ == len(stats._feature_names()) + n_context
+    assert list(context.get_feature_names_out())[-n_context] == "position"
+
+
+def test_recommended_saves_and_loads(fitted, data, tmp_path):
+    expected = fitted.predict_proba(data.frame)
+    path = tmp_path / "recommended.sksiam"
+    skio.save(fitted, path)
+    np.testing.assert_array_equal(skio.load(path).predict_proba(data.frame), expected)
+    buffer = _io.BytesIO()
+    joblib.dump(fitted, buffer)
+    buffer.seek(0)
+    np.testing.assert_array_equal(
+        joblib.load(buffer).predict_proba(data.frame), expected
+    )
+
+
+def test_recommended_streams_as_in_batch(fitted, data):
+    longest = int(data.frame["kinematics"].map(len).to_numpy().argmax())
+    row = data.frame.iloc[[longest]]
+    frames = row["kinematics"].iloc[0]
+    monitor = RuntimeMonitor(fitted, context={"task": row["task"].iloc[0]})
+    events = list(
+        monitor.replay(frames, gestures=[row["gesture"].iloc[0]] * len(frames))
+    )
+    batch, _ = predict_proba_windows(fitted, row)
+    np.testing.assert_allclose(
+        [e.probability for e in events], batch[:, 1], rtol=1e-6, atol=1e-6
+    )
