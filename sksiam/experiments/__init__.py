@@ -24,6 +24,7 @@ _LAZY = {
     "RESULT_COLUMNS": "._constants",
     "SETUP_NAMES": "._constants",
     "TABLE1_GESTURES": "._constants",
+    "error_mode_scores": "._leaderboard",
     "evaluate_end_to_end": "._end_to_end",
     "benchmark": "._leaderboard",
     "format_end_to_end": "._end_to_end",

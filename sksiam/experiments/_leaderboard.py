@@ -32,7 +32,7 @@ from sklearn.metrics import (
 )
 
 from .. import __version__
-from ..datasets import MissingKinematicsWarning, load_jigsaws
+from ..datasets import ERROR_MODES, MissingKinematicsWarning, load_jigsaws
 from ..metrics import predict_proba_windows
 from ..model_selection import LeaveOneSupertrialOut, LeaveOneUserOut
 from ._constants import (
@@ -63,6 +63,7 @@ from ._runner import (
 __all__ = [
     "PREDICTION_COLUMNS",
     "benchmark",
+    "error_mode_scores",
     "format_leaderboard",
     "run_leaderboard",
     "summarize_leaderboard",
@@ -875,6 +876,157 @@ def summarize_leaderboard(
         "n_bootstraps",
     ]
     return pd.DataFrame(lines), pd.DataFrame(paired, columns=paired_columns)
+
+
+#: Columns of :func:`error_mode_scores`.
+ERROR_MODE_COLUMNS = (
+    "cv",
+    "setup",
+    "detector",
+    "task",
+    "mode",
+    "roc_auc",
+    "instance_roc_auc",
+    "n_instances_positive",
+    "n_windows_positive",
+    "n_instances_negative",
+    "n_windows_negative",
+)
+
+
+def _check_mode_frame(predictions, frame, modes):
+    if not isinstance(frame, pd.DataFrame):
+        raise TypeError(
+            "frame must be the DataFrame of the rows the predictions index (the "
+            "frame of load_jigsaws with the benchmark's gestures); got "
+            f"{type(frame).__name__}."
+        )
+    absent = [c for c in ("task", "gesture", *modes) if c not in frame.columns]
+    if absent:
+        raise ValueError(
+            f"frame lacks column(s) {absent}; it needs task, gesture and the "
+            "error-mode columns of load_jigsaws."
+        )
+    rows = predictions["row"].to_numpy()
+    if rows.min() < 0 or rows.max() >= len(frame):
+        raise ValueError(
+            f"predictions index rows up to {rows.max()}, but frame has "
+            f"{len(frame)} rows: pass the frame of the rows the benchmark ran on "
+            "(load_jigsaws with the same gestures)."
+        )
+    # The rows must be the ones the benchmark saw, not merely as many.
+    for column in ("trial", "task", "gesture"):
+        if column in predictions.columns and column in frame.columns:
+            theirs = frame[column].to_numpy()[rows].astype(str)
+            wrong = np.flatnonzero(theirs != predictions[column].to_numpy().astype(str))
+            if len(wrong):
+                i = wrong[0]
+                raise ValueError(
+                    f"predictions line {i} (row {rows[i]}) has {column} "
+                    f"{predictions[column].iloc[i]!r} but frame row {rows[i]} has "
+                    f"{theirs[i]!r}: frame is not the rows the benchmark ran on "
+                    "(load_jigsaws with the same gestures)."
+                )
+
+
+def error_mode_scores(predictions, frame, *, modes=ERROR_MODES):
+    """Window ROC AUC of every detector per error mode.
+
+    For every (cv, setup, detector), task (each task, and ``"both"``) and
+    error mode, the ROC AUC of the windows of the erroneous instances that
+    have that mode (positives: the mode is 1 and the label 1) against the
+    windows of the normal instances (label 0) of the gestures of that task
+    where the mode is labelled at all (negatives), pooled over the folds.
+    Instances whose mode is 1 but whose label is 0 (a few Needle Passing
+    needle-position rows in JIGSAWS) are on neither side. ``roc_auc`` is NaN
+    where a side is empty.
+
+    Parameters
+    ----------
+    predictions : DataFrame
+        One line per test window, :data:`PREDICTION_COLUMNS` (``read_csv`` of
+        a leaderboard's ``predictions.csv``); ``row`` is a position in
+        `frame`.
+    frame : DataFrame
+        The rows the benchmark ran on: ``load_jigsaws(home,
+        gestures=...).frame`` (or ``.data``) with the same gestures, with the
+        ``task``, ``gesture`` and error-mode columns (0, 1 or NA).
+    modes : sequence of str, default=ERROR_MODES
+        Error-mode columns of `frame`.
+
+    Returns
+    -------
+    scores : DataFrame
+        One line per cv, setup, detector, task and mode:
+        ``roc_auc`` (windows), ``instance_roc_auc`` (an instance's
+        probability is the mean of its windows'), and the instances and
+        windows of each side (``n_instances_positive``,
+        ``n_windows_positive``, ``n_instances_negative``,
+        ``n_windows_negative``).
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from sksiam.experiments import error_mode_scores
+    >>> frame = pd.DataFrame({"task": "Suturing", "gesture": ["G1", "G1", "G2"],
+    ...                       "error_out_of_view": pd.array([1, 0, pd.NA],
+    ...                                                     dtype="Int8")})
+    >>> pred = pd.DataFrame({
+    ...     "cv": "loso", "setup": "G*T*", "detector": "d", "fold": "1",
+    ...     "row": [0, 0, 1, 2], "trial": "a", "task": "Suturing",
+    ...     "label": [1, 1, 0, 0], "proba": [0.9, 0.3, 0.4, 0.9],
+    ...     "threshold": 0.5})
+    >>> scores = error_mode_scores(pred, frame, modes=["error_out_of_view"])
+    >>> scores.loc[scores["task"] == "both", ["roc_auc", "n_windows_positive",
+    ...                                       "n_windows_negative"]]
+       roc_auc  n_windows_positive  n_windows_negative
+    1      0.5                   2                   1
+    """
+    _check_predictions(predictions)
+    modes = list(modes)
+    _check_mode_frame(predictions, frame, modes)
+    rows = predictions["row"].to_numpy()
+    # A mode is labelled for a task's gesture when its file gave any value.
+    where = frame["task"].astype(str) + " " + frame["gesture"].astype(str)
+    label = predictions["label"].to_numpy().astype(int)
+    sides = {}
+    for mode in modes:
+        values = frame[mode]
+        in_scope = where.isin(set(where[values.notna()])).to_numpy()[rows]
+        has_mode = values.eq(1).fillna(False).to_numpy(dtype=bool)[rows]
+        # 1 positive, 0 negative, -1 on neither side.
+        side = np.full(len(rows), -1)
+        side[has_mode & (label == 1)] = 1
+        side[in_scope & ~has_mode & (label == 0)] = 0
+        sides[mode] = side
+    pred = predictions.reset_index(drop=True)
+    pred["fold"] = pred["fold"].astype(str)
+    lines = []
+    for (cv, setup, det), block in pred.groupby(
+        ["cv", "setup", "detector"], sort=False
+    ):
+        tasks = [t for t in _TASKS[:-1] if (block["task"] == t).any()]
+        tasks += sorted(set(block["task"]) - set(_TASKS)) + [ALL_TASKS]
+        for task in tasks:
+            sub = block if task == ALL_TASKS else block[block["task"] == task]
+            for mode in modes:
+                side = sides[mode][sub.index.to_numpy()]
+                windows = sub.assign(label=side)[side >= 0]
+                inst = _instances(windows)
+                line = {"cv": cv, "setup": setup, "detector": det, "task": task}
+                line["mode"] = mode
+                for name, frame_ in (("roc_auc", windows), ("instance_roc_auc", inst)):
+                    y = frame_["label"].to_numpy()
+                    line[name] = (
+                        float(roc_auc_score(y, frame_["proba"].to_numpy(float)))
+                        if 0 < y.sum() < len(y)
+                        else np.nan
+                    )
+                for value, name in ((1, "positive"), (0, "negative")):
+                    line[f"n_instances_{name}"] = int((inst["label"] == value).sum())
+                    line[f"n_windows_{name}"] = int((windows["label"] == value).sum())
+                lines.append(line)
+    return pd.DataFrame(lines, columns=list(ERROR_MODE_COLUMNS))
 
 
 def _interval(values, alpha):
