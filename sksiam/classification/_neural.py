@@ -343,7 +343,7 @@ _COMMON_PARAMS_DOC = """\
         window per row).
     n_side_features_ : int
         Side features per window seen in ``fit`` (0: none).
-    side_mean_, side_scale_ : ndarray of shape (n_side_features_,) or None
+    side_mean_, side_scale_ : ndarray of shape ``(n_side_features_,)`` or None
         Mean and standard deviation (1 for a constant feature) of the
         training windows' side features, which the network reads
         standardised; ``None`` without side features. A warm-started ``fit``
