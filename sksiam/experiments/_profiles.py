@@ -384,9 +384,10 @@ def make_detector_pipeline(
         A detector name of :func:`make_detector`.
     setup : {"GSTS", "GST*", "G*TS", "G*T*"}, default=None
         The context setup (one model per gesture for ``"GST*"``). ``None``
-        means ``"G*T*"`` for the detectors that read the gesture and task as
-        features (``"recommended"``, ``"context"``, ``"hgb-rich"``: one
-        model that knows the gesture, as GST* does) and ``"GST*"`` otherwise.
+        means ``"G*T*"`` for a detector whose side-feature steps give it the
+        gesture as a feature (``"recommended"``, ``"context"``,
+        ``"hgb-rich"``: one model that knows the gesture, as GST* does) and
+        ``"GST*"`` otherwise.
     profile : str or Profile, default="quick"
         Hyper-parameters (see :data:`PROFILES`).
     random_state : int, default=0
@@ -410,13 +411,16 @@ def make_detector_pipeline(
     """
     from ..compose import SETUPS, GestureRouter
 
-    if setup is None:
-        setup = "G*T*" if name in ("recommended", "context", "hgb-rich") else "GST*"
-    if setup not in SETUPS:
-        raise ValueError(f"Unknown setup {setup!r}; valid setups: {list(SETUPS)}.")
     side, final = split_side_steps(
         make_detector(name, profile, random_state=random_state, device=device)
     )
+    if setup is None:
+        knows_gesture = any(
+            "gesture" in getattr(step, "indicators", ()) for step in side
+        )
+        setup = "G*T*" if knows_gesture else "GST*"
+    if setup not in SETUPS:
+        raise ValueError(f"Unknown setup {setup!r}; valid setups: {list(SETUPS)}.")
     return make_pipeline(
         *preprocessing_steps(profile),
         ChannelStandardScaler(),

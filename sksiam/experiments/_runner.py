@@ -137,10 +137,6 @@ class _Data:
         return h.hexdigest()[:16]
 
 
-def _preprocessing_steps(profile):
-    return preprocessing_steps(profile)
-
-
 def _prepare(X, y, profile, gestures, folds):
     """Stateless preprocessing of every row once, and the LOSO folds."""
     if not isinstance(X, pd.DataFrame):
@@ -173,7 +169,7 @@ def _prepare(X, y, profile, gestures, folds):
             f"{sorted(pd.unique(X['gesture']).tolist())}."
         )
     X, y = X[keep].reset_index(drop=True), y[keep].astype(np.int64)
-    steps = _preprocessing_steps(profile)
+    steps = preprocessing_steps(profile)
     Xt = make_pipeline(*steps).fit_transform(X)
     stacks = get_sequences(Xt)
     counts = np.array([len(s) for s in stacks])
