@@ -3,16 +3,79 @@
 from abc import abstractmethod
 
 import numpy as np
+import pandas as pd
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.preprocessing import LabelEncoder
 from sklearn.utils._param_validation import StrOptions
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, column_or_1d, validate_data
 
-from ..utils import check_side_features, check_windows
+from ..utils import KINEMATICS, SIDE_FEATURES, check_side_features, check_windows
 from ..utils._windows import _holds_stacks
 
 __all__ = ["BaseWindowClassifier", "aggregate_rows"]
+
+
+def _unfrozen(estimator):
+    """The estimator inside a FrozenEstimator (sklearn >= 1.6), else itself."""
+    inner = getattr(estimator, "estimator", None)
+    if type(estimator).__name__ == "FrozenEstimator" and inner is not None:
+        return inner
+    return estimator
+
+
+def window_proba_function(estimator, *, owner):
+    """A fast ``(stack, side=None, context=None) -> proba`` for one row's windows.
+
+    For streaming callers (the runtime monitor, the streaming forms of
+    side-feature steps): a fitted window-protocol classifier (also inside a
+    ``FrozenEstimator``) is called on its arrays directly, with the shape and
+    side-feature checks done here once; anything else with
+    ``predict_proba_windows`` (a Pipeline, a GestureRouter) gets a one-row
+    DataFrame holding the stack, its side features and the `context` columns
+    (task, gesture, ...) it may route by. `owner` names the caller in errors.
+    """
+    est = _unfrozen(estimator)
+    if isinstance(est, BaseWindowClassifier):
+        n_channels, length = est.n_channels_, est.window_length_
+        n_fit = getattr(est, "n_side_features_", 0)
+        name = type(est).__name__
+
+        def proba(stack, side=None, context=None):
+            if stack.shape[1:] != (n_channels, length):
+                raise ValueError(
+                    f"{owner}: the pipeline makes windows of shape "
+                    f"{stack.shape[1:]} but its {name} was fitted on windows of "
+                    f"shape {(n_channels, length)}."
+                )
+            w = np.asarray(stack, dtype=np.float32)
+            if side is not None:
+                side = np.asarray(side, dtype=np.float32)
+            n_side = 0 if side is None else side.shape[1]
+            if n_side != n_fit:
+                raise ValueError(
+                    f"{owner}: the pipeline's steps make {n_side} side features "
+                    f"per window but its {name} was fitted with {n_fit}."
+                )
+            return est._predict_side_proba(w, side)
+
+        return proba
+    if hasattr(est, "predict_proba_windows"):
+        from ..utils._predict import predict_proba_windows
+
+        def proba(stack, side=None, context=None):
+            row = {k: [v] for k, v in (context or {}).items()}
+            row[KINEMATICS] = [stack]
+            if side is not None:
+                row[SIDE_FEATURES] = [side]
+            return np.asarray(predict_proba_windows(est, pd.DataFrame(row))[0])
+
+        return proba
+    raise TypeError(
+        f"{owner}: the pipeline's final estimator {type(est).__name__} "
+        "does not follow the window protocol (no predict_proba_windows); use a "
+        "sksiam classifier or a GestureRouter of them."
+    )
 
 
 def aggregate_rows(proba, rows, n_rows, how="mean"):

@@ -1,7 +1,6 @@
 """CrossFitScores: a detector's window scores as a side feature, cross-fitted."""
 
 import numpy as np
-import pandas as pd
 from sklearn.base import BaseEstimator, TransformerMixin, _fit_context, clone
 from sklearn.model_selection import check_cv
 from sklearn.utils import _safe_indexing
@@ -12,11 +11,9 @@ from sklearn.utils.validation import (
     check_is_fitted,
 )
 
-from ..classification import BaseWindowClassifier
+from ..classification._base import window_proba_function
 from ..model_selection import LeaveOneSupertrialOut
 from ..utils import (
-    KINEMATICS,
-    SIDE_FEATURES,
     add_side_features,
     check_side_features,
     window_rows,
@@ -265,26 +262,14 @@ class CrossFitScores(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None
 
 class _ScoreStream:
     def __init__(self, step):
-        self.step = step
-        est = step.estimator_
-        self.fast = isinstance(est, BaseWindowClassifier)
+        self.pos_label = step.pos_label
+        self.estimator = step.estimator_
+        self.proba = window_proba_function(step.estimator_, owner="CrossFitScores")
 
     def reset(self):
         pass
 
     def push(self, stack, side, *, new_instance, context):
-        est = self.step.estimator_
-        if self.fast:
-            w = np.asarray(stack, dtype=np.float32)
-            s = None if side is None else np.asarray(side, dtype=np.float32)
-            proba = est._predict_side_proba(w, s)
-        else:
-            # A one-row frame with the context columns (task, gesture), which a
-            # router inside `estimator_` may route by.
-            row = {k: [v] for k, v in context.items()}
-            row[KINEMATICS] = [stack]
-            if side is not None:
-                row[SIDE_FEATURES] = [side]
-            proba, _ = predict_proba_windows(est, pd.DataFrame(row))
-        score = _positive(est, proba, self.step.pos_label)[:, None]
+        proba = self.proba(stack, side, context)
+        score = _positive(self.estimator, proba, self.pos_label)[:, None]
         return score if side is None else np.concatenate([side, score], axis=1)

@@ -13,6 +13,7 @@ from sklearn.pipeline import Pipeline
 from sklearn.utils.validation import check_is_fitted
 
 from ..classification import BaseWindowClassifier
+from ..classification._base import _unfrozen, window_proba_function
 from ..compose import GestureRouter, UnknownKeyWarning
 from ..transformations import (
     ChannelStandardScaler,
@@ -20,7 +21,7 @@ from ..transformations import (
     EulerFeatures,
     SlidingWindows,
 )
-from ..utils import KINEMATICS, KINEMATICS_FEATURE_NAMES, SIDE_FEATURES, block_slice
+from ..utils import KINEMATICS, KINEMATICS_FEATURE_NAMES, block_slice
 
 __all__ = [
     "MonitorEvent",
@@ -285,60 +286,13 @@ class _SideStage:
 # --------------------------------------------------------------- detectors
 
 
-def _unfrozen(estimator):
-    """The estimator inside a FrozenEstimator (sklearn >= 1.6), else itself."""
-    inner = getattr(estimator, "estimator", None)
-    if type(estimator).__name__ == "FrozenEstimator" and inner is not None:
-        return inner
-    return estimator
+def _monitor_proba(estimator):
+    return window_proba_function(estimator, owner="RuntimeMonitor")
 
 
 def _item(value):
     """A numpy scalar as the Python object it holds."""
     return value.item() if isinstance(value, np.generic) else value
-
-
-def _window_proba_function(estimator):
-    """A fast ``(stack, side) -> (n_windows, n_classes)`` probability function."""
-    est = _unfrozen(estimator)
-    if isinstance(est, BaseWindowClassifier):
-        n_channels, length = est.n_channels_, est.window_length_
-        name = type(est).__name__
-
-        def proba(stack, side=None):
-            if stack.shape[1:] != (n_channels, length):
-                raise ValueError(
-                    f"RuntimeMonitor: the pipeline makes windows of shape "
-                    f"{stack.shape[1:]} but its {name} was fitted on windows of "
-                    f"shape {(n_channels, length)}."
-                )
-            w = np.asarray(stack, dtype=np.float32)
-            if side is not None:
-                side = np.asarray(side, dtype=np.float32)
-            n_side = 0 if side is None else side.shape[1]
-            if n_side != getattr(est, "n_side_features_", 0):
-                raise ValueError(
-                    f"RuntimeMonitor: the pipeline's steps make {n_side} side "
-                    f"features per window but its {name} was fitted with "
-                    f"{est.n_side_features_}."
-                )
-            return est._predict_side_proba(w, side)
-
-        return proba
-    if hasattr(est, "predict_proba_windows"):
-
-        def proba(stack, side=None):
-            row = {KINEMATICS: [stack]}
-            if side is not None:
-                row[SIDE_FEATURES] = [side]
-            return np.asarray(est.predict_proba_windows(pd.DataFrame(row)))
-
-        return proba
-    raise TypeError(
-        f"RuntimeMonitor: the pipeline's final estimator {type(est).__name__} "
-        "does not follow the window protocol (no predict_proba_windows); use a "
-        "sksiam classifier or a GestureRouter of them."
-    )
 
 
 class _Detector:
@@ -357,25 +311,25 @@ class _Detector:
         self.warned = set()  # keys without a detector already warned about
         if self.router is None:
             self.columns = ()
-            self.single = self._positive(final, _window_proba_function(final))
+            self.single = self._positive(final, _monitor_proba(final))
             return
         check_is_fitted(self.router, "estimators_")
         self.columns = self.router._columns()
         self.by_key = {
-            key: self._positive(est, _window_proba_function(est))
+            key: self._positive(est, _monitor_proba(est))
             for key, est in self.router.estimators_.items()
         }
         fallback = getattr(self.router, "fallback_estimator_", None)
         self.fallback = (
             None
             if fallback is None
-            else self._positive(fallback, _window_proba_function(fallback))
+            else self._positive(fallback, _monitor_proba(fallback))
         )
         gc = getattr(self.router, "gesture_classifier_", None)
         if gc is not None:
             inner = _unfrozen(gc)
             if isinstance(inner, BaseWindowClassifier):
-                fn = _window_proba_function(inner)
+                fn = _monitor_proba(inner)
                 # Python objects (str, int), as in the router's keys_.
                 classes = inner.classes_.tolist()
                 self.gesture_classifier = lambda stack, context: classes[
