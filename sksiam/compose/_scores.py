@@ -16,6 +16,7 @@ from ..model_selection import LeaveOneSupertrialOut
 from ..utils import (
     add_side_features,
     check_side_features,
+    side_feature_names,
     window_rows,
 )
 from ..utils._predict import predict_proba_windows
@@ -230,14 +231,7 @@ class CrossFitScores(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None
         names : ndarray of str objects
         """
         check_is_fitted(self)
-        if input_features is None:
-            input_features = [f"side{i}" for i in range(self.n_side_in_)]
-        elif len(input_features) != self.n_side_in_:
-            raise ValueError(
-                f"input_features has {len(input_features)} names; the rows carried "
-                f"{self.n_side_in_} side features in fit."
-            )
-        return np.asarray([*input_features, "score"], dtype=object)
+        return side_feature_names(input_features, self.n_side_in_, ["score"])
 
     def stream(self):
         """The streaming form: the score of one window at a time.

@@ -27,6 +27,7 @@ from ..utils import (
     check_side_features,
     check_windows,
     get_sequences,
+    side_feature_names,
 )
 
 __all__ = ["InstanceHistory", "WindowContext", "WindowStatistics"]
@@ -137,14 +138,9 @@ class _SideTransformer(TransformerMixin, BaseEstimator, auto_wrap_output_keys=No
         names : ndarray of str objects
         """
         check_is_fitted(self)
-        if input_features is None:
-            input_features = [f"side{i}" for i in range(self.n_side_in_)]
-        elif len(input_features) != self.n_side_in_:
-            raise ValueError(
-                f"input_features has {len(input_features)} names; the rows carried "
-                f"{self.n_side_in_} side features in fit."
-            )
-        return np.asarray(list(input_features) + self._feature_names(), dtype=object)
+        return side_feature_names(
+            input_features, self.n_side_in_, self._feature_names()
+        )
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()

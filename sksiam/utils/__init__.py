@@ -15,6 +15,7 @@ from ._windows import (
     check_windows,
     get_sequences,
     replace_sequences,
+    side_feature_names,
     window_rows,
 )
 
@@ -29,6 +30,7 @@ __all__ = [
     "add_side_features",
     "check_side_features",
     "check_windows",
+    "side_feature_names",
     "get_sequences",
     "replace_sequences",
     "window_rows",

@@ -35,6 +35,7 @@ __all__ = [
     "KINEMATICS",
     "SIDE_FEATURES",
     "add_side_features",
+    "side_feature_names",
     "check_side_features",
     "get_sequences",
     "replace_sequences",
@@ -374,3 +375,37 @@ def add_side_features(X, features):
     X_new = X.copy(deep=False)
     X_new[SIDE_FEATURES] = pd.Series(features, index=X.index, dtype=object)
     return X_new
+
+
+def side_feature_names(input_features, n_side_in, new_names):
+    """Names of the side features after a step that appends `new_names`.
+
+    Parameters
+    ----------
+    input_features : array-like of str or None
+        Names of the incoming side features; ``None`` means ``side0, side1,
+        ...``.
+    n_side_in : int
+        Side features the rows carried when the step was fitted.
+    new_names : list of str
+        Names of the features the step appends.
+
+    Returns
+    -------
+    names : ndarray of str objects
+        The incoming names, then `new_names`.
+
+    Examples
+    --------
+    >>> from sksiam.utils import side_feature_names
+    >>> side_feature_names(None, 2, ["score"]).tolist()
+    ['side0', 'side1', 'score']
+    """
+    if input_features is None:
+        input_features = [f"side{i}" for i in range(n_side_in)]
+    elif len(input_features) != n_side_in:
+        raise ValueError(
+            f"input_features has {len(input_features)} names; the rows carried "
+            f"{n_side_in} side features in fit."
+        )
+    return np.asarray([*input_features, *new_names], dtype=object)
