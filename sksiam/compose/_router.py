@@ -5,10 +5,30 @@ import warnings
 import numpy as np
 import pandas as pd
 from joblib import Parallel, delayed
-from sklearn.base import BaseEstimator, ClassifierMixin, MetaEstimatorMixin, clone
+from sklearn.base import (
+    BaseEstimator,
+    ClassifierMixin,
+    MetaEstimatorMixin,
+    _fit_context,
+    clone,
+)
+from sklearn.utils import _safe_indexing, get_tags
+from sklearn.utils._metadata_requests import (
+    MetadataRouter,
+    MethodMapping,
+    _manual_routing,
+    _routing_enabled,
+    process_routing,
+)
 from sklearn.utils._param_validation import HasMethods, StrOptions
+from sklearn.utils.metaestimators import available_if
 from sklearn.utils.multiclass import check_classification_targets
-from sklearn.utils.validation import _num_samples, check_is_fitted, column_or_1d
+from sklearn.utils.validation import (
+    _check_method_params,
+    _num_samples,
+    check_is_fitted,
+    column_or_1d,
+)
 
 from ..classification import TrivialWindowClassifier
 from ..utils import SIDE_FEATURES
@@ -41,8 +61,13 @@ class UnknownKeyWarning(UserWarning):
     """
 
 
-def _fit_one(estimator, X, y):
-    return estimator.fit(X, y)
+def _fit_one(estimator, X, y, params):
+    return estimator.fit(X, y, **params)
+
+
+def _estimator_has(attr):
+    """Whether `estimator` has `attr` (for ``available_if``)."""
+    return lambda self: hasattr(self.estimator, attr)
 
 
 class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
@@ -117,6 +142,19 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
     fallback_estimator_ : estimator
         Model on all training rows (only with ``unknown_key="fallback"``).
 
+    Notes
+    -----
+    :attr:`key_columns`, :meth:`route_keys` and :meth:`estimator_for` are
+    the router's lookup, for callers that route rows themselves (e.g. a
+    runtime monitor, one window at a time): ``estimator_for(key)`` for each
+    key of ``route_keys(X)`` is the model ``predict`` uses for those rows.
+
+    With `by` naming columns, X must be a DataFrame holding them; a plain
+    array raises a ``TypeError``. The router's tags say so
+    (``input_tags.two_d_array`` is False), so scikit-learn's common checks,
+    which pass only plain arrays, skip it with one ``SkipTestWarning``;
+    with ``by=None`` it takes what `estimator` takes and passes them.
+
     Examples
     --------
     >>> import numpy as np, pandas as pd
@@ -165,13 +203,29 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
         self.warm_start = warm_start
 
     # -- keys --------------------------------------------------------------
-    def _columns(self):
+    @property
+    def key_columns(self):
+        """The columns of X that make a row's key, as a tuple.
+
+        ``()`` when `by` is None, ``(by,)`` for one column name, ``by``
+        itself (as a tuple) for several.
+
+        Examples
+        --------
+        >>> from sksiam.classification import WindowClassifier
+        >>> from sksiam.compose import GestureRouter, SETUPS
+        >>> GestureRouter(WindowClassifier(), by=SETUPS["GSTS"]).key_columns
+        ('task', 'gesture')
+        >>> GestureRouter(WindowClassifier(), by=None).key_columns
+        ()
+        """
         if self.by is None:
             return ()
         return (self.by,) if isinstance(self.by, str) else tuple(self.by)
 
-    def _keys(self, X):
-        cols = self._columns()
+    def _column_keys(self, X):
+        """The key of every row, read from the `by` columns of X as it is."""
+        cols = self.key_columns
         if not cols:
             return np.full(_n_rows(X), None, dtype=object)
         if not isinstance(X, pd.DataFrame):
@@ -188,11 +242,149 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
         if len(cols) == 1:
             return X[cols[0]].to_numpy(dtype=object)
         keys = np.empty(len(X), dtype=object)
-        keys[:] = list(zip(*(X[c].to_numpy() for c in cols), strict=True))
+        keys[:] = list(zip(*(X[c].to_numpy(dtype=object) for c in cols), strict=True))
         return keys
 
+    # Private names of the old lookup, until experiments/_end_to_end.py uses
+    # key_columns and route_keys.
+    def _columns(self):
+        return self.key_columns
+
+    _keys = _column_keys
+
+    def _routed_frame(self, X, gestures=None):
+        """X with the ``gesture`` column the routed models see at predict time.
+
+        The given `gestures`, else the gesture classifier's prediction, else
+        X unchanged.
+        """
+        if gestures is None and self.gesture_classifier is None:
+            return X
+        if not isinstance(X, pd.DataFrame):
+            raise TypeError(
+                "GestureRouter: routing by given or predicted gestures needs a "
+                f"DataFrame X; got {type(X).__name__}."
+            )
+        if gestures is None:
+            gestures = self.gesture_classifier_.predict(_without_side(X))
+        else:
+            gestures = np.asarray(gestures, dtype=object)
+            if gestures.shape != (len(X),):
+                raise ValueError(
+                    f"GestureRouter: gestures has shape {gestures.shape}; give one "
+                    f"gesture per row of X ({len(X)} rows)."
+                )
+        X = X.copy(deep=False)
+        X["gesture"] = gestures
+        return X
+
+    def route_keys(self, X, *, gestures=None):
+        """The key every row of X is routed by in ``predict``.
+
+        The values of the :attr:`key_columns` of each row (a tuple of them
+        when `by` is a tuple, None when `by` is None). When `by` uses the
+        gesture, it is the given `gestures`, else, when the router has a
+        `gesture_classifier`, the gesture it predicts (as in ``predict``),
+        else the ``gesture`` column. Keys not seen in ``fit`` are returned as
+        they are; :meth:`estimator_for` says which model answers them.
+
+        Parameters
+        ----------
+        X : DataFrame (or array when ``by=None``)
+            Rows holding the `by` columns (but ``gesture`` when `gestures` is
+            given or predicted).
+        gestures : array-like of shape (n_rows,), default=None
+            The gesture of every row, instead of the predicted one or the
+            ``gesture`` column, e.g. the true gestures to route a stream by.
+
+        Returns
+        -------
+        keys : ndarray of object of shape (n_rows,)
+            The key of every row.
+
+        Examples
+        --------
+        >>> import numpy as np, pandas as pd
+        >>> from sksiam.classification import WindowClassifier
+        >>> from sksiam.compose import GestureRouter
+        >>> rng = np.random.RandomState(0)
+        >>> X = pd.DataFrame({
+        ...     "task": ["Suturing"] * 8,
+        ...     "gesture": ["G1", "G2"] * 4,
+        ...     "kinematics": [rng.normal(size=(2, 3, 4)) for _ in range(8)],
+        ... })
+        >>> router = GestureRouter(WindowClassifier(), by=("task", "gesture"))
+        >>> router = router.fit(X, np.arange(8) % 4 // 2)
+        >>> router.route_keys(X.head(2)).tolist()
+        [('Suturing', 'G1'), ('Suturing', 'G2')]
+        >>> router.route_keys(X.head(2), gestures=["G3", "G1"]).tolist()
+        [('Suturing', 'G3'), ('Suturing', 'G1')]
+        """
+        check_is_fitted(self, "estimators_")
+        if "gesture" not in self.key_columns:
+            return self._column_keys(X)
+        return self._column_keys(self._routed_frame(X, gestures))
+
+    def estimator_for(self, key):
+        """The fitted estimator that answers rows of `key`.
+
+        Parameters
+        ----------
+        key : object
+            A routing key, as :meth:`route_keys` gives it (None when `by` is
+            None).
+
+        Returns
+        -------
+        estimator : fitted estimator
+            ``estimators_[key]`` for a key seen in ``fit`` (a
+            :class:`~sksiam.classification.TrivialWindowClassifier` for a key
+            with one class only); for a key not seen in ``fit``, the
+            ``fallback_estimator_`` when ``unknown_key="fallback"``.
+
+        Raises
+        ------
+        KeyError
+            If `key` was not seen in ``fit`` and ``unknown_key="error"``
+            (there is no fallback model).
+
+        Examples
+        --------
+        >>> import numpy as np, pandas as pd
+        >>> from sksiam.classification import WindowClassifier
+        >>> from sksiam.compose import GestureRouter
+        >>> rng = np.random.RandomState(0)
+        >>> X = pd.DataFrame({
+        ...     "gesture": ["G1", "G2"] * 4,
+        ...     "kinematics": [rng.normal(size=(2, 3, 4)) for _ in range(8)],
+        ... })
+        >>> y = np.arange(8) % 4 // 2
+        >>> router = GestureRouter(WindowClassifier(), unknown_key="fallback")
+        >>> router = router.fit(X, y)
+        >>> router.estimator_for("G1") is router.estimators_["G1"]
+        True
+        >>> router.estimator_for("G9") is router.fallback_estimator_
+        True
+        """
+        check_is_fitted(self, "estimators_")
+        try:
+            return self.estimators_[key]
+        except (KeyError, TypeError):
+            # TypeError: an unhashable key (e.g. a list) cannot have been seen.
+            pass
+        if self.unknown_key == "fallback":
+            return self.fallback_estimator_
+        raise KeyError(
+            f"GestureRouter: key {key!r} was not seen in fit (known keys: "
+            f"{self.keys_}) and unknown_key='error' leaves no fallback model."
+        )
+
     # -- fit ---------------------------------------------------------------
-    def fit(self, X, y):
+    @_fit_context(
+        # The estimator and the gesture classifier are validated in their fit.
+        prefer_skip_nested_validation=False
+    )
+    def fit(self, X, y, **fit_params):
         """Fit one clone of `estimator` per key found in `X`.
 
         Parameters
@@ -201,13 +393,25 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
             Rows; must hold the `by` columns.
         y : array-like of shape (n_rows,)
             Row labels.
+        **fit_params : dict
+            Metadata such as ``sample_weight``; an array with one entry per
+            row is indexed so that each key's model gets its rows' entries.
+
+            - If ``enable_metadata_routing=False`` (default): passed to the
+              ``fit`` of every key's model (and of the fallback model), not
+              to the gesture classifier.
+            - If ``enable_metadata_routing=True``: routed to `estimator` and
+              `gesture_classifier` as they request it (see the
+              :ref:`metadata routing user guide <metadata_routing>`).
+
+            Keys with one class only get a constant model, fitted without
+            them.
 
         Returns
         -------
         self : object
             Fitted router.
         """
-        self._validate_params()
         if _n_rows(X) == 0:
             raise ValueError("GestureRouter: X holds 0 sample(s); nothing to fit.")
         y = column_or_1d(np.asarray(y), warn=True)
@@ -217,6 +421,12 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
                 "per row."
             )
         check_classification_targets(y)
+        if _routing_enabled():
+            routed = process_routing(self, "fit", **fit_params)
+        else:
+            routed = _manual_routing(
+                {"estimator": {"fit": fit_params}, "gesture_classifier": {}}
+            )
         self.classes_ = np.unique(y)
         if self.gesture_classifier is not None:
             if not isinstance(X, pd.DataFrame) or "gesture" not in X.columns:
@@ -225,9 +435,11 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
                     "of labelled gestures to learn from."
                 )
             self.gesture_classifier_ = clone(self.gesture_classifier).fit(
-                _without_side(X), X["gesture"].to_numpy()
+                _without_side(X),
+                X["gesture"].to_numpy(),
+                **routed.gesture_classifier.fit,
             )
-        keys = self._keys(X)
+        keys = self._column_keys(X)
         previous = {}
         if self.warm_start and hasattr(self, "estimators_"):
             single = set(getattr(self, "single_class_keys_", ()))
@@ -235,7 +447,13 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
         self.keys_ = sorted(set(keys), key=_sort_key)
         jobs, self.single_class_keys_ = [], []
         for key in self.keys_:
-            idx = slice(None) if key is None else np.flatnonzero(_mask(keys, {key}))
+            if self.by is None:
+                # One model on X as given (a sparse or non-array X then meets
+                # the estimator's own validation).
+                idx, params = slice(None), routed.estimator.fit
+            else:
+                idx = np.flatnonzero(_mask(keys, {key}))
+                params = _check_method_params(X, routed.estimator.fit, idx)
             y_key = y[idx]
             if len(np.unique(y_key)) < 2:
                 if self.single_class == "error":
@@ -249,15 +467,15 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
                     f"only ({y_key[0]!r}); its model predicts that class.",
                     UnknownKeyWarning,
                 )
-                est = TrivialWindowClassifier(strategy="majority")
+                est, params = TrivialWindowClassifier(strategy="majority"), {}
                 self.single_class_keys_.append(key)
             elif key in previous:
                 est = previous[key]
             else:
                 est = clone(self.estimator)
-            jobs.append((key, est, _take(X, idx), y_key))
+            jobs.append((key, est, _rows(X, idx), y_key, params))
         fitted = Parallel(n_jobs=self.n_jobs)(
-            delayed(_fit_one)(est, Xk, yk) for _, est, Xk, yk in jobs
+            delayed(_fit_one)(est, Xk, yk, pk) for _, est, Xk, yk, pk in jobs
         )
         self.estimators_ = {
             key: est for (key, *_), est in zip(jobs, fitted, strict=True)
@@ -268,22 +486,48 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
         elif hasattr(self, "n_features_in_"):
             del self.n_features_in_
         if self.unknown_key == "fallback":
-            self.fallback_estimator_ = clone(self.estimator).fit(X, y)
+            self.fallback_estimator_ = clone(self.estimator).fit(
+                X, y, **routed.estimator.fit
+            )
+        elif hasattr(self, "fallback_estimator_"):
+            del self.fallback_estimator_
         return self
+
+    def get_metadata_routing(self):
+        """Get metadata routing of this object.
+
+        Please check the :ref:`metadata routing user guide <metadata_routing>`
+        on how the routing mechanism works.
+
+        Returns
+        -------
+        routing : MetadataRouter
+            ``fit`` routes to the ``fit`` of `estimator` (every key's model
+            and the fallback) and of `gesture_classifier`.
+        """
+        router = MetadataRouter(owner=self).add(
+            estimator=self.estimator,
+            method_mapping=MethodMapping().add(caller="fit", callee="fit"),
+        )
+        if self.gesture_classifier is not None:
+            router.add(
+                gesture_classifier=self.gesture_classifier,
+                method_mapping=MethodMapping().add(caller="fit", callee="fit"),
+            )
+        return router
 
     # -- routing -----------------------------------------------------------
     def _route(self, X):
-        """Yield (estimator, row positions) for each key present in X."""
+        """Yield (estimator, row positions, X as the models see it) per model."""
         if _n_rows(X) == 0:
             # Like the routed models: no key to route would return nothing.
             raise ValueError("GestureRouter: X holds no rows; nothing to predict.")
-        if self.gesture_classifier is not None:
-            X = X.copy(deep=False)
-            X["gesture"] = self.gesture_classifier_.predict(_without_side(X))
+        # The routed models see the predicted gestures too (e.g. WindowContext).
+        X = self._routed_frame(X)
         if self.by is None:
             yield self.estimators_[None], slice(None), X
             return
-        keys = self._keys(X)
+        keys = self._column_keys(X)
         unknown = sorted(set(keys) - set(self.estimators_), key=_sort_key)
         if unknown and self.unknown_key == "error":
             raise ValueError(
@@ -299,7 +543,7 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
             )
         groups = {}
         for key in set(keys):
-            est = self.estimators_.get(key, getattr(self, "fallback_estimator_", None))
+            est = self.estimator_for(key)
             groups.setdefault(id(est), [est, []])[1].append(key)
         for est, group_keys in groups.values():
             yield est, np.flatnonzero(_mask(keys, set(group_keys))), X
@@ -310,6 +554,7 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
         out[:, cols] = proba
         return out
 
+    @available_if(_estimator_has("predict_proba"))
     def predict_proba(self, X):
         """Class probabilities of every row, from its key's model.
 
@@ -326,7 +571,7 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
         check_is_fitted(self)
         out = np.zeros((_n_rows(X), len(self.classes_)))
         for est, idx, Xr in self._route(X):
-            out[idx] = self._expand_proba(est, est.predict_proba(_take(Xr, idx)))
+            out[idx] = self._expand_proba(est, est.predict_proba(_rows(Xr, idx)))
         return out
 
     def predict(self, X):
@@ -345,9 +590,10 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
         check_is_fitted(self)
         out = np.empty(_n_rows(X), dtype=self.classes_.dtype)
         for est, idx, Xr in self._route(X):
-            out[idx] = est.predict(_take(Xr, idx))
+            out[idx] = est.predict(_rows(Xr, idx))
         return out
 
+    @available_if(_estimator_has("predict_proba"))
     def predict_proba_windows(self, X):
         """Class probabilities of every window, from its row's key's model.
 
@@ -366,12 +612,13 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
         for est, idx, Xr in self._route(X):
             # A routed pipeline may make the windows itself: take each window's
             # row from the routed model, then put the windows back in row order.
-            proba, key_rows = _predict_proba_windows(est, _take(Xr, idx))
+            proba, key_rows = _predict_proba_windows(est, _rows(Xr, idx))
             probas.append(self._expand_proba(est, proba))
             rows.append(key_rows if isinstance(idx, slice) else idx[key_rows])
         order = np.argsort(np.concatenate(rows), kind="stable")
         return np.concatenate(probas)[order]
 
+    @available_if(_estimator_has("predict_proba"))
     def predict_windows(self, X):
         """Class label of every window.
 
@@ -390,7 +637,18 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
-        tags.input_tags.three_d_array = True
+        inner = get_tags(self.estimator)
+        tags.input_tags.three_d_array = inner.input_tags.three_d_array
+        tags.input_tags.allow_nan = inner.input_tags.allow_nan
+        tags.non_deterministic = inner.non_deterministic
+        tags.classifier_tags.poor_score = inner.classifier_tags.poor_score
+        if self.by is None:
+            tags.input_tags.sparse = inner.input_tags.sparse
+        else:
+            # Keys are read from DataFrame columns: no plain 2-D array will do.
+            # sklearn's common checks, which pass only such arrays, then skip
+            # this estimator with one SkipTestWarning.
+            tags.input_tags.two_d_array = False
         return tags
 
 
@@ -415,14 +673,9 @@ def _n_rows(X):
     return _num_samples(X)
 
 
-def _take(X, idx):
-    if isinstance(idx, slice):
-        return X
-    if isinstance(X, pd.DataFrame):
-        return X.iloc[idx]
-    if isinstance(X, (list, tuple)):
-        return [X[i] for i in idx]
-    return X[idx]
+def _rows(X, idx):
+    """The rows `idx` of X (X itself for ``slice(None)``, the by=None shortcut)."""
+    return X if isinstance(idx, slice) else _safe_indexing(X, idx)
 
 
 def _sort_key(key):

@@ -151,3 +151,113 @@ def test_routed_pipelines_follow_the_window_protocol():
         np.testing.assert_allclose(
             proba[rows == i], pipe[-1].predict_proba_windows(Xt), rtol=1e-5
         )
+
+
+# -- public routing API ---------------------------------------------------------
+
+
+def test_key_columns_route_keys_and_estimator_for():
+    X, y = _frame()
+    router = GestureRouter(WindowClassifier(), by=SETUPS["GSTS"]).fit(X, y)
+    assert router.key_columns == ("task", "gesture")
+    assert GestureRouter(WindowClassifier(), by="task").key_columns == ("task",)
+    assert GestureRouter(WindowClassifier(), by=None).key_columns == ()
+    keys = router.route_keys(X)
+    assert keys.dtype == object and len(keys) == len(X)
+    assert keys[0] == (X["task"].iloc[0], X["gesture"].iloc[0])
+    # given gestures replace the column, the other key columns stay
+    given = router.route_keys(X.head(2), gestures=["G3", "G3"])
+    assert given.tolist() == [(t, "G3") for t in X["task"].head(2)]
+    with pytest.raises(ValueError, match="one gesture per row"):
+        router.route_keys(X.head(2), gestures=["G3"])
+    for key in router.keys_:
+        assert router.estimator_for(key) is router.estimators_[key]
+    with pytest.raises(KeyError, match="not seen in fit"):
+        router.estimator_for(("Suturing", "G9"))
+    single = GestureRouter(WindowClassifier(), by=None).fit(X, y)
+    assert single.route_keys(X).tolist() == [None] * len(X)
+    assert single.estimator_for(None) is single.estimators_[None]
+
+
+def test_estimator_for_unknown_key_is_the_fallback():
+    X, y = _frame()
+    router = GestureRouter(WindowClassifier(), unknown_key="fallback").fit(X, y)
+    assert router.estimator_for("G9") is router.fallback_estimator_
+    assert router.estimator_for(["unhashable"]) is router.fallback_estimator_
+
+
+def test_route_keys_use_the_predicted_gesture():
+    X, y = _frame()
+    router = GestureRouter(
+        WindowClassifier(), by="gesture", gesture_classifier=WindowClassifier()
+    ).fit(X, y)
+    predicted = router.gesture_classifier_.predict(X)
+    np.testing.assert_array_equal(router.route_keys(X), predicted.astype(object))
+    # the caller's gestures win over the prediction
+    assert router.route_keys(X.head(1), gestures=["G2"]).tolist() == ["G2"]
+
+
+class _WeightedWindowClassifier(WindowClassifier):
+    """Records the sample weights its fit received."""
+
+    def fit(self, X, y, sample_weight=None):
+        self.sample_weight_ = sample_weight
+        return super().fit(X, y)
+
+
+def test_fit_params_are_indexed_per_key():
+    X, y = _frame()
+    w = np.arange(len(X), dtype=float)
+    router = GestureRouter(_WeightedWindowClassifier(), unknown_key="fallback")
+    router.fit(X, y, sample_weight=w)
+    for key, est in router.estimators_.items():
+        np.testing.assert_array_equal(est.sample_weight_, w[X["gesture"] == key])
+    np.testing.assert_array_equal(router.fallback_estimator_.sample_weight_, w)
+
+
+def test_fit_params_follow_metadata_routing():
+    import sklearn
+
+    X, y = _frame()
+    w = np.arange(len(X), dtype=float)
+    with sklearn.config_context(enable_metadata_routing=True):
+        inner = _WeightedWindowClassifier().set_fit_request(sample_weight=True)
+        router = GestureRouter(inner).fit(X, y, sample_weight=w)
+        np.testing.assert_array_equal(
+            router.estimators_["G2"].sample_weight_, w[X["gesture"] == "G2"]
+        )
+        unrequested = GestureRouter(_WeightedWindowClassifier())
+        with pytest.raises(ValueError, match="sample_weight"):
+            unrequested.fit(X, y, sample_weight=w)
+
+
+def test_methods_and_tags_follow_the_inner_estimator():
+    from sklearn.utils import get_tags
+
+    from sksiam.classification import TrivialWindowClassifier
+
+    class NoProba(TrivialWindowClassifier):
+        @property
+        def predict_proba(self):
+            raise AttributeError("no predict_proba")
+
+    router = GestureRouter(NoProba())
+    for method in ("predict_proba", "predict_proba_windows", "predict_windows"):
+        assert not hasattr(router, method)
+    assert hasattr(GestureRouter(WindowClassifier()), "predict_proba_windows")
+    tags = get_tags(GestureRouter(WindowClassifier(), by=None))
+    assert tags.input_tags.three_d_array and tags.input_tags.two_d_array
+    # Routing by columns needs a DataFrame: not a 2-D array estimator.
+    assert not get_tags(GestureRouter(WindowClassifier())).input_tags.two_d_array
+
+
+def test_common_checks_skip_routing_by_columns_with_one_clear_warning():
+    from sklearn.exceptions import SkipTestWarning
+    from sklearn.utils.estimator_checks import check_estimator
+
+    with pytest.warns(SkipTestWarning, match="GestureRouter which requires input"):
+        results = check_estimator(GestureRouter(WindowClassifier()), on_fail=None)
+    # only the cloneable check runs before the skip
+    assert [r["status"] for r in results] == ["passed"]
+    with pytest.raises(TypeError, match="needs a DataFrame with the column"):
+        GestureRouter(WindowClassifier()).fit(np.zeros((4, 3)), [0, 1, 0, 1])
