@@ -1,6 +1,6 @@
 """Kullback-Leibler divergence between samples, and between gesture classes."""
 
-import numbers
+from numbers import Integral, Real
 
 import numpy as np
 import pandas as pd
@@ -8,15 +8,21 @@ from scipy.linalg import LinAlgError, cho_factor, cho_solve
 from scipy.spatial import cKDTree
 from sklearn.base import clone
 from sklearn.utils import Bunch, check_random_state
+from sklearn.utils._param_validation import (
+    HasMethods,
+    Interval,
+    StrOptions,
+    validate_params,
+)
 from sklearn.utils.validation import check_array
 
 from ..transformations import EulerFeatures
 from ..utils import KINEMATICS, get_sequences
-from ..utils._validation import check_int
 
 __all__ = ["gaussian_kl_divergence", "gesture_kl_matrix", "knn_kl_divergence"]
 
-_ESTIMATORS = ("gaussian", "knn")
+# A finite ridge: np.inf, open on the right, is refused, as is NaN.
+_REG = Interval(Real, 0, np.inf, closed="left")
 
 
 def _check_samples(X, name, min_samples, why):
@@ -37,16 +43,6 @@ def _check_pair(X_p, X_q, min_p=2, min_q=2, why="to estimate a covariance"):
             f"X_p with {X_p.shape[1]} and X_q with {X_q.shape[1]}."
         )
     return X_p, X_q
-
-
-def _check_real(value, name, low, *, closed_low=True):
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} must be a real number; got {value!r}.")
-    ok = value >= low if closed_low else value > low
-    if not ok or not np.isfinite(value):
-        sign = ">=" if closed_low else ">"
-        raise ValueError(f"{name} must be a finite number {sign} {low}; got {value!r}.")
-    return float(value)
 
 
 def _gaussian_stats(X):
@@ -89,6 +85,15 @@ def _gaussian_kl(mean_p, cov_p, mean_q, cov_q, reg):
     return max(float(kl), 0.0)
 
 
+@validate_params(
+    {
+        "X_p": ["array-like"],
+        "X_q": ["array-like"],
+        "reg": [_REG],
+        "symmetric": ["boolean"],
+    },
+    prefer_skip_nested_validation=True,
+)
 def gaussian_kl_divergence(X_p, X_q, *, reg=1e-6, symmetric=False):
     """KL divergence between two samples, each fitted by a multivariate Gaussian.
 
@@ -158,7 +163,6 @@ def gaussian_kl_divergence(X_p, X_q, *, reg=1e-6, symmetric=False):
     1.0
     """
     X_p, X_q = _check_pair(X_p, X_q)
-    reg = _check_real(reg, "reg", 0.0)
     stats_p, stats_q = _gaussian_stats(X_p), _gaussian_stats(X_q)
     kl = _gaussian_kl(*stats_p, *stats_q, reg)
     if symmetric:
@@ -225,6 +229,18 @@ def _knn_kl(X_p, X_q, k, groups_p):
     return float(terms.mean())
 
 
+@validate_params(
+    {
+        "X_p": ["array-like"],
+        "X_q": ["array-like"],
+        "k": [Interval(Integral, 1, None, closed="left")],
+        "standardize": ["boolean"],
+        "groups_p": ["array-like", None],
+        "groups_q": ["array-like", None],
+        "symmetric": ["boolean"],
+    },
+    prefer_skip_nested_validation=True,
+)
 def knn_kl_divergence(
     X_p, X_q, *, k=5, standardize=True, groups_p=None, groups_q=None, symmetric=False
 ):
@@ -321,11 +337,9 @@ def knn_kl_divergence(
     >>> rng = np.random.default_rng(0)
     >>> X_p = rng.normal(0.0, 1.0, size=(2000, 2))
     >>> X_q = rng.normal(1.0, 1.0, size=(2000, 2))
-    >>> kl = knn_kl_divergence(X_p, X_q, k=5)  # exact value: 1.0
-    >>> bool(0.8 < kl < 1.2)
-    True
+    >>> round(knn_kl_divergence(X_p, X_q, k=5), 2)  # exact value: 1.0
+    0.98
     """
-    k = check_int(k, "k")
     X_p, X_q = _check_pair(
         X_p,
         X_q,
@@ -371,13 +385,8 @@ def _features(rows, features):
         out = rows
     elif hasattr(features, "fit_transform"):
         out = clone(features).fit_transform(rows)
-    elif callable(features):
+    else:  # a callable (gesture_kl_matrix's constraints)
         out = features(rows)
-    else:
-        raise TypeError(
-            "features must be None (EulerFeatures), 'raw', a transformer or a "
-            f"callable; got {features!r}."
-        )
     if isinstance(out, pd.DataFrame) and KINEMATICS in out.columns:
         out = get_sequences(out, name="features output")
     out = list(out)
@@ -414,6 +423,30 @@ def _features(rows, features):
     return arrays
 
 
+@validate_params(
+    {
+        # _as_frame names what is expected.
+        "data": "no_validation",
+        "tasks": [str, list, tuple],
+        "gestures": [str, list, tuple],
+        "by": [list, tuple],
+        "normal_only": ["boolean"],
+        "features": [
+            None,
+            StrOptions({"raw"}),
+            HasMethods(["fit_transform"]),
+            callable,
+        ],
+        "estimator": [StrOptions({"gaussian", "knn"})],
+        "per_feature": ["boolean"],
+        "symmetric": ["boolean"],
+        "reg": [_REG],
+        "k": [Interval(Integral, 1, None, closed="left")],
+        "max_samples": [Interval(Integral, 2, None, closed="left"), None],
+        "random_state": ["random_state"],
+    },
+    prefer_skip_nested_validation=True,
+)
 def gesture_kl_matrix(
     data,
     *,
@@ -541,12 +574,15 @@ def gesture_kl_matrix(
     >>> from sksiam.datasets import make_surgical_kinematics
     >>> data = make_surgical_kinematics(n_surgeons=2, n_trials=2, random_state=0)
     >>> kl = gesture_kl_matrix(data, gestures=("G1", "G2", "G3"))
-    >>> kl.shape
-    (3, 3)
-    >>> kl.index.name, kl.columns.name
-    ('Suturing', 'Needle_Passing')
-    >>> bool((kl.to_numpy() >= 0).all())
-    True
+    >>> kl.round(1)
+    Needle_Passing    G1   G2   G3
+    Suturing
+    G1               6.2  1.9  2.2
+    G2              22.3  0.8  0.9
+    G3              17.4  0.8  0.9
+
+    Rows are gestures of ``tasks[0]``, columns of ``tasks[1]``; the diagonal
+    compares the same gesture in the two tasks.
     """
     frame = _as_frame(data)
     tasks = tuple(tasks) if not isinstance(tasks, str) else (tasks,)
@@ -560,11 +596,6 @@ def gesture_kl_matrix(
     by = tuple(by)
     if len(by) != 2:
         raise ValueError(f"by must name two columns (task, gesture); got {by!r}.")
-    if estimator not in _ESTIMATORS:
-        raise ValueError(f"estimator must be one of {_ESTIMATORS}; got {estimator!r}.")
-    reg = _check_real(reg, "reg", 0.0)
-    k = check_int(k, "k")
-    max_samples = check_int(max_samples, "max_samples", low=2, allow_none=True)
     needed = [*by, KINEMATICS] + (["error"] if normal_only else [])
     absent = [c for c in needed if c not in frame.columns]
     if absent:

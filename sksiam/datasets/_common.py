@@ -5,6 +5,7 @@ import re
 import numpy as np
 import pandas as pd
 from sklearn.utils import Bunch
+from sklearn.utils._param_validation import validate_params
 
 from ..utils import KINEMATICS, KINEMATICS_FEATURE_NAMES
 
@@ -45,12 +46,9 @@ TARGET_NAMES = np.array(["normal", "erroneous"])
 class MissingKinematicsWarning(UserWarning):
     """Labelled trials whose kinematics file is missing were left out.
 
-    Examples
-    --------
-    >>> import warnings
-    >>> from sksiam.datasets import MissingKinematicsWarning
-    >>> issubclass(MissingKinematicsWarning, UserWarning)
-    True
+    Their label rows are in the ``missing`` frame of the returned Bunch. A
+    ``UserWarning``: silence it with ``warnings.filterwarnings("ignore",
+    category=MissingKinematicsWarning)``.
     """
 
 
@@ -111,6 +109,11 @@ def make_bunch(frame, trials, missing, descr):
     )
 
 
+@validate_params(
+    # summarize names what data must be.
+    {"data": "no_validation", "include_missing": ["boolean"]},
+    prefer_skip_nested_validation=True,
+)
 def summarize(data, *, include_missing=True):
     """Count gesture instances and erroneous ones per task and gesture.
 
@@ -138,10 +141,11 @@ def summarize(data, *, include_missing=True):
     >>> from sksiam.datasets import make_surgical_kinematics, summarize
     >>> bunch = make_surgical_kinematics(n_surgeons=2, n_trials=2, random_state=0)
     >>> table = summarize(bunch)
-    >>> list(table.columns)
-    ['instances', 'erroneous', 'percent_erroneous', 'without_kinematics']
-    >>> int(table["instances"].sum()) == len(bunch.frame)
-    True
+    >>> table.loc["Suturing"].head(2)
+             instances  erroneous  percent_erroneous  without_kinematics
+    gesture
+    G1               4          2          50.000000                   0
+    G2              15          4          26.666667                   0
     """
     if isinstance(data, Bunch):
         if "frame" not in data:

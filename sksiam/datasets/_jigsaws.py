@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from sklearn.utils._param_validation import validate_params
 
 from ..utils import KINEMATICS, KINEMATICS_FEATURE_NAMES
 from ._common import (
@@ -66,6 +67,9 @@ _LAYOUT = (
 _CACHE_VERSION = "1"
 
 
+@validate_params(
+    {"data_home": [str, os.PathLike, None]}, prefer_skip_nested_validation=True
+)
 def get_data_home(data_home=None):
     """Return the folder of the JIGSAWS copy that :func:`load_jigsaws` reads.
 
@@ -528,6 +532,17 @@ def _read_task_labels(folder, task, include_drafts):
 # --------------------------------------------------------------------- loader
 
 
+@validate_params(
+    {
+        "data_home": [str, os.PathLike, None],
+        "tasks": [str, list, tuple],
+        "gestures": [str, list, tuple, None],
+        "return_X_y": ["boolean"],
+        "include_drafts": ["boolean"],
+        "cache": ["boolean", str, os.PathLike, None],
+    },
+    prefer_skip_nested_validation=True,
+)
 def load_jigsaws(
     data_home=None,
     *,

@@ -1,15 +1,15 @@
 """Synthetic surgical kinematics with the layout of load_jigsaws."""
 
-import numbers
 import string
+from numbers import Integral, Real
 
 import numpy as np
 import pandas as pd
 from scipy.ndimage import gaussian_filter1d
 from sklearn.utils import check_random_state
+from sklearn.utils._param_validation import Interval, validate_params
 
 from ..utils import KINEMATICS, KINEMATICS_FEATURE_NAMES, block_slice
-from ..utils._validation import check_int
 from ._common import ERROR_MODES, empty_missing_frame, make_bunch
 from ._jigsaws import _check_tasks
 
@@ -67,6 +67,18 @@ set to 1. Deterministic given random_state.
 """
 
 
+@validate_params(
+    {
+        "n_surgeons": [Interval(Integral, 1, len(_SURGEONS), closed="both")],
+        "n_trials": [Interval(Integral, 1, 999, closed="both")],
+        "tasks": [str, list, tuple],
+        "error_rate": [Interval(Real, 0, 1, closed="neither")],
+        "signal": [Interval(Real, 0, np.inf, closed="left")],
+        "return_X_y": ["boolean"],
+        "random_state": ["random_state"],
+    },
+    prefer_skip_nested_validation=True,
+)
 def make_surgical_kinematics(
     n_surgeons=4,
     n_trials=5,
@@ -86,9 +98,10 @@ def make_surgical_kinematics(
     Parameters
     ----------
     n_surgeons : int, default=4
-        Number of surgeons, lettered "B", "C", ... as in JIGSAWS.
+        Number of surgeons, lettered "B", "C", ... as in JIGSAWS (1 to 25).
     n_trials : int, default=5
-        Trials per surgeon and task, numbered 1..n_trials (the supertrials).
+        Trials per surgeon and task, numbered 1..n_trials (the supertrials;
+        1 to 999).
     tasks : str or sequence of str, default=("Suturing", "Needle_Passing")
         Tasks to generate.
     error_rate : float, default=0.4
@@ -115,17 +128,19 @@ def make_surgical_kinematics(
     >>> bunch = make_surgical_kinematics(n_surgeons=2, n_trials=2, random_state=0)
     >>> sorted(bunch.trials)[:2]
     ['Needle_Passing_B001', 'Needle_Passing_B002']
-    >>> row = bunch.frame.iloc[0]
-    >>> row.kinematics.shape == (row.end - row.start + 1, 76)
-    True
+    >>> bunch.frame[["trial", "gesture", "start", "end", "error"]].head(3)
+                     trial gesture  start  end  error
+    0  Needle_Passing_B001      G1     31   67      0
+    1  Needle_Passing_B001      G2     68  113      0
+    2  Needle_Passing_B001      G3    114  225      0
+
+    Each row holds its frames (``start`` to ``end``, inclusive) of the 76
+    kinematics columns:
+
+    >>> bunch.frame.kinematics[0].shape
+    (37, 76)
     """
-    n_surgeons = check_int(n_surgeons, "n_surgeons", high=len(_SURGEONS))
-    n_trials = check_int(n_trials, "n_trials", high=999)
     tasks = _check_tasks(tasks)
-    if not isinstance(error_rate, numbers.Real) or not 0 < error_rate < 1:
-        raise ValueError(f"error_rate must be a float in (0, 1); got {error_rate!r}.")
-    if not isinstance(signal, numbers.Real) or not signal >= 0:
-        raise ValueError(f"signal must be a float >= 0; got {signal!r}.")
     rng = check_random_state(random_state)
 
     surgeons = _SURGEONS[:n_surgeons]

@@ -6,6 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from sklearn.pipeline import make_pipeline
+from sklearn.utils._param_validation import InvalidParameterError
 
 from sksiam.analysis import (
     gaussian_kl_divergence,
@@ -136,10 +137,14 @@ def test_input_errors(func):
 
 def test_parameter_errors():
     X = np.random.default_rng(8).normal(size=(20, 2))
-    with pytest.raises(ValueError, match="reg must be a finite number >= 0"):
+    with pytest.raises(InvalidParameterError, match="'reg' parameter .*range"):
         gaussian_kl_divergence(X, X, reg=-1)
-    with pytest.raises(ValueError, match="k must be an int >= 1"):
+    with pytest.raises(InvalidParameterError, match="'reg' parameter"):
+        gaussian_kl_divergence(X, X, reg=np.inf)
+    with pytest.raises(InvalidParameterError, match="'k' parameter .*range"):
         knn_kl_divergence(X, X, k=0)
+    with pytest.raises(InvalidParameterError, match="'symmetric' parameter"):
+        knn_kl_divergence(X, X, symmetric="yes")
     with pytest.raises(ValueError, match="groups_p must have one label per sample"):
         knn_kl_divergence(X, X, groups_p=np.zeros(3))
 
@@ -365,11 +370,13 @@ def test_matrix_errors(synthetic):
         gesture_kl_matrix(frame, gestures=("G1", "G9"))
     with pytest.raises(ValueError, match="lacks column.*'error'"):
         gesture_kl_matrix(frame.drop(columns="error"))
-    with pytest.raises(ValueError, match="estimator must be one of"):
+    with pytest.raises(InvalidParameterError, match="'estimator' parameter"):
         gesture_kl_matrix(frame, estimator="histogram")
+    with pytest.raises(InvalidParameterError, match="'features' parameter"):
+        gesture_kl_matrix(frame, features=3)
     with pytest.raises(ValueError, match="tasks must be a pair"):
         gesture_kl_matrix(frame, tasks="Suturing")
-    with pytest.raises(ValueError, match="max_samples must be None or an int >= 2"):
+    with pytest.raises(InvalidParameterError, match="'max_samples' parameter"):
         gesture_kl_matrix(frame, max_samples=1)
     with pytest.raises(TypeError, match="DataFrame \\(or Bunch\\)"):
         gesture_kl_matrix(np.zeros((3, 3)))

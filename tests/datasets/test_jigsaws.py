@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from _jigsaws_tree import _write_csv, _write_kinematics
+from sklearn.utils._param_validation import InvalidParameterError
 
 from sksiam.datasets import (
     ERROR_MODES,
@@ -143,6 +144,29 @@ def test_unknown_task_or_gesture(tree):
         _load(root, tasks=["Knot_Tying"])
     with pytest.raises(ValueError, match=r"G7.*valid gestures: \['G1', 'G2'\]"):
         _load(root, gestures=["G1", "G7"])
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"tasks": 3}, "'tasks' parameter of load_jigsaws"),
+        ({"gestures": 1}, "'gestures' parameter of load_jigsaws"),
+        ({"include_drafts": "yes"}, "'include_drafts' parameter of load_jigsaws"),
+        ({"cache": 1.5}, "'cache' parameter of load_jigsaws"),
+        ({"data_home": 7}, "'data_home' parameter of load_jigsaws"),
+    ],
+)
+def test_parameter_types_are_validated(tree, kwargs, match):
+    root, _ = tree
+    kwargs = {"data_home": root, **kwargs}
+    with pytest.raises(InvalidParameterError, match=match):
+        load_jigsaws(**kwargs)
+
+
+def test_summarize_validates_include_missing(tree):
+    root, _ = tree
+    with pytest.raises(InvalidParameterError, match="'include_missing' parameter"):
+        summarize(_load(root), include_missing=None)
 
 
 def test_summarize_counts_missing_rows(tree):

@@ -6,6 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from sklearn.metrics import roc_auc_score
+from sklearn.utils._param_validation import InvalidParameterError
 
 from sksiam.datasets import (
     ERROR_MODES,
@@ -183,11 +184,13 @@ def test_options_and_return_X_y():
 @pytest.mark.parametrize(
     "kwargs, error, match",
     [
-        ({"n_surgeons": 0}, ValueError, "n_surgeons"),
+        ({"n_surgeons": 0}, InvalidParameterError, "'n_surgeons' parameter"),
+        ({"n_surgeons": 26}, InvalidParameterError, "'n_surgeons' parameter"),
         ({"n_surgeons": 2.5}, TypeError, "n_surgeons"),
-        ({"n_trials": 0}, ValueError, "n_trials"),
-        ({"error_rate": 1.0}, ValueError, "error_rate"),
-        ({"signal": -1.0}, ValueError, "signal"),
+        ({"n_trials": 0}, InvalidParameterError, "'n_trials' parameter"),
+        ({"error_rate": 1.0}, InvalidParameterError, "'error_rate' parameter"),
+        ({"signal": -1.0}, InvalidParameterError, "'signal' parameter"),
+        ({"random_state": "seed"}, InvalidParameterError, "'random_state'"),
         ({"tasks": ["Knot_Tying"]}, ValueError, "Unknown task"),
     ],
 )
