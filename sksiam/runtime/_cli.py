@@ -1,0 +1,585 @@
+"""The ``sksiam monitor`` command: a fitted model run on streamed kinematics frames.
+
+Frames are read one line at a time from a file or stdin (JIGSAWS kinematics
+text lines, or CSV with a header), fed to a :class:`RuntimeMonitor`, and every
+completed window is written to stdout as one JSON line as soon as it
+completes. Only light modules are imported here; the model, the monitor (and
+torch) load when the command runs.
+"""
+
+import argparse
+import csv
+import gzip
+import json
+import math
+import sys
+import time
+import warnings
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["HELP", "add_monitor_arguments", "add_monitor_parser", "run_monitor"]
+
+#: One-line description of the command, for ``sksiam --help``.
+HELP = (
+    "Run a fitted detector on kinematics frames from a file or stdin (JIGSAWS text "
+    "or CSV), writing one JSON line per completed window."
+)
+
+_DESCRIPTION = (
+    HELP + " Each line holds window, time (s, of the frame that completed the window), "
+    "frame (counted from 0), line (of the input), gesture, probability (of an "
+    "error; null without a detector for the window's gesture), alarm, latency_ms "
+    "(from the completing frame's arrival to the event) and held_frames."
+)
+
+
+def _number(kind, low, low_open=False, high=None):
+    """An argparse ``type`` that converts and range-checks a number."""
+
+    def convert(text):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+        too_low = value <= low if low_open else value < low
+        if too_low or (high is not None and value > high) or not math.isfinite(value):
+            bound = f"> {low}" if low_open else f">= {low}"
+            if high is not None:
+                bound = f"in [{low}, {high}]"
+            raise argparse.ArgumentTypeError(f"must be {bound}; got {text}")
+        return value
+
+    return convert
+
+
+def _context_item(text):
+    key, sep, value = text.partition("=")
+    if not sep or not key:
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE; got {text!r}")
+    if key == "gesture":
+        raise argparse.ArgumentTypeError("give the gesture with --gesture")
+    return key, value
+
+
+def add_monitor_arguments(parser):
+    """Add the arguments of ``sksiam monitor`` to an argparse parser.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The subcommand's parser.
+
+    Examples
+    --------
+    >>> import argparse
+    >>> from sksiam.runtime._cli import add_monitor_arguments
+    >>> parser = argparse.ArgumentParser()
+    >>> add_monitor_arguments(parser)
+    >>> args = parser.parse_args(["--model", "m.skm", "trial.txt", "--pace", "30"])
+    >>> args.input, args.pace, args.on_error, args.batch
+    ('trial.txt', 30.0, 'skip', 1)
+    """
+    parser.add_argument(
+        "input",
+        nargs="?",
+        default="-",
+        help="kinematics file (.txt, .csv, optionally .gz), or '-' for stdin "
+        "(default: -)",
+    )
+    parser.add_argument(
+        "--model",
+        required=True,
+        metavar="PATH",
+        help="fitted pipeline: a sksiam.io model file, or a joblib file (which "
+        "runs code when loaded: only files you trust)",
+    )
+    parser.add_argument(
+        "--format",
+        choices=("auto", "jigsaws", "csv"),
+        default="auto",
+        help="jigsaws: whitespace-separated values a line, as in the JIGSAWS "
+        "kinematics files; csv: a header line naming the columns (the "
+        "kinematics names of sksiam.utils.KINEMATICS_FEATURE_NAMES, optionally "
+        "'gesture'); auto: csv for a .csv file, or stdin whose first line has a "
+        "comma, else jigsaws (default: auto)",
+    )
+    parser.add_argument(
+        "--pace",
+        type=_number(float, 0),
+        default=0.0,
+        metavar="HZ",
+        help="feed frames no faster than HZ frames per second, e.g. 30 to replay "
+        "a JIGSAWS trial in real time (default: 0, as fast as they come)",
+    )
+    parser.add_argument(
+        "--frame-rate",
+        type=_number(float, 0, low_open=True),
+        default=30.0,
+        metavar="HZ",
+        help="frames per second of the recording, for the events' time (default: 30)",
+    )
+    parser.add_argument(
+        "--threshold",
+        type=_number(float, 0, high=1),
+        default=None,
+        metavar="P",
+        help="alarm when the error probability is at least P (default: the "
+        "model's tuned threshold when it has one, else 0.5)",
+    )
+    parser.add_argument(
+        "--gesture",
+        default=None,
+        help="gesture of every frame, for a model that routes windows by gesture "
+        "(a CSV 'gesture' column overrides it where not empty)",
+    )
+    parser.add_argument(
+        "--task",
+        default=None,
+        help="task of the recording, for a model that routes by task (GSTS, G*TS)",
+    )
+    parser.add_argument(
+        "--context",
+        type=_context_item,
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="another routing value of the recording (repeatable)",
+    )
+    parser.add_argument(
+        "--on-error",
+        choices=("skip", "stop"),
+        default="skip",
+        help="on a bad line (wrong number of values, not a number, not a "
+        "rotation): report it on stderr with its line number and skip it, or "
+        "stop with exit code 2 (default: skip)",
+    )
+    parser.add_argument(
+        "--batch",
+        type=_number(int, 1),
+        default=1,
+        metavar="N",
+        help="frames per monitor update; the events do not depend on it, their "
+        "latency does (default: 1)",
+    )
+
+
+def add_monitor_parser(subparsers):
+    """Add the ``monitor`` subcommand to an argparse subparsers object.
+
+    Parameters
+    ----------
+    subparsers : argparse subparsers action
+        What ``ArgumentParser.add_subparsers()`` returned.
+
+    Returns
+    -------
+    parser : argparse.ArgumentParser
+        The subcommand's parser; its defaults hold ``run=run_monitor``.
+
+    Examples
+    --------
+    >>> import argparse
+    >>> from sksiam.runtime._cli import add_monitor_parser, run_monitor
+    >>> parser = argparse.ArgumentParser(prog="sksiam")
+    >>> _ = add_monitor_parser(parser.add_subparsers(dest="command"))
+    >>> args = parser.parse_args(["monitor", "--model", "m.skm", "--batch", "4"])
+    >>> args.command, args.input, args.batch, args.run is run_monitor
+    ('monitor', '-', 4, True)
+    """
+    parser = subparsers.add_parser("monitor", help=HELP, description=_DESCRIPTION)
+    add_monitor_arguments(parser)
+    parser.set_defaults(run=run_monitor)
+    return parser
+
+
+# ------------------------------------------------------------------- model
+
+
+def _threshold_of(estimator):
+    """The decision threshold of a fitted threshold classifier, else None."""
+    from sklearn.model_selection import (
+        FixedThresholdClassifier,
+        TunedThresholdClassifierCV,
+    )
+
+    if isinstance(estimator, TunedThresholdClassifierCV):
+        return float(estimator.best_threshold_)
+    if isinstance(estimator, FixedThresholdClassifier):
+        t = estimator.threshold
+        return 0.5 if isinstance(t, str) else float(t)
+    return None
+
+
+def _load_model(path):
+    """Load the model file and return ``(pipeline, threshold)``."""
+    from sklearn.pipeline import Pipeline
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"--model {path}: no such file.")
+    if zipfile.is_zipfile(path):
+        from ..io import load
+
+        model = load(path)
+    else:
+        import joblib
+
+        try:
+            model = joblib.load(path)
+        except Exception as exc:  # pickle raises many kinds on a foreign file
+            raise ValueError(
+                f"--model {path}: neither a sksiam.io model file nor a joblib file "
+                f"({type(exc).__name__}: {exc})."
+            ) from None
+    threshold = _threshold_of(model)
+    if threshold is not None:
+        # A threshold classifier around the whole pipeline: stream its inner
+        # pipeline, alarm at its threshold.
+        model = getattr(model, "estimator_", None)
+    if not isinstance(model, Pipeline):
+        raise ValueError(
+            f"--model {path}: holds a {type(model).__name__}, not a fitted sklearn "
+            "Pipeline (EulerFeatures, Downsample, SlidingWindows, ..., a "
+            "window-protocol classifier) that RuntimeMonitor can stream."
+        )
+    if threshold is None:
+        threshold = _threshold_of(model.steps[-1][1])
+    return model, 0.5 if threshold is None else threshold
+
+
+# ------------------------------------------------------------------- input
+
+
+class _BadLine(ValueError):
+    """A line that is not a frame; the message says why."""
+
+
+def _floats(cells, names):
+    """The cells as float64, or a _BadLine naming the first bad one."""
+    try:
+        return np.array(cells, dtype=float)
+    except ValueError:
+        pass
+    values = []
+    for cell, name in zip(cells, names, strict=True):
+        try:
+            values.append(float(cell))
+        except ValueError:
+            what = "is empty" if not cell.strip() else f"{cell!r} is not a number"
+            raise _BadLine(f"{name}: {what}.") from None
+    return np.array(values)
+
+
+class _JigsawsRows:
+    """Whitespace-separated values a line (the JIGSAWS kinematics layout)."""
+
+    has_gestures = False
+
+    def __init__(self, n_columns):
+        self.n_columns = n_columns
+        self.names = [f"column {i}" for i in range(1, n_columns + 1)]
+
+    def parse(self, line):
+        fields = line.split()
+        if not fields:
+            return None
+        if len(fields) != self.n_columns:
+            raise _BadLine(
+                f"expected {self.n_columns} whitespace-separated values (the JIGSAWS "
+                f"kinematics layout), got {len(fields)}."
+            )
+        return _floats(fields, self.names), None
+
+
+class _CsvRows:
+    """CSV lines after a header naming the columns."""
+
+    def __init__(self, n_columns):
+        self.n_columns = n_columns
+        self.header = None
+
+    @staticmethod
+    def _cells(line):
+        return next(csv.reader([line]), [])
+
+    def _set_header(self, cells):
+        from ..utils import KINEMATICS_FEATURE_NAMES
+
+        names = [c.strip() for c in cells]
+        try:
+            float(names[0])
+        except ValueError:
+            pass
+        else:
+            raise _BadLine(
+                "CSV input needs a header line naming its columns (the kinematics "
+                "names of sksiam.utils.KINEMATICS_FEATURE_NAMES, optionally "
+                "'gesture'); the first line holds numbers."
+            )
+        self.header = names
+        self.gesture = names.index("gesture") if "gesture" in names else None
+        self.has_gestures = self.gesture is not None
+        kinematics = list(KINEMATICS_FEATURE_NAMES)
+        if self.n_columns == len(kinematics) and set(kinematics) <= set(names):
+            self.columns = [names.index(c) for c in kinematics]
+        else:
+            self.columns = [i for i, n in enumerate(names) if n != "gesture"]
+            if len(self.columns) != self.n_columns:
+                missing = [c for c in kinematics if c not in names]
+                raise _BadLine(
+                    f"the CSV header has {len(self.columns)} value columns but the "
+                    f"model reads {self.n_columns}"
+                    + (
+                        f"; missing kinematics columns: {missing[:5]}"
+                        f"{' ...' if len(missing) > 5 else ''}."
+                        if self.n_columns == len(kinematics)
+                        else "."
+                    )
+                )
+        self.names = [names[i] for i in self.columns]
+
+    def parse(self, line):
+        if not line.strip():
+            return None
+        cells = self._cells(line)
+        if self.header is None:
+            self._set_header(cells)
+            return None
+        if len(cells) != len(self.header):
+            raise _BadLine(
+                f"expected {len(self.header)} comma-separated cells, as in the "
+                f"header; got {len(cells)}."
+            )
+        frame = _floats([cells[i] for i in self.columns], self.names)
+        gesture = None
+        if self.gesture is not None:
+            gesture = cells[self.gesture].strip() or None
+        return frame, gesture
+
+
+def _open_input(source):
+    """``(text stream, name to report, format guessed from the name)``."""
+    if source == "-":
+        return sys.stdin, "<stdin>", None
+    path = Path(source)
+    if not path.is_file():
+        raise FileNotFoundError(f"{source}: no such input file.")
+    name = path.name.lower()
+    guess = "csv" if name.endswith((".csv", ".csv.gz")) else "jigsaws"
+    # newline="": csv reads the line endings itself; split() drops them.
+    if name.endswith(".gz"):
+        return gzip.open(path, "rt", newline=""), str(path), guess
+    return open(path, newline=""), str(path), guess
+
+
+# ------------------------------------------------------------------ stream
+
+
+class _Session:
+    """Feeds parsed frames to the monitor and writes its events."""
+
+    def __init__(self, monitor, args, name, out, err, need_gesture):
+        self.monitor, self.name, self.out, self.err = monitor, name, out, err
+        self.stop = args.on_error == "stop"
+        self.gesture = args.gesture
+        self.need_gesture = need_gesture
+        self.batch_size, self.pace = args.batch, args.pace
+        self.pending = []  # (line number, frame, gesture)
+        self.n_frames = self.n_bad = self.n_events = 0
+        self.start = None
+
+    def bad(self, lineno, message):
+        where = f"{self.name}, line {lineno}: {message}"
+        if self.stop:
+            raise ValueError(f"{where} (--on-error stop)")
+        self.n_bad += 1
+        print(f"sksiam monitor: {where} Line skipped.", file=self.err, flush=True)
+
+    def add(self, lineno, frame, gesture):
+        if gesture is None:
+            gesture = self.gesture
+        if gesture is None and self.need_gesture:
+            self.bad(
+                lineno,
+                "no gesture for this frame, and the model routes windows by gesture "
+                "(give --gesture, or a 'gesture' value in the CSV line).",
+            )
+            return
+        self.pending.append((lineno, frame, gesture))
+        if len(self.pending) >= self.batch_size:
+            self.flush()
+
+    def flush(self):
+        if not self.pending:
+            return
+        rows, self.pending = self.pending, []
+        if self.pace:
+            # Frame i is due i / pace seconds after the first one.
+            if self.start is None:
+                self.start = time.perf_counter()
+            due = self.start + (self.n_frames + len(rows) - 1) / self.pace
+            delay = due - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+        self.feed(rows)
+
+    def feed(self, rows):
+        from ._monitor import NonFiniteFrameWarning
+
+        frames = np.stack([r[1] for r in rows])
+        gestures = [r[2] for r in rows]
+        gesture = gestures[0] if len(set(gestures)) == 1 else gestures
+        first = self.monitor.n_frames_seen
+        finite = np.isfinite(frames).all()
+        try:
+            if finite:
+                events = self.monitor.update(frames, gesture=gesture)
+            else:
+                with warnings.catch_warnings(record=True) as caught:
+                    warnings.simplefilter("always", NonFiniteFrameWarning)
+                    events = self.monitor.update(frames, gesture=gesture)
+                held = rows[int(np.flatnonzero(~np.isfinite(frames).all(1))[0])][0]
+                for w in caught:
+                    if issubclass(w.category, NonFiniteFrameWarning):
+                        message = str(w.message).removeprefix("RuntimeMonitor: ")
+                        print(
+                            f"sksiam monitor: {self.name}, line {held}: {message}",
+                            file=self.err,
+                            flush=True,
+                        )
+                    else:
+                        warnings.warn_explicit(
+                            w.message, w.category, w.filename, w.lineno
+                        )
+        except ValueError as exc:
+            # A refused update consumes no frame: find the bad one, keep the rest.
+            if len(rows) > 1:
+                for row in rows:
+                    self.feed([row])
+                return
+            self.bad(rows[0][0], str(exc).removeprefix("RuntimeMonitor: "))
+            return
+        self.n_frames += len(rows)
+        for e in events:
+            self.write(e, rows[e.end_frame - first][0])
+
+    def write(self, event, lineno):
+        p = event.probability
+        gesture = event.gesture
+        if isinstance(gesture, np.generic):
+            gesture = gesture.item()
+        record = {
+            "window": event.window,
+            "time": event.time,
+            "frame": event.end_frame,
+            "line": lineno,
+            "gesture": gesture,
+            "probability": None if math.isnan(p) else p,
+            "alarm": event.alarm,
+            "latency_ms": round(event.latency * 1e3, 4),
+            "held_frames": event.held_frames,
+        }
+        self.out.write(json.dumps(record, default=str) + "\n")
+        self.out.flush()
+        self.n_events += 1
+
+
+def _routes_by_gesture(monitor):
+    """Whether windows need a gesture from the caller (no gesture classifier)."""
+    try:
+        monitor._detector.check_gesture_source()
+    except ValueError:
+        return True
+    return False
+
+
+def run_monitor(args):
+    """Run ``sksiam monitor`` with parsed arguments; return the exit code.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        As parsed by the parser of :func:`add_monitor_parser`.
+
+    Returns
+    -------
+    code : int
+        0 when the input was read to its end (bad lines skipped with
+        ``--on-error skip`` included), 130 on Ctrl-C.
+
+    Raises
+    ------
+    ValueError, FileNotFoundError
+        A model or input that cannot be used, a routing value that is
+        missing, or a bad line with ``--on-error stop``; the message names
+        the option, file and line.
+    """
+    from ._monitor import RuntimeMonitor
+
+    pipeline, threshold = _load_model(args.model)
+    if args.threshold is not None:
+        threshold = args.threshold
+    context = dict(args.context)
+    if args.task is not None:
+        context["task"] = args.task
+    monitor = RuntimeMonitor(
+        pipeline, threshold=threshold, context=context, frame_rate=args.frame_rate
+    )
+    stream, name, guess = _open_input(args.input)
+    need_gesture = _routes_by_gesture(monitor)
+    session = _Session(monitor, args, name, sys.stdout, sys.stderr, need_gesture)
+    rows, fmt = None, None if args.format == "auto" else args.format
+    try:
+        for lineno, line in enumerate(stream, 1):
+            if rows is None:
+                if not line.strip():
+                    continue
+                fmt = fmt or guess or ("csv" if "," in line else "jigsaws")
+                kind = _CsvRows if fmt == "csv" else _JigsawsRows
+                rows = kind(monitor.n_columns)
+                if need_gesture and args.gesture is None and fmt == "jigsaws":
+                    raise ValueError(
+                        f"{name}: the model routes windows by gesture and JIGSAWS "
+                        "text lines hold none: give --gesture, or CSV input with a "
+                        "'gesture' column."
+                    )
+            try:
+                parsed = rows.parse(line)
+            except _BadLine as exc:
+                if isinstance(rows, _CsvRows) and rows.header is None:
+                    raise ValueError(f"{name}, line {lineno}: {exc}") from None
+                session.bad(lineno, str(exc))
+                continue
+            if parsed is not None:
+                session.add(lineno, *parsed)
+        session.flush()
+    except BrokenPipeError:
+        # The reader went away (e.g. `| head`): stop quietly.
+        _silence_stdout()
+        return 0
+    except KeyboardInterrupt:
+        return 130
+    finally:
+        if stream is not sys.stdin:
+            stream.close()
+    if session.n_bad:
+        print(
+            f"sksiam monitor: {name}: skipped {session.n_bad} bad line(s); "
+            f"{session.n_frames} frames, {session.n_events} windows.",
+            file=sys.stderr,
+        )
+    return 0
+
+
+def _silence_stdout():
+    """Point stdout at /dev/null so that Python's exit flush cannot fail."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):
+        pass
