@@ -1,6 +1,7 @@
 """The window protocol shared by every final estimator of a sksiam pipeline."""
 
 from abc import abstractmethod
+from numbers import Real
 
 import numpy as np
 import pandas as pd
@@ -78,7 +79,7 @@ def window_proba_function(estimator, *, owner):
     )
 
 
-def aggregate_rows(proba, rows, n_rows, how="mean"):
+def aggregate_rows(proba, rows, n_rows, how="mean", *, pos_index=1):
     """Aggregate per-window class probabilities into per-row probabilities.
 
     Parameters
@@ -95,6 +96,8 @@ def aggregate_rows(proba, rows, n_rows, how="mean"):
         class, ``classes_[0]``, through ``argmax``); ``"any"`` (binary only)
         flags a row as positive as soon as one window is: its positive
         probability is the largest window probability.
+    pos_index : int, default=1
+        Column of the positive (erroneous) class, read by ``"any"``.
 
     Returns
     -------
@@ -107,6 +110,9 @@ def aggregate_rows(proba, rows, n_rows, how="mean"):
     >>> p = np.array([[0.9, 0.1], [0.3, 0.7], [0.2, 0.8]])
     >>> aggregate_rows(p, np.array([0, 0, 1]), 2, "any")
     array([[0.3, 0.7],
+           [0.2, 0.8]])
+    >>> aggregate_rows(p, np.array([0, 0, 1]), 2, "any", pos_index=0)
+    array([[0.9, 0.1],
            [0.2, 0.8]])
     """
     starts = np.searchsorted(rows, np.arange(n_rows))
@@ -122,8 +128,10 @@ def aggregate_rows(proba, rows, n_rows, how="mean"):
             raise ValueError(
                 f"aggregate='any' needs a binary problem; got {proba.shape[1]} classes."
             )
-        pos = np.maximum.reduceat(proba[:, 1], starts)
-        return np.column_stack([1.0 - pos, pos])
+        pos = np.maximum.reduceat(proba[:, pos_index], starts)
+        out = np.empty((n_rows, 2))
+        out[:, pos_index], out[:, 1 - pos_index] = pos, 1.0 - pos
+        return out
     raise ValueError(f"Unknown aggregation {how!r}; use 'mean', 'majority' or 'any'.")
 
 
@@ -150,6 +158,13 @@ class BaseWindowClassifier(ClassifierMixin, BaseEstimator):
     ``(n_windows, n_side)`` or None) in both methods; the others refuse rows
     that carry side features, with an error naming the class.
 
+    The positive (erroneous) class is the ``pos_label`` parameter (1 unless a
+    subclass takes it); what needs it (``aggregate="any"``, a loss weight, a
+    detector that trains against the normal class) finds its column with
+    ``_positive_index``, which refuses, naming ``pos_label``, labels that do
+    not contain it (string labels such as ``"error"`` / ``"normal"`` with the
+    default ``pos_label=1``).
+
     Examples
     --------
     A detector that calls a window erroneous when its mean is positive:
@@ -172,10 +187,38 @@ class BaseWindowClassifier(ClassifierMixin, BaseEstimator):
 
     _parameter_constraints: dict = {
         "aggregate": [StrOptions({"mean", "majority", "any"})],
+        # Read only by the subclasses that take a pos_label parameter.
+        "pos_label": [str, Real, np.bool_],
     }
 
     #: Whether ``_fit_windows`` / ``_predict_proba_windows`` take ``side=``.
     _supports_side = False
+
+    #: The erroneous class of subclasses without a ``pos_label`` parameter.
+    pos_label = 1
+
+    def _positive_index(self, purpose):
+        """Column of ``pos_label`` in ``classes_``; `purpose` says what needs it."""
+        classes = self.classes_.tolist()
+        # Python equality: 1 finds True among booleans, a str never finds an int.
+        hits = [i for i, c in enumerate(classes) if c == self.pos_label]
+        if len(hits) != 1:
+            raise ValueError(
+                f"{type(self).__name__}: {purpose} needs the erroneous (positive) "
+                f"class, but pos_label={self.pos_label!r} is not among the classes "
+                f"{classes}; set pos_label to the erroneous one."
+            )
+        return hits[0]
+
+    def _aggregate_pos_index(self):
+        """The positive column ``aggregate="any"`` reads (1 when unused)."""
+        if self.aggregate != "any" or len(self.classes_) != 2:
+            return 1
+        return self._positive_index("aggregate='any'")
+
+    def _labels(self, proba):
+        """Labels from probabilities (window or row): the most probable class."""
+        return self.classes_[proba.argmax(axis=1)]
 
     def _side_kwargs(self, side):
         """``{"side": side}`` for a subclass that reads side features, else {}."""
@@ -256,6 +299,7 @@ class BaseWindowClassifier(ClassifierMixin, BaseEstimator):
         """
         self._validate_params()
         windows, y_windows, rows, side = self._fit_prepare(X, y)
+        self._aggregate_pos_index()  # an unknown pos_label fails before training
         self._fit_windows(windows, y_windows, rows, **self._side_kwargs(side))
         return self
 
@@ -297,8 +341,7 @@ class BaseWindowClassifier(ClassifierMixin, BaseEstimator):
         y_windows : ndarray of shape (n_windows,)
             Predicted label of every window, row after row.
         """
-        proba = self.predict_proba_windows(X)
-        return self.classes_[proba.argmax(axis=1)]
+        return self._labels(self.predict_proba_windows(X))
 
     def predict_proba(self, X):
         """Class probabilities of every row, aggregated over its windows.
@@ -316,7 +359,9 @@ class BaseWindowClassifier(ClassifierMixin, BaseEstimator):
         check_is_fitted(self)
         windows, rows, n_rows, side = self._validate_windows(X, reset=False)
         proba = self._predict_side_proba(windows, side)
-        return aggregate_rows(proba, rows, n_rows, self.aggregate)
+        return aggregate_rows(
+            proba, rows, n_rows, self.aggregate, pos_index=self._aggregate_pos_index()
+        )
 
     def predict(self, X):
         """Class label of every row.
@@ -331,8 +376,7 @@ class BaseWindowClassifier(ClassifierMixin, BaseEstimator):
         y_pred : ndarray of shape (n_rows,)
             Predicted row labels.
         """
-        proba = self.predict_proba(X)
-        return self.classes_[proba.argmax(axis=1)]
+        return self._labels(self.predict_proba(X))
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()

@@ -1,25 +1,16 @@
 """GestureClassifier: which gesture a window of kinematics belongs to."""
 
-from numbers import Integral, Real
-
 import numpy as np
 import torch
-from sklearn.utils._param_validation import Interval, StrOptions
+from sklearn.utils._param_validation import StrOptions
 
 from ..networks import CNNNet, LSTMNet
-from ._neural import _check_sizes, _NeuralWindowClassifier
+from ._neural import _NeuralWindowClassifier
+from ._torch_base import DEPRECATED_DICT, ENCODER_CONSTRAINTS, ENCODER_PARAMS
 
 __all__ = ["GestureClassifier"]
 
 _NETWORKS = {"cnn": CNNNet, "lstm": LSTMNet}
-
-# Encoder keyword arguments each network accepts (the rest of its signature is
-# the head, set by head_hidden / head_dropout).
-_ENCODER_PARAMS = {
-    "cnn": ("conv_channels", "kernel_size", "pool", "dropout"),
-    "lstm": ("hidden_sizes",),
-}
-_SIZE_PARAMS = ("conv_channels", "hidden_sizes")
 
 
 class GestureClassifier(_NeuralWindowClassifier):
@@ -43,11 +34,23 @@ class GestureClassifier(_NeuralWindowClassifier):
     network : {"cnn", "lstm"}, default="cnn"
         The encoder: the paper's CNN (two convolution blocks) or its LSTM
         (stacked LSTM layers).
+    conv_channels : tuple of int, default=(64, 128)
+        Output channels of each convolution block (``network="cnn"``).
+    kernel_size : int, default=5
+        Convolution kernel size, no padding (``network="cnn"``).
+    pool : int, default=2
+        Max-pooling size (``network="cnn"``).
+    dropout : float, default=0.2
+        Dropout in the convolution blocks (``network="cnn"``).
+    hidden_sizes : tuple of int, default=(512, 128, 64)
+        Hidden size of each LSTM layer (``network="lstm"``).
+
+        The defaults are the paper's sizes
+        (:class:`~sksiam.networks.CNNNet`, :class:`~sksiam.networks.LSTMNet`);
+        the sizes of the other network are ignored.
     network_params : dict, default=None
-        Encoder sizes: for ``"cnn"`` any of ``conv_channels``,
-        ``kernel_size``, ``pool``, ``dropout``; for ``"lstm"``
-        ``hidden_sizes``. ``None`` (or a missing key) uses the paper's sizes
-        (:class:`~sksiam.networks.CNNNet`, :class:`~sksiam.networks.LSTMNet`).
+        Deprecated: the dict these sizes were given in; it still overrides
+        them, with a ``FutureWarning``.
     head_hidden : tuple of int, default=(256, 64)
         Hidden sizes of the fully connected head before the softmax.
     head_dropout : float, default=0.0
@@ -121,7 +124,7 @@ class GestureClassifier(_NeuralWindowClassifier):
     >>> y = np.array(["G1", "G2", "G3"] * 10)
     >>> X = [rng.normal(size=(2, 2, 12)) + 2 * int(g[1]) for g in y]
     >>> clf = GestureClassifier(
-    ...     network_params={"conv_channels": (4,), "kernel_size": 3},
+    ...     conv_channels=(4,), kernel_size=3,
     ...     head_hidden=(8,), lr=1e-2, max_epochs=20, random_state=0,
     ... ).fit(X, y)
     >>> clf.classes_.tolist()
@@ -138,19 +141,23 @@ class GestureClassifier(_NeuralWindowClassifier):
             for k, v in _NeuralWindowClassifier._parameter_constraints.items()
             if k != "pos_weight"
         },
+        **ENCODER_CONSTRAINTS,
         "network": [StrOptions(set(_NETWORKS))],
-        "network_params": [dict, None],
+        "network_params": DEPRECATED_DICT,
         "class_weight": [StrOptions({"balanced"}), dict, None],
         "aggregate": [StrOptions({"mean", "majority"})],
-        "head_dropout": [Interval(Real, 0, 1, closed="left")],
-        "max_epochs": [Interval(Integral, 1, None, closed="left")],
     }
 
     def __init__(
         self,
         network="cnn",
         *,
-        network_params=None,
+        conv_channels=(64, 128),
+        kernel_size=5,
+        pool=2,
+        dropout=0.2,
+        hidden_sizes=(512, 128, 64),
+        network_params="deprecated",
         head_hidden=(256, 64),
         head_dropout=0.0,
         lr=1e-3,
@@ -164,6 +171,11 @@ class GestureClassifier(_NeuralWindowClassifier):
         aggregate="mean",
     ):
         self.network = network
+        self.conv_channels = conv_channels
+        self.kernel_size = kernel_size
+        self.pool = pool
+        self.dropout = dropout
+        self.hidden_sizes = hidden_sizes
         self.network_params = network_params
         self.head_hidden = head_hidden
         self.head_dropout = head_dropout
@@ -177,9 +189,14 @@ class GestureClassifier(_NeuralWindowClassifier):
         self.verbose = verbose
         self.aggregate = aggregate
 
-    # The shared training loop reads these three. A gesture classifier always
+    # The shared training loop reads these. A gesture classifier always
     # trains a new network (no warm_start audit parameter).
     warm_start = False
+
+    def _logit_index(self):
+        # Gestures have no erroneous class: with two, the logit is classes_[1]'s,
+        # weighed by class_weight as its own class.
+        return 1
 
     @property
     def _module_class(self):
@@ -214,24 +231,11 @@ class GestureClassifier(_NeuralWindowClassifier):
         self.pos_weight_, self.class_weight_ = None, weights
         return {"criterion__weight": torch.tensor(weights, dtype=torch.float32)}
 
-    def _module_kwargs(self):
-        params = {} if self.network_params is None else dict(self.network_params)
-        allowed = _ENCODER_PARAMS[self.network]
-        unknown = sorted(set(params) - set(allowed))
-        if unknown:
-            raise ValueError(
-                f"GestureClassifier(network={self.network!r}): unknown "
-                f"network_params {unknown}; the {self.network} encoder accepts "
-                f"{list(allowed)}."
-            )
-        for name in _SIZE_PARAMS:
-            if name in params:
-                params[name] = _check_sizes(name, params[name], allow_empty=False)
-        params["head_hidden"] = _check_sizes(
-            "head_hidden", self.head_hidden, allow_empty=True
-        )
-        params["head_dropout"] = self.head_dropout
-        return params
+    _deprecated_architecture = "network_params"
+
+    @property
+    def _architecture_params(self):
+        return ENCODER_PARAMS[self.network]
 
     def _drop_last(self, n_windows):
         return (

@@ -1,7 +1,7 @@
 """Single-input window detectors trained with skorch: the paper's CNN and LSTM,
 and two modern time-series networks (ResNet, InceptionTime)."""
 
-from numbers import Integral, Real
+from numbers import Real
 
 import numpy as np
 import torch
@@ -11,15 +11,12 @@ from sklearn.utils.validation import check_is_fitted
 from skorch import NeuralNetBinaryClassifier, NeuralNetClassifier
 
 from ..networks import CNNNet, InceptionNet, LSTMNet, ResNetNet
-from ._base import BaseWindowClassifier
-from ._torch_utils import (
-    check_device,
-    eval_mode,
-    move_skorch_net,
-    run_batched,
-    seed_from_random_state,
-    seeded_torch,
+from ._torch_base import (
+    ARCHITECTURE_CONSTRAINTS,
+    ENCODER_PARAMS,
+    _TorchWindowClassifier,
 )
+from ._torch_utils import check_device, eval_mode, move_skorch_net, run_batched
 
 __all__ = [
     "CNNClassifier",
@@ -29,58 +26,65 @@ __all__ = [
 ]
 
 
-def _check_sizes(name, sizes, *, allow_empty):
-    """Validate a tuple of layer sizes; return it as a tuple of int."""
-    sizes = tuple(sizes)
-    if (not sizes and not allow_empty) or not all(
-        isinstance(s, Integral) and not isinstance(s, bool) and s >= 1 for s in sizes
-    ):
-        what = "a tuple of" if allow_empty else "a non-empty tuple of"
-        raise ValueError(f"{name} must be {what} positive ints; got {sizes!r}.")
-    return tuple(int(s) for s in sizes)
-
-
 def _drop_single_last(n_windows, batch_size):
     """Whether to drop a last training batch of one window (batch norm needs 2)."""
     return n_windows > batch_size and n_windows % batch_size == 1
 
 
-class _NeuralWindowClassifier(BaseWindowClassifier):
-    """Shared training and inference of the skorch-based window classifiers.
+class _NeuralWindowClassifier(_TorchWindowClassifier):
+    """The skorch family of the torch window classifiers.
 
-    Subclasses set ``_module_class`` and implement ``_module_kwargs()``. A
-    subclass whose module takes ``n_side`` and ``forward(x, side=None)`` sets
-    ``_supports_side = True``: its side features are standardised with the
-    training windows' mean and standard deviation and passed to the module
-    (through skorch as the dict ``{"x": windows, "side": side}``).
+    Subclasses set ``_module_class`` and ``_architecture_params`` (the names
+    of their flat architecture parameters, passed to the module with the head
+    sizes). A subclass whose module takes ``n_side`` and
+    ``forward(x, side=None)`` sets ``_supports_side = True``: its side
+    features are standardised with the training windows' mean and standard
+    deviation and passed to the module (through skorch as the dict
+    ``{"x": windows, "side": side}``).
+
+    A binary problem trains one logit, the log-odds of ``pos_label``.
     """
 
     _module_class = None
+    _architecture_params = ()
+    #: The dict parameter the flat architecture parameters replace, if any.
+    _deprecated_architecture = None
 
     _parameter_constraints: dict = {
-        **BaseWindowClassifier._parameter_constraints,
-        "head_hidden": [tuple, list],
-        "head_dropout": [Interval(Real, 0, 1, closed="left")],
-        "lr": [Interval(Real, 0, None, closed="neither")],
-        "batch_size": [Interval(Integral, 1, None, closed="left")],
-        "max_epochs": [Interval(Integral, 1, None, closed="left")],
+        **_TorchWindowClassifier._parameter_constraints,
         "optimizer": [callable],
         "pos_weight": [
             StrOptions({"auto"}),
             Interval(Real, 0, None, closed="neither"),
             None,
         ],
-        "device": [str, torch.device],
-        "random_state": ["random_state"],
-        "verbose": ["verbose"],
-        "warm_start": ["boolean"],
     }
 
     def _module_kwargs(self):
-        raise NotImplementedError
+        return {
+            **self._architecture(
+                self._architecture_params, deprecated=self._deprecated_architecture
+            ),
+            "head_hidden": self._head_hidden(),
+            "head_dropout": self.head_dropout,
+        }
+
+    def _logit_index(self):
+        """The class a binary net's logit scores: ``pos_label``'s column.
+
+        Without loss weights (``pos_weight=None``) the two classes play the
+        same part, so labels without ``pos_label`` train on ``classes_[1]``.
+        """
+        if self.pos_weight is None:
+            hits = np.flatnonzero([c == self.pos_label for c in self.classes_.tolist()])
+            return int(hits[0]) if len(hits) == 1 else 1
+        return self._positive_index(f"pos_weight={self.pos_weight!r}")
 
     def _loss_weights(self, y, n_classes):
-        """Set ``pos_weight_`` / ``class_weight_`` from the training windows."""
+        """Set ``pos_weight_`` / ``class_weight_`` from the training windows.
+
+        `y` is the training target: 0/1 (1 for ``pos_label``) when binary.
+        """
         self.pos_weight_, self.class_weight_ = None, None
         if n_classes == 2:
             if self.pos_weight == "auto":
@@ -110,26 +114,26 @@ class _NeuralWindowClassifier(BaseWindowClassifier):
             )
         return {}
 
-    def _fit_windows(self, windows, y, rows, side=None):
+    def _is_trained(self):
+        return hasattr(self, "net_")
+
+    def _train(self, windows, y, side, *, device, seed, rng, warm):
         n_classes = len(self.classes_)
-        if n_classes < 2:
-            raise ValueError(
-                f"{type(self).__name__} needs at least 2 classes to fit; y holds 1 "
-                f"class ({self.classes_[0]!r})."
-            )
-        device = check_device(self.device)
         binary = n_classes == 2
-        loss_kwargs = self._loss_weights(y, n_classes)
-        target = y.astype(np.float32) if binary else y.astype(np.int64)
+        if binary:
+            logit = self._logit_index()
+            target = (y == logit).astype(np.float32)
+        else:
+            logit, target = None, y.astype(np.int64)
+        loss_kwargs = self._loss_weights(target, n_classes)
         training = {
             "lr": self.lr,
             "batch_size": self.batch_size,
             "max_epochs": self.max_epochs,
             "iterator_train__drop_last": self._drop_last(len(windows)),
         }
-        warm = self.warm_start and hasattr(self, "net_")
         if warm:
-            net = self._warm_net(device, binary, loss_kwargs, training)
+            net = self._warm_net(device, binary, logit, loss_kwargs, training)
             fit = net.partial_fit
         else:
             self._fit_side_scaling(side)
@@ -137,12 +141,12 @@ class _NeuralWindowClassifier(BaseWindowClassifier):
             fit = net.fit
         windows = np.require(windows, dtype=np.float32, requirements=["C", "W"])
         X = windows if side is None else {"x": windows, "side": self._scale_side(side)}
-        with seeded_torch(seed_from_random_state(self.random_state), device):
-            fit(X, target)
+        fit(X, target)
         # Left in eval mode for prediction (skorch switches modes when training).
         net.module_.eval()
         self.net_ = net
         self._net_classes = self.classes_
+        self._logit = logit
 
     def _fit_side_scaling(self, side):
         """Set ``side_mean_`` / ``side_scale_`` from the training windows."""
@@ -189,7 +193,7 @@ class _NeuralWindowClassifier(BaseWindowClassifier):
             verbose=self.verbose,
         )
 
-    def _warm_net(self, device, binary, loss_kwargs, training):
+    def _warm_net(self, device, binary, logit, loss_kwargs, training):
         """The fitted net, checked and updated to continue training (warm_start)."""
         net = self.net_
         previous = getattr(self, "_net_classes", None)
@@ -205,6 +209,7 @@ class _NeuralWindowClassifier(BaseWindowClassifier):
             got != expected
             or previous is None
             or not np.array_equal(previous, self.classes_)
+            or getattr(self, "_logit", None) != logit
         ):
             raise ValueError(
                 f"{type(self).__name__}(warm_start=True) continues training the "
@@ -214,7 +219,8 @@ class _NeuralWindowClassifier(BaseWindowClassifier):
                 f"{None if previous is None else list(previous)}; this fit has "
                 f"{self.n_channels_} x {self.window_length_} with "
                 f"{self.n_side_features_} side features and classes "
-                f"{self.classes_.tolist()}. Use warm_start=False for a new network."
+                f"{self.classes_.tolist()} (the positive class must stay the same). "
+                "Use warm_start=False for a new network."
             )
         changed = {k: v for k, v in training.items() if params.get(k) != v}
         # skorch's set_params refuses iterator parameters on an initialised
@@ -252,7 +258,11 @@ class _NeuralWindowClassifier(BaseWindowClassifier):
         logits = logits.double()
         if logits.ndim == 1:
             p = torch.sigmoid(logits).numpy()
-            return np.column_stack([1.0 - p, p])
+            proba = np.empty((len(p), 2))
+            # A net saved before pos_label scored classes_[1].
+            logit = getattr(self, "_logit", 1)
+            proba[:, logit], proba[:, 1 - logit] = p, 1.0 - p
+            return proba
         return torch.softmax(logits, dim=1).numpy()
 
     def to_device(self, device):
@@ -293,13 +303,19 @@ _COMMON_PARAMS_DOC = """\
     optimizer : torch optimizer class, default=torch.optim.Adam
         Called as ``optimizer(params, lr=lr)``.
     pos_weight : "auto", float or None, default="auto"
-        Binary problems train a single logit with ``BCEWithLogitsLoss``;
-        ``"auto"`` weighs the positive (erroneous, ``classes_[1]``) windows
-        by the ratio of negative to positive training windows, as the paper;
-        a float uses that weight; ``None`` weighs nothing. Multi-class
+        Binary problems train a single logit, that of `pos_label`, with
+        ``BCEWithLogitsLoss``; ``"auto"`` weighs the positive (erroneous)
+        windows by the ratio of negative to positive training windows, as the
+        paper; a float uses that weight; ``None`` weighs nothing. Multi-class
         problems train ``CrossEntropyLoss``; ``"auto"`` uses balanced class
         weights ``n_windows / (n_classes * count)``, ``None`` none, and a
         float is an error.
+    pos_label : int, bool or str, default=1
+        The erroneous (positive) class of a binary problem: the class whose
+        windows `pos_weight` weighs and that ``aggregate="any"`` flags. Labels
+        without it (``"error"`` / ``"normal"`` with the default) are refused
+        with an error naming ``pos_label``, unless nothing reads it
+        (``pos_weight=None``, multi-class problems).
     device : str or torch.device, default="cpu"
         Where the network trains (``"cuda"`` needs a GPU). Prediction runs
         where the fitted network is; see :meth:`to_device`.
@@ -410,13 +426,11 @@ class CNNClassifier(_NeuralWindowClassifier):
     """
 
     _module_class = CNNNet
+    _architecture_params = ENCODER_PARAMS["cnn"]
 
     _parameter_constraints: dict = {
         **_NeuralWindowClassifier._parameter_constraints,
-        "conv_channels": [tuple, list],
-        "kernel_size": [Interval(Integral, 1, None, closed="left")],
-        "pool": [Interval(Integral, 1, None, closed="left")],
-        "dropout": [Interval(Real, 0, 1, closed="left")],
+        **{k: ARCHITECTURE_CONSTRAINTS[k] for k in _architecture_params},
     }
 
     _supports_side = True
@@ -435,6 +449,7 @@ class CNNClassifier(_NeuralWindowClassifier):
         max_epochs=4,
         optimizer=torch.optim.Adam,
         pos_weight="auto",
+        pos_label=1,
         device="cpu",
         random_state=None,
         verbose=0,
@@ -452,25 +467,12 @@ class CNNClassifier(_NeuralWindowClassifier):
         self.max_epochs = max_epochs
         self.optimizer = optimizer
         self.pos_weight = pos_weight
+        self.pos_label = pos_label
         self.device = device
         self.random_state = random_state
         self.verbose = verbose
         self.aggregate = aggregate
         self.warm_start = warm_start
-
-    def _module_kwargs(self):
-        return {
-            "conv_channels": _check_sizes(
-                "conv_channels", self.conv_channels, allow_empty=False
-            ),
-            "kernel_size": self.kernel_size,
-            "pool": self.pool,
-            "dropout": self.dropout,
-            "head_hidden": _check_sizes(
-                "head_hidden", self.head_hidden, allow_empty=True
-            ),
-            "head_dropout": self.head_dropout,
-        }
 
     def _drop_last(self, n_windows):
         return _drop_single_last(n_windows, self.batch_size)
@@ -525,10 +527,11 @@ class LSTMClassifier(_NeuralWindowClassifier):
     """
 
     _module_class = LSTMNet
+    _architecture_params = ENCODER_PARAMS["lstm"]
 
     _parameter_constraints: dict = {
         **_NeuralWindowClassifier._parameter_constraints,
-        "hidden_sizes": [tuple, list],
+        **{k: ARCHITECTURE_CONSTRAINTS[k] for k in _architecture_params},
     }
 
     _supports_side = True
@@ -544,6 +547,7 @@ class LSTMClassifier(_NeuralWindowClassifier):
         max_epochs=4,
         optimizer=torch.optim.Adam,
         pos_weight="auto",
+        pos_label=1,
         device="cpu",
         random_state=None,
         verbose=0,
@@ -558,22 +562,12 @@ class LSTMClassifier(_NeuralWindowClassifier):
         self.max_epochs = max_epochs
         self.optimizer = optimizer
         self.pos_weight = pos_weight
+        self.pos_label = pos_label
         self.device = device
         self.random_state = random_state
         self.verbose = verbose
         self.aggregate = aggregate
         self.warm_start = warm_start
-
-    def _module_kwargs(self):
-        return {
-            "hidden_sizes": _check_sizes(
-                "hidden_sizes", self.hidden_sizes, allow_empty=False
-            ),
-            "head_hidden": _check_sizes(
-                "head_hidden", self.head_hidden, allow_empty=True
-            ),
-            "head_dropout": self.head_dropout,
-        }
 
 
 class ResNetClassifier(_NeuralWindowClassifier):
@@ -637,11 +631,11 @@ class ResNetClassifier(_NeuralWindowClassifier):
     """
 
     _module_class = ResNetNet
+    _architecture_params = ("conv_channels", "kernel_sizes")
 
     _parameter_constraints: dict = {
         **_NeuralWindowClassifier._parameter_constraints,
-        "conv_channels": [tuple, list],
-        "kernel_sizes": [tuple, list],
+        **{k: ARCHITECTURE_CONSTRAINTS[k] for k in _architecture_params},
     }
 
     _supports_side = True
@@ -658,6 +652,7 @@ class ResNetClassifier(_NeuralWindowClassifier):
         max_epochs=4,
         optimizer=torch.optim.Adam,
         pos_weight="auto",
+        pos_label=1,
         device="cpu",
         random_state=None,
         verbose=0,
@@ -673,25 +668,12 @@ class ResNetClassifier(_NeuralWindowClassifier):
         self.max_epochs = max_epochs
         self.optimizer = optimizer
         self.pos_weight = pos_weight
+        self.pos_label = pos_label
         self.device = device
         self.random_state = random_state
         self.verbose = verbose
         self.aggregate = aggregate
         self.warm_start = warm_start
-
-    def _module_kwargs(self):
-        return {
-            "conv_channels": _check_sizes(
-                "conv_channels", self.conv_channels, allow_empty=False
-            ),
-            "kernel_sizes": _check_sizes(
-                "kernel_sizes", self.kernel_sizes, allow_empty=False
-            ),
-            "head_hidden": _check_sizes(
-                "head_hidden", self.head_hidden, allow_empty=True
-            ),
-            "head_dropout": self.head_dropout,
-        }
 
     def _drop_last(self, n_windows):
         return _drop_single_last(n_windows, self.batch_size)
@@ -770,13 +752,11 @@ class InceptionTimeClassifier(_NeuralWindowClassifier):
     """
 
     _module_class = InceptionNet
+    _architecture_params = ("n_filters", "depth", "kernel_sizes", "bottleneck")
 
     _parameter_constraints: dict = {
         **_NeuralWindowClassifier._parameter_constraints,
-        "n_filters": [Interval(Integral, 1, None, closed="left")],
-        "depth": [Interval(Integral, 1, None, closed="left")],
-        "kernel_sizes": [tuple, list],
-        "bottleneck": [Interval(Integral, 0, None, closed="left")],
+        **{k: ARCHITECTURE_CONSTRAINTS[k] for k in _architecture_params},
     }
 
     _supports_side = True
@@ -795,6 +775,7 @@ class InceptionTimeClassifier(_NeuralWindowClassifier):
         max_epochs=4,
         optimizer=torch.optim.Adam,
         pos_weight="auto",
+        pos_label=1,
         device="cpu",
         random_state=None,
         verbose=0,
@@ -812,25 +793,12 @@ class InceptionTimeClassifier(_NeuralWindowClassifier):
         self.max_epochs = max_epochs
         self.optimizer = optimizer
         self.pos_weight = pos_weight
+        self.pos_label = pos_label
         self.device = device
         self.random_state = random_state
         self.verbose = verbose
         self.aggregate = aggregate
         self.warm_start = warm_start
-
-    def _module_kwargs(self):
-        return {
-            "n_filters": self.n_filters,
-            "depth": self.depth,
-            "kernel_sizes": _check_sizes(
-                "kernel_sizes", self.kernel_sizes, allow_empty=False
-            ),
-            "bottleneck": self.bottleneck,
-            "head_hidden": _check_sizes(
-                "head_hidden", self.head_hidden, allow_empty=True
-            ),
-            "head_dropout": self.head_dropout,
-        }
 
     def _drop_last(self, n_windows):
         return _drop_single_last(n_windows, self.batch_size)

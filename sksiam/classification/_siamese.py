@@ -8,12 +8,16 @@ from numbers import Integral, Real
 
 import numpy as np
 import torch
-from sklearn.utils import check_random_state
 from sklearn.utils._param_validation import Interval, StrOptions
 from torch import nn
 
 from ..networks import CNNEncoder, LSTMEncoder, SiameseNet
-from ._base import BaseWindowClassifier
+from ._torch_base import (
+    DEPRECATED_DICT,
+    ENCODER_CONSTRAINTS,
+    ENCODER_PARAMS,
+    _TorchWindowClassifier,
+)
 
 __all__ = ["SiameseVotingClassifier"]
 
@@ -169,15 +173,7 @@ def _naive_votes(net, windows, references):
     )
 
 
-def _fork_rng(device):
-    """Fork the global torch RNG (and the device's) so seeding leaks nowhere."""
-    if device.type == "cuda":
-        index = torch.cuda.current_device() if device.index is None else device.index
-        return torch.random.fork_rng(devices=[index])
-    return torch.random.fork_rng(devices=[])
-
-
-class SiameseVotingClassifier(BaseWindowClassifier):
+class SiameseVotingClassifier(_TorchWindowClassifier):
     """Dual Siamese network that votes each window against normal references.
 
     Binary error detector of Li, Hutchinson & Alemzadeh (ICRA 2022). A shared
@@ -196,29 +192,44 @@ class SiameseVotingClassifier(BaseWindowClassifier):
     votes "erroneous" when ``sigmoid(logit) > 0.5``. The window probabilities
     are ``[1 - f, f]`` with ``f`` the fraction of erroneous votes, and rows
     aggregate their windows as `aggregate` says. A tie (``f == 0.5``) predicts
-    the normal class, as ``argmax`` picks the first. The references are encoded
+    the normal class. The references are encoded
     once at the end of ``fit`` (``reference_embeddings_``) and every input
     window once per call, so a prediction costs one encoder pass per input
     window and one head pass per (window, reference) pair, batched.
 
-    The problem must be binary: the **normal** class is ``classes_[0]`` (the
-    smaller label once sorted, e.g. 0 or ``False``) and the **erroneous** class
-    ``classes_[1]``.
+    The problem must be binary: the **erroneous** class is `pos_label` and the
+    **normal** class the other one.
 
     Parameters
     ----------
     encoder : {"cnn", "lstm"}, nn.Module or callable, default="cnn"
         ``"cnn"``: :class:`~sksiam.networks.CNNEncoder`; ``"lstm"``:
         :class:`~sksiam.networks.LSTMEncoder`, both sized from the training
-        windows. A callable is called as ``encoder(n_channels, window,
-        **encoder_params)`` and must return a module with an integer
+        windows and the size parameters below. A callable is called as
+        ``encoder(n_channels, window)`` (bind its own sizes with
+        :func:`functools.partial`) and must return a module with an integer
         ``output_dim``. A module instance (with ``output_dim``) is copied at
         each ``fit`` and trained from its current weights (`random_state` then
         does not control its initialisation).
+    conv_channels : tuple of int, default=(64, 128)
+        Output channels of each convolution block (``encoder="cnn"``).
+    kernel_size : int, default=5
+        Convolution kernel size, no padding (``encoder="cnn"``). With the
+        default sizes the windows need at least 16 samples; shorter ones are
+        refused in ``fit`` with an error giving the minimum length.
+    pool : int, default=2
+        Max-pooling size (``encoder="cnn"``).
+    dropout : float, default=0.2
+        Dropout in the convolution blocks (``encoder="cnn"``).
+    hidden_sizes : tuple of int, default=(512, 128, 64)
+        Hidden size of each LSTM layer (``encoder="lstm"``).
+
+        The defaults are the paper's sizes; the sizes of the other encoder
+        (and all of them for a callable or a module) are ignored.
     encoder_params : dict, default=None
-        Keyword arguments of the encoder, e.g. ``{"conv_channels": (64, 128),
-        "kernel_size": 5}`` for ``"cnn"`` or ``{"hidden_sizes": (512, 128, 64)}``
-        for ``"lstm"``. ``None`` uses the paper's sizes.
+        Deprecated: the dict these sizes were given in (or the keyword
+        arguments of a callable encoder); it still overrides them, with a
+        ``FutureWarning``.
     head_hidden : tuple of int, default=(256, 32, 16)
         Hidden layer sizes of the head.
     head_dropout : float, default=0.0
@@ -257,6 +268,11 @@ class SiameseVotingClassifier(BaseWindowClassifier):
     aggregate : {"mean", "majority", "any"}, default="mean"
         How window probabilities become a row probability; see
         :func:`~sksiam.classification.aggregate_rows`.
+    pos_label : int, bool or str, default=1
+        The erroneous class; the other class is the normal one, whose
+        training windows are the references. Labels without it (``"error"`` /
+        ``"normal"`` with the default) are refused with an error naming
+        ``pos_label``.
     warm_start : bool, default=False
         An audit tool, not for model selection: when True, a second ``fit``
         continues training the fitted network from its current weights (with
@@ -270,7 +286,7 @@ class SiameseVotingClassifier(BaseWindowClassifier):
     Attributes
     ----------
     classes_ : ndarray of shape (2,)
-        Class labels: ``classes_[0]`` normal, ``classes_[1]`` erroneous.
+        Class labels, sorted; `pos_label` is the erroneous one.
     module_ : sksiam.networks.SiameseNet
         The trained network (in eval mode).
     references_ : ndarray of shape (n_references, n_channels, window)
@@ -310,42 +326,51 @@ class SiameseVotingClassifier(BaseWindowClassifier):
     >>> y = np.arange(20) % 2
     >>> X = [rng.normal(size=(3, 2, 12)) + 2 * label for label in y]
     >>> clf = SiameseVotingClassifier(
-    ...     encoder_params={"conv_channels": (8,), "kernel_size": 3},
-    ...     head_hidden=(16,), n_pairs=200, lr=0.01, max_epochs=5, random_state=0,
+    ...     conv_channels=(8,), kernel_size=3, head_hidden=(16,), n_pairs=200,
+    ...     lr=0.01, max_epochs=5, random_state=0,
     ... ).fit(X, y)
     >>> clf.predict(X[:4])
     array([0, 1, 0, 1])
     >>> clf.references_.shape  # 10 normal rows of 3 windows
     (30, 2, 12)
+
+    String labels name the erroneous class with `pos_label`; the references
+    are then the ``"normal"`` windows:
+
+    >>> labels = np.where(y == 1, "error", "normal")
+    >>> clf = clf.set_params(pos_label="error").fit(X, labels)
+    >>> clf.predict(X[:4]).tolist()
+    ['normal', 'error', 'normal', 'error']
+    >>> clf.references_.shape
+    (30, 2, 12)
     """
 
     _parameter_constraints: dict = {
-        **BaseWindowClassifier._parameter_constraints,
+        **_TorchWindowClassifier._parameter_constraints,
+        **ENCODER_CONSTRAINTS,
         "encoder": [StrOptions(set(_ENCODERS)), callable],
-        "encoder_params": [dict, None],
-        "head_hidden": ["array-like"],
-        "head_dropout": [Interval(Real, 0, 1, closed="left")],
+        "encoder_params": DEPRECATED_DICT,
         "n_pairs": [
             Interval(Integral, 1, None, closed="left"),
             Interval(Real, 0, None, closed="neither"),
         ],
         "pair_balance": [Interval(Real, 0, 1, closed="both")],
         "max_references": [Interval(Integral, 1, None, closed="left"), None],
-        "lr": [Interval(Real, 0, None, closed="neither")],
-        "batch_size": [Interval(Integral, 1, None, closed="left")],
-        "max_epochs": [Interval(Integral, 1, None, closed="left")],
         "predict_batch_size": [Interval(Integral, 1, None, closed="left")],
-        "device": [str, torch.device],
-        "random_state": ["random_state"],
-        "verbose": ["verbose"],
-        "warm_start": ["boolean"],
     }
+
+    _binary_only = True
 
     def __init__(
         self,
         encoder="cnn",
         *,
-        encoder_params=None,
+        conv_channels=(64, 128),
+        kernel_size=5,
+        pool=2,
+        dropout=0.2,
+        hidden_sizes=(512, 128, 64),
+        encoder_params="deprecated",
         head_hidden=(256, 32, 16),
         head_dropout=0.0,
         n_pairs=2000,
@@ -359,9 +384,15 @@ class SiameseVotingClassifier(BaseWindowClassifier):
         random_state=None,
         verbose=0,
         aggregate="mean",
+        pos_label=1,
         warm_start=False,
     ):
         self.encoder = encoder
+        self.conv_channels = conv_channels
+        self.kernel_size = kernel_size
+        self.pool = pool
+        self.dropout = dropout
+        self.hidden_sizes = hidden_sizes
         self.encoder_params = encoder_params
         self.head_hidden = head_hidden
         self.head_dropout = head_dropout
@@ -376,30 +407,32 @@ class SiameseVotingClassifier(BaseWindowClassifier):
         self.random_state = random_state
         self.verbose = verbose
         self.aggregate = aggregate
+        self.pos_label = pos_label
         self.warm_start = warm_start
 
     def _build_encoder(self, n_channels, window):
-        params = {} if self.encoder_params is None else dict(self.encoder_params)
         if isinstance(self.encoder, nn.Module):
-            if params:
+            if isinstance(self.encoder_params, dict) and self.encoder_params:
                 raise ValueError(
                     "encoder_params only applies when encoder is 'cnn', 'lstm' or a "
-                    f"callable; got a module instance and encoder_params={params}."
+                    f"callable; got a module instance and encoder_params="
+                    f"{self.encoder_params}."
                 )
             enc = copy.deepcopy(self.encoder)
         else:
-            factory = (
-                _ENCODERS[self.encoder]
-                if isinstance(self.encoder, str)
-                else self.encoder
-            )
+            if isinstance(self.encoder, str):
+                factory = _ENCODERS[self.encoder]
+                params = self._architecture(
+                    ENCODER_PARAMS[self.encoder], deprecated="encoder_params"
+                )
+            else:
+                factory, params = self.encoder, self._deprecated_dict("encoder_params")
             try:
                 enc = factory(n_channels, window, **params)
             except TypeError as exc:
                 raise TypeError(
                     f"Could not build the encoder {self.encoder!r} for windows of "
-                    f"{n_channels} channels x {window} samples with encoder_params="
-                    f"{params}: {exc}"
+                    f"{n_channels} channels x {window} samples with {params}: {exc}"
                 ) from exc
             if not isinstance(enc, nn.Module):
                 raise TypeError(
@@ -441,32 +474,10 @@ class SiameseVotingClassifier(BaseWindowClassifier):
             )
         return enc
 
-    def _head_hidden(self):
-        sizes = tuple(self.head_hidden)
-        if not all(
-            isinstance(h, Integral) and not isinstance(h, bool) and h >= 1
-            for h in sizes
-        ):
-            raise ValueError(
-                f"head_hidden must be a sequence of positive integers; got "
-                f"{self.head_hidden!r}."
-            )
-        return sizes
-
-    def _device(self, *, fitting):
-        try:
-            device = torch.device(self.device)
-        except (RuntimeError, TypeError) as exc:
-            raise ValueError(
-                f"device={self.device!r} is not a torch device; use 'cpu', 'cuda' or "
-                "'cuda:<index>'."
-            ) from exc
+    def _predict_device(self):
+        """`device`, or the CPU (warning) where CUDA is missing: a loaded model."""
+        device = torch.device(self.device)
         if device.type == "cuda" and not torch.cuda.is_available():
-            if fitting:
-                raise ValueError(
-                    f"device={self.device!r} but CUDA is not available on this "
-                    "machine; use device='cpu'."
-                )
             warnings.warn(
                 f"{type(self).__name__} has device={self.device!r} but CUDA is not "
                 "available on this machine; predicting on the CPU.",
@@ -476,26 +487,20 @@ class SiameseVotingClassifier(BaseWindowClassifier):
             device = torch.device("cpu")
         return device
 
-    def _fit_windows(self, windows, y, rows):
-        if len(self.classes_) != 2:
-            n = len(self.classes_)
-            raise ValueError(
-                "Only binary classification is supported. "
-                f"{type(self).__name__} needs exactly 2 classes (normal = classes_[0], "
-                f"erroneous = classes_[1]); got {n} class{'es' if n != 1 else ''}: "
-                f"{list(self.classes_)}."
-            )
+    def _is_trained(self):
+        return hasattr(self, "module_")
+
+    def _train(self, windows, y, side, *, device, seed, rng, warm):
+        pos = self._positive_index("voting against the normal windows")
+        # Window labels as the pair sampler reads them: 1 erroneous, 0 normal.
+        erroneous = (y == pos).astype(np.int64)
         head_hidden = self._head_hidden()
-        device = self._device(fitting=True)
-        rng = check_random_state(self.random_state)
-        seed = int(rng.randint(np.iinfo(np.int32).max))
         n_windows = len(windows)
         if isinstance(self.n_pairs, Integral):
             n_pairs = int(self.n_pairs)
         else:
             n_pairs = max(1, math.ceil(self.n_pairs * n_windows))
 
-        warm = self.warm_start and hasattr(self, "module_")
         if warm and self.references_.shape[1:] != windows.shape[1:]:
             raise ValueError(
                 f"{type(self).__name__}(warm_start=True) continues training the "
@@ -506,51 +511,44 @@ class SiameseVotingClassifier(BaseWindowClassifier):
                 "for a new network."
             )
         X = torch.tensor(windows, device=device)
-        y_t = torch.as_tensor(y, dtype=torch.int64)
+        y_t = torch.as_tensor(erroneous)
         generator = torch.Generator().manual_seed(seed)
         losses = []
-        with _fork_rng(device):
-            # Seeded inside the fork: initial weights and dropout masks are
-            # reproducible without touching the caller's global RNG.
-            torch.manual_seed(seed)
-            if warm:
-                net = self.module_.to(device)
-            else:
-                net = SiameseNet(
-                    self._build_encoder(*windows.shape[1:]),
-                    head_hidden,
-                    self.head_dropout,
-                ).to(device)
-            optimizer = torch.optim.Adam(net.parameters(), lr=self.lr)
-            loss_fn = nn.BCEWithLogitsLoss()
-            for epoch in range(self.max_epochs):
-                net.train()
-                first, second, target = _sample_pairs(
-                    y_t, n_pairs, self.pair_balance, generator
+        if warm:
+            net = self.module_.to(device)
+        else:
+            net = SiameseNet(
+                self._build_encoder(*windows.shape[1:]), head_hidden, self.head_dropout
+            ).to(device)
+        optimizer = torch.optim.Adam(net.parameters(), lr=self.lr)
+        loss_fn = nn.BCEWithLogitsLoss()
+        for epoch in range(self.max_epochs):
+            net.train()
+            first, second, target = _sample_pairs(
+                y_t, n_pairs, self.pair_balance, generator
+            )
+            first, second = first.to(device), second.to(device)
+            target = target.to(device)
+            total = 0.0
+            for start in range(0, n_pairs, self.batch_size):
+                stop = start + self.batch_size
+                xa, xb = X[first[start:stop]], X[second[start:stop]]
+                # Both sides in one pass: batch-norm statistics cover both.
+                e = net.encode(torch.cat([xa, xb]))
+                logits = net.compare(e[: len(xa)], e[len(xa) :])
+                loss = loss_fn(logits, target[start:stop])
+                optimizer.zero_grad()
+                loss.backward()
+                optimizer.step()
+                total += loss.item() * len(xa)
+            losses.append(total / n_pairs)
+            if self.verbose:
+                print(
+                    f"epoch {epoch + 1}/{self.max_epochs}  train loss {losses[-1]:.4f}"
                 )
-                first, second = first.to(device), second.to(device)
-                target = target.to(device)
-                total = 0.0
-                for start in range(0, n_pairs, self.batch_size):
-                    stop = start + self.batch_size
-                    xa, xb = X[first[start:stop]], X[second[start:stop]]
-                    # Both sides in one pass: batch-norm statistics cover both.
-                    e = net.encode(torch.cat([xa, xb]))
-                    logits = net.compare(e[: len(xa)], e[len(xa) :])
-                    loss = loss_fn(logits, target[start:stop])
-                    optimizer.zero_grad()
-                    loss.backward()
-                    optimizer.step()
-                    total += loss.item() * len(xa)
-                losses.append(total / n_pairs)
-                if self.verbose:
-                    print(
-                        f"epoch {epoch + 1}/{self.max_epochs}  "
-                        f"train loss {losses[-1]:.4f}"
-                    )
         net.eval()
 
-        ref_idx = np.flatnonzero(y == 0)
+        ref_idx = np.flatnonzero(erroneous == 0)
         if self.max_references is not None and self.max_references < len(ref_idx):
             ref_idx = np.sort(rng.choice(ref_idx, self.max_references, replace=False))
         self.module_ = net
@@ -561,11 +559,11 @@ class SiameseVotingClassifier(BaseWindowClassifier):
         )
         self.loss_curve_ = losses
         self.n_pairs_ = n_pairs
-        return self
+        self._erroneous = pos
 
     def _vote_counts(self, windows):
         """Erroneous votes of every window (an int64 ndarray)."""
-        device = self._device(fitting=False)
+        device = self._predict_device()
         # The module and the embeddings always share a device; moving only on
         # a change saves a walk over every parameter at each call.
         if self.reference_embeddings_.device != device:
@@ -580,7 +578,17 @@ class SiameseVotingClassifier(BaseWindowClassifier):
 
     def _predict_proba_windows(self, windows):
         f = self._vote_counts(windows) / len(self.reference_embeddings_)
-        return np.column_stack([1.0 - f, f])
+        # A model saved before pos_label had its erroneous class at 1.
+        pos = getattr(self, "_erroneous", 1)
+        proba = np.empty((len(f), 2))
+        proba[:, pos], proba[:, 1 - pos] = f, 1.0 - f
+        return proba
+
+    def _labels(self, proba):
+        # Erroneous only on a majority of votes: a tie is normal, whichever
+        # column the normal class sorts to.
+        pos = getattr(self, "_erroneous", 1)
+        return self.classes_[np.where(proba[:, pos] > 0.5, pos, 1 - pos)]
 
     def __getstate__(self):
         # object.__getstate__ may hand back the live __dict__: copy before editing.

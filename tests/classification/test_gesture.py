@@ -23,8 +23,8 @@ from sksiam.transformations import (
 )
 
 TINY = {
-    "cnn": dict(network_params={"conv_channels": (4,), "kernel_size": 3}),
-    "lstm": dict(network_params={"hidden_sizes": (8,)}),
+    "cnn": dict(conv_channels=(4,), kernel_size=3),
+    "lstm": dict(hidden_sizes=(8,)),
 }
 
 
@@ -86,10 +86,10 @@ def test_two_gestures_train_a_binary_net():
 
 def test_bad_parameters_are_named():
     X, y = gesture_windows(n_rows=9)
-    with pytest.raises(ValueError, match=r"unknown network_params \['hidden_sizes'\]"):
-        tiny(network_params={"hidden_sizes": (4,)}).fit(X, y)
     with pytest.raises(ValueError, match="conv_channels must be"):
-        tiny(network_params={"conv_channels": ()}).fit(X, y)
+        tiny(conv_channels=()).fit(X, y)
+    with pytest.raises(InvalidParameterError, match="kernel_size"):
+        tiny(kernel_size=0).fit(X, y)
     with pytest.raises(InvalidParameterError, match="network"):
         GestureClassifier("tcn").fit(X, y)
     with pytest.raises(ValueError, match=r"class_weight names \['G9'\]"):
@@ -155,7 +155,7 @@ def test_real_slice_beats_the_majority_gesture(needle_passing):
         SlidingWindows(30, 20),
         ChannelStandardScaler(),
         GestureClassifier(
-            network_params={"conv_channels": (8,)},
+            conv_channels=(8,),
             head_hidden=(16,),
             lr=3e-3,
             max_epochs=2,

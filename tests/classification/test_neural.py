@@ -79,7 +79,7 @@ def test_learns_above_chance(cls, n_classes):
     X, y = make_windows(n_rows=60, n_classes=n_classes, seed=0)
     X_test, y_test = make_windows(n_rows=30, n_classes=n_classes, seed=1)
     names = np.array(["normal", "erroneous", "other"])[:n_classes]
-    clf = tiny(cls).fit(X, names[y])
+    clf = tiny(cls, pos_label="erroneous").fit(X, names[y])
     assert list(clf.classes_) == sorted(names)
     assert clf.predict_proba(X_test).shape == (len(X_test), n_classes)
     assert clf.score(X_test, names[y_test]) >= 0.8

@@ -1,6 +1,7 @@
 """Tests of SiameseVotingClassifier on small synthetic windows."""
 
 import pickle
+from functools import partial
 
 import joblib
 import numpy as np
@@ -54,7 +55,7 @@ def make_rows(n_rows, seed, error_rate=0.5):
 def tiny(**params):
     defaults = dict(
         encoder="cnn",
-        encoder_params=TINY_CNN,
+        **TINY_CNN,
         head_hidden=(8,),
         n_pairs=256,
         lr=0.01,
@@ -89,7 +90,7 @@ def _windows(rows):
     "params, min_accuracy",
     [
         ({}, 0.9),
-        ({"encoder": "lstm", "encoder_params": TINY_LSTM, "max_epochs": 8}, 0.8),
+        ({"encoder": "lstm", **TINY_LSTM, "max_epochs": 8}, 0.8),
     ],
     ids=["cnn", "lstm"],
 )
@@ -147,7 +148,7 @@ def test_probabilities_are_vote_fractions(data, fitted):
 
 @pytest.mark.parametrize(
     "params",
-    [{}, {"encoder": "lstm", "encoder_params": TINY_LSTM, "max_epochs": 2}],
+    [{}, {"encoder": "lstm", **TINY_LSTM, "max_epochs": 2}],
     ids=["cnn", "lstm"],
 )
 def test_cached_votes_equal_naive_votes(data, params):
@@ -345,7 +346,7 @@ def test_getstate_stores_torch_objects_as_bytes(fitted):
 
 def test_clone_and_params():
     enc = CNNEncoder(N_CHANNELS, WINDOW, **TINY_CNN)
-    clf = tiny(encoder=enc, encoder_params=None)
+    clf = tiny(encoder=enc)
     params = clf.get_params(deep=True)
     assert params["encoder"] is enc and params["n_pairs"] == 256
     cloned = clone(clf)
@@ -358,7 +359,7 @@ def test_module_instance_encoder_is_copied_not_trained(data):
     X_train, y_train, X_test, _ = data
     enc = CNNEncoder(N_CHANNELS, WINDOW, **TINY_CNN)
     before = {k: v.clone() for k, v in enc.state_dict().items()}
-    clf = tiny(encoder=enc, encoder_params=None, max_epochs=2).fit(X_train, y_train)
+    clf = tiny(encoder=enc, max_epochs=2).fit(X_train, y_train)
     for k, v in enc.state_dict().items():
         assert torch.equal(v, before[k]), k
     assert clf.module_.encoder is not enc
@@ -373,7 +374,7 @@ def test_callable_encoder(data):
         seen.append((n_channels, window, width))
         return CNNEncoder(n_channels, window, conv_channels=(width,), kernel_size=3)
 
-    clf = tiny(encoder=factory, encoder_params={"width": 5}, max_epochs=1)
+    clf = tiny(encoder=partial(factory, width=5), max_epochs=1)
     clf.fit(X_train, y_train)
     assert seen == [(N_CHANNELS, WINDOW, 5)]
     assert clf.reference_embeddings_.shape[1] == 5 * ((WINDOW - 2) // 2)
@@ -441,7 +442,8 @@ def test_rejects_input_outside_window_protocol(data, fitted):
         ({"n_pairs": 0}, InvalidParameterError, "n_pairs"),
         ({"encoder": "gru"}, InvalidParameterError, "encoder"),
         ({"head_hidden": (8, 0)}, ValueError, "head_hidden"),
-        ({"encoder_params": {"depth": 3}}, TypeError, "encoder_params"),
+        ({"conv_channels": (4, 0)}, ValueError, "conv_channels"),
+        ({"kernel_size": 0}, InvalidParameterError, "kernel_size"),
         ({"device": "quantum"}, ValueError, "not a torch device"),
     ],
 )
@@ -478,7 +480,7 @@ class _WrongDim(_NoDim):
 def test_bad_encoders(data, encoder, error, match):
     X_train, y_train, _, _ = data
     with pytest.raises(error, match=match):
-        tiny(encoder=encoder, encoder_params=None).fit(X_train, y_train)
+        tiny(encoder=encoder).fit(X_train, y_train)
 
 
 def test_encoder_params_with_module_instance(data):

@@ -22,7 +22,8 @@ TINY = {
         hidden_sizes=(4,), head_hidden=(8,), head_dropout=0.0, lr=1e-2, max_epochs=3
     ),
     "siamese": SiameseVotingClassifier(
-        encoder_params={"conv_channels": (4,), "kernel_size": 3},
+        conv_channels=(4,),
+        kernel_size=3,
         head_hidden=(8,),
         n_pairs=64,
         lr=1e-2,

@@ -1,0 +1,166 @@
+"""The one fit path of the torch window classifiers (the skorch family and Siamese).
+
+:class:`_TorchWindowClassifier` owns what every torch detector shares: the
+training parameters and their validation, the class count, the device check,
+the seeding of torch's generators (forked, so the caller's state is restored,
+CUDA generators included), the head sizes and the architecture parameters. A
+family adds its architecture (flat parameters in ``__init__``, one per size, as
+everywhere in sksiam) and ``_train``, which runs inside the seeded block.
+"""
+
+import warnings
+from numbers import Integral, Real
+
+import torch
+from sklearn.utils import check_random_state
+from sklearn.utils._param_validation import Hidden, Interval, StrOptions
+
+from ._base import BaseWindowClassifier
+from ._torch_utils import check_device, seed_from_random_state, seeded_torch
+
+__all__ = []
+
+#: Architecture parameters of the paper's two encoders, for the classifiers
+#: that can build either (GestureClassifier, SiameseVotingClassifier).
+ENCODER_PARAMS = {
+    "cnn": ("conv_channels", "kernel_size", "pool", "dropout"),
+    "lstm": ("hidden_sizes",),
+}
+
+# Parameters that are tuples of layer sizes (never empty).
+_SIZE_PARAMS = ("conv_channels", "hidden_sizes", "kernel_sizes")
+
+#: Constraints of every architecture parameter, whichever family reads it.
+ARCHITECTURE_CONSTRAINTS = {
+    "conv_channels": [tuple, list],
+    "kernel_size": [Interval(Integral, 1, None, closed="left")],
+    "kernel_sizes": [tuple, list],
+    "pool": [Interval(Integral, 1, None, closed="left")],
+    "dropout": [Interval(Real, 0, 1, closed="left")],
+    "hidden_sizes": [tuple, list],
+    "n_filters": [Interval(Integral, 1, None, closed="left")],
+    "depth": [Interval(Integral, 1, None, closed="left")],
+    "bottleneck": [Interval(Integral, 0, None, closed="left")],
+}
+
+#: Constraints of the paper's two encoders' parameters.
+ENCODER_CONSTRAINTS = {
+    k: ARCHITECTURE_CONSTRAINTS[k] for names in ENCODER_PARAMS.values() for k in names
+}
+
+#: Constraint of the dict parameters replaced by flat ones (encoder_params of
+#: SiameseVotingClassifier, network_params of GestureClassifier).
+DEPRECATED_DICT = [dict, None, Hidden(StrOptions({"deprecated"}))]
+
+
+def check_sizes(name, sizes, *, allow_empty):
+    """Validate a tuple of layer sizes; return it as a tuple of int."""
+    sizes = tuple(sizes)
+    if (not sizes and not allow_empty) or not all(
+        isinstance(s, Integral) and not isinstance(s, bool) and s >= 1 for s in sizes
+    ):
+        what = "a tuple of" if allow_empty else "a non-empty tuple of"
+        raise ValueError(f"{name} must be {what} positive ints; got {sizes!r}.")
+    return tuple(int(s) for s in sizes)
+
+
+class _TorchWindowClassifier(BaseWindowClassifier):
+    """Base of the torch window classifiers: one fit path, one parameter style.
+
+    ``fit`` checks the classes and the device, draws a torch seed from
+    `random_state` and calls ``_train(windows, y, side, device=, seed=, rng=,
+    warm=)`` inside :func:`~sksiam.classification._torch_utils.seeded_torch`:
+    module initialisation, dropout and shuffling are seeded, and every
+    generator the block seeds is restored after it. `seed` also seeds the
+    family's own torch generators (the Siamese pair sampler), `rng` (the numpy
+    generator the seed came from) its numpy draws (the reference subsample).
+    """
+
+    _parameter_constraints: dict = {
+        **BaseWindowClassifier._parameter_constraints,
+        "head_hidden": [tuple, list],
+        "head_dropout": [Interval(Real, 0, 1, closed="left")],
+        "lr": [Interval(Real, 0, None, closed="neither")],
+        "batch_size": [Interval(Integral, 1, None, closed="left")],
+        "max_epochs": [Interval(Integral, 1, None, closed="left")],
+        "device": [str, torch.device],
+        "random_state": ["random_state"],
+        "verbose": ["verbose"],
+        "warm_start": ["boolean"],
+    }
+
+    #: Whether the family detects errors against a normal class (two classes).
+    _binary_only = False
+
+    def _train(self, windows, y, side, *, device, seed, rng, warm):
+        raise NotImplementedError
+
+    def _is_trained(self):
+        """Whether a fitted network exists for ``warm_start`` to continue."""
+        raise NotImplementedError
+
+    def _check_n_classes(self):
+        classes = self.classes_.tolist()
+        n = len(classes)
+        if self._binary_only and n != 2:
+            raise ValueError(
+                "Only binary classification is supported. "
+                f"{type(self).__name__} needs exactly 2 classes (the normal one "
+                f"and the erroneous pos_label); got {n} class"
+                f"{'es' if n != 1 else ''}: {classes}."
+            )
+        if n < 2:
+            raise ValueError(
+                f"{type(self).__name__} needs at least 2 classes to fit; y holds 1 "
+                f"class ({classes[0]!r})."
+            )
+
+    def _fit_windows(self, windows, y, rows, side=None):
+        self._check_n_classes()
+        device = check_device(self.device)
+        rng = check_random_state(self.random_state)
+        warm = bool(self.warm_start) and self._is_trained()
+        seed = seed_from_random_state(rng)
+        with seeded_torch(seed, device):
+            self._train(windows, y, side, device=device, seed=seed, rng=rng, warm=warm)
+        return self
+
+    def _head_hidden(self):
+        return check_sizes("head_hidden", self.head_hidden, allow_empty=True)
+
+    def _deprecated_dict(self, name, *, allowed=None):
+        """The dict of the deprecated parameter `name` ({} when unset), warning.
+
+        `allowed` (if given) lists the keys it may hold.
+        """
+        old = getattr(self, name)
+        if old is None or isinstance(old, str):  # None or "deprecated": unset
+            return {}
+        unknown = sorted(set(old) - set(allowed if allowed is not None else old))
+        if unknown:
+            raise ValueError(
+                f"{type(self).__name__}: unknown {name} {unknown}; this network "
+                f"accepts {list(allowed)}."
+            )
+        warnings.warn(
+            f"{type(self).__name__}: {name} is deprecated and will be removed; "
+            "pass the sizes as parameters of their own: "
+            f"{', '.join(f'{k}={v!r}' for k, v in old.items())}.",
+            FutureWarning,
+            stacklevel=6,
+        )
+        return dict(old)
+
+    def _architecture(self, names, *, deprecated=None):
+        """The architecture parameters `names` as module keyword arguments.
+
+        `deprecated` names the dict parameter the flat ones replace; a dict
+        there overrides them, with a FutureWarning (its keys must be among
+        `names`).
+        """
+        params = {name: getattr(self, name) for name in names}
+        if deprecated is not None:
+            params.update(self._deprecated_dict(deprecated, allowed=names))
+        for name in set(params) & set(_SIZE_PARAMS):
+            params[name] = check_sizes(name, params[name], allow_empty=False)
+        return params
