@@ -70,7 +70,7 @@ detector = CNNClassifier(
     conv_channels=(16, 32), head_hidden=(32,), lr=3e-3, max_epochs=5, random_state=0
 )
 gestures = GestureClassifier(
-    network_params={"conv_channels": (16, 32)},
+    conv_channels=(16, 32),
     head_hidden=(32,),
     lr=3e-3,
     max_epochs=5,

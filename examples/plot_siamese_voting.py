@@ -49,7 +49,8 @@ from sksiam.transformations import (
 
 siamese = SiameseVotingClassifier(
     encoder="cnn",
-    encoder_params={"conv_channels": (16,), "kernel_size": 5},
+    conv_channels=(16,),
+    kernel_size=5,
     head_hidden=(32, 16),
     n_pairs=1000,
     max_epochs=8,

@@ -60,7 +60,8 @@ DETECTORS = {
     ),
     "lstm": LSTMClassifier(hidden_sizes=(4,), head_hidden=(8,), max_epochs=1),
     "siamese": SiameseVotingClassifier(
-        encoder_params={"conv_channels": (4,), "kernel_size": 3},
+        conv_channels=(4,),
+        kernel_size=3,
         head_hidden=(8,),
         n_pairs=32,
         max_epochs=1,

@@ -55,7 +55,9 @@ TINY_LSTM = LSTMClassifier(
     random_state=0,
 )
 TINY_SIAMESE = SiameseVotingClassifier(
-    encoder_params={"conv_channels": (4,), "kernel_size": 1, "pool": 1},
+    conv_channels=(4,),
+    kernel_size=1,
+    pool=1,
     head_hidden=(8,),
     n_pairs=128,
     lr=0.02,
@@ -68,11 +70,13 @@ _TINY_TRAINING = dict(
     head_hidden=(8,), lr=1e-2, max_epochs=4, batch_size=8, random_state=0
 )
 TINY_GESTURE_CNN = GestureClassifier(
-    network_params={"conv_channels": (8,), "kernel_size": 1, "pool": 1},
+    conv_channels=(8,),
+    kernel_size=1,
+    pool=1,
     **_TINY_TRAINING,
 )
 TINY_GESTURE_LSTM = GestureClassifier(
-    network="lstm", network_params={"hidden_sizes": (8,)}, **_TINY_TRAINING
+    network="lstm", hidden_sizes=(8,), **_TINY_TRAINING
 )
 
 ESTIMATORS = [

@@ -39,7 +39,8 @@ DETECTORS = {
         hidden_sizes=(4,), head_hidden=(8,), head_dropout=0.5, max_epochs=2
     ),
     "siamese-cnn": SiameseVotingClassifier(
-        encoder_params={"conv_channels": (4,), "kernel_size": 3},
+        conv_channels=(4,),
+        kernel_size=3,
         head_hidden=(8,),
         head_dropout=0.3,
         n_pairs=64,
@@ -48,7 +49,7 @@ DETECTORS = {
     ),
     "siamese-lstm": SiameseVotingClassifier(
         "lstm",
-        encoder_params={"hidden_sizes": (4,)},
+        hidden_sizes=(4,),
         head_hidden=(8,),
         n_pairs=64,
         max_epochs=2,

@@ -157,7 +157,7 @@ PROFILES = MappingProxyType(
                     "max_references": 500,
                 },
                 "siamese-lstm": {
-                    "encoder_params": {"hidden_sizes": (128, 64, 32)},
+                    "hidden_sizes": (128, 64, 32),
                     "n_pairs": 0.5,
                     "lr": 1e-3,
                     "batch_size": 32,
@@ -189,7 +189,7 @@ PROFILES = MappingProxyType(
                     "max_epochs": 3,
                 },
                 "siamese-cnn": {
-                    "encoder_params": {"conv_channels": (8, 16)},
+                    "conv_channels": (8, 16),
                     "head_hidden": (16,),
                     "n_pairs": 256,
                     "lr": 1e-2,
@@ -197,7 +197,7 @@ PROFILES = MappingProxyType(
                     "max_references": 50,
                 },
                 "siamese-lstm": {
-                    "encoder_params": {"hidden_sizes": (8,)},
+                    "hidden_sizes": (8,),
                     "head_hidden": (16,),
                     "n_pairs": 256,
                     "lr": 1e-2,

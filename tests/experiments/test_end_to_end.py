@@ -288,7 +288,7 @@ def test_models_run_in_a_monitor_like_the_evaluation():
         n_surgeons=2, n_trials=2, tasks="Suturing", random_state=0
     )
     gc = GestureClassifier(
-        network_params={"conv_channels": (4,)},
+        conv_channels=(4,),
         head_hidden=(8,),
         max_epochs=2,
         random_state=0,
@@ -357,7 +357,7 @@ def test_real_trials_end_to_end(data_home):
     frame = bunch.frame[keep]
     data = Bunch(frame=frame, trials={t: bunch.trials[t] for t in set(frame.trial)})
     gc = GestureClassifier(
-        network_params={"conv_channels": (8,)},
+        conv_channels=(8,),
         head_hidden=(16,),
         lr=1e-2,
         max_epochs=2,

@@ -93,17 +93,17 @@ CLASSIFIERS = {
     "cnn-no-weight": CNNClassifier(**TINY_CNN, pos_weight=None, random_state=0),
     "lstm": LSTMClassifier(**TINY_LSTM, random_state=0),
     "siamese-cnn": SiameseVotingClassifier(
-        encoder_params=CNN_ENCODER, **TINY_SIAMESE, random_state=0
+        **CNN_ENCODER, **TINY_SIAMESE, random_state=0
     ),
     "siamese-lstm": SiameseVotingClassifier(
         "lstm",
-        encoder_params={"hidden_sizes": (4,)},
+        hidden_sizes=(4,),
         max_references=50,
         **TINY_SIAMESE,
         random_state=0,
     ),
     "siamese-encoder-class": SiameseVotingClassifier(
-        CNNEncoder, encoder_params=CNN_ENCODER, **TINY_SIAMESE, random_state=0
+        CNNEncoder, **CNN_ENCODER, **TINY_SIAMESE, random_state=0
     ),
 }
 
@@ -155,9 +155,7 @@ def test_round_trip_full_pipelines(data, tmp_path):
             WindowClassifier(), by=("task", "gesture"), unknown_key="fallback"
         ),
         GestureRouter(CNNClassifier(**TINY_CNN, random_state=0), by="task"),
-        SiameseVotingClassifier(
-            encoder_params=CNN_ENCODER, **TINY_SIAMESE, random_state=0
-        ),
+        SiameseVotingClassifier(**CNN_ENCODER, **TINY_SIAMESE, random_state=0),
     ]
     for final in finals:
         pipe = make_pipeline(*_preprocessing(), final).fit(X, y)
@@ -240,7 +238,7 @@ def test_random_state_instance_and_frozen_estimator(windows, tmp_path):
     [
         CNNClassifier(**TINY_CNN, warm_start=True, random_state=0),
         SiameseVotingClassifier(
-            encoder_params=CNN_ENCODER, **TINY_SIAMESE, warm_start=True, random_state=0
+            **CNN_ENCODER, **TINY_SIAMESE, warm_start=True, random_state=0
         ),
     ],
     ids=["cnn", "siamese"],
@@ -273,7 +271,7 @@ def test_same_model_same_bytes(windows, tmp_path):
 def test_load_leaves_global_rng_alone(windows, tmp_path):
     Xw, y = windows
     path = save(
-        SiameseVotingClassifier(encoder_params=CNN_ENCODER, **TINY_SIAMESE).fit(Xw, y),
+        SiameseVotingClassifier(**CNN_ENCODER, **TINY_SIAMESE).fit(Xw, y),
         tmp_path / "s.skm",
     )
     path_cnn = save(CNNClassifier(**TINY_CNN).fit(Xw, y), tmp_path / "c.skm")
@@ -328,9 +326,9 @@ def test_save_refuses_custom_encoder_callable(windows, tmp_path):
 
 def test_save_refuses_a_modified_network(windows, tmp_path):
     Xw, y = windows
-    clf = SiameseVotingClassifier(
-        encoder_params=CNN_ENCODER, **TINY_SIAMESE, random_state=0
-    ).fit(Xw, y)
+    clf = SiameseVotingClassifier(**CNN_ENCODER, **TINY_SIAMESE, random_state=0).fit(
+        Xw, y
+    )
     clf.module_.head = torch.nn.Linear(3, 1)
     with pytest.raises(TypeError, match=r"module_: its network differs"):
         save(clf, tmp_path / "m.skm")
@@ -393,9 +391,9 @@ def _weights_entry(path):
 @pytest.fixture(scope="module")
 def siamese_file(windows, tmp_path_factory):
     Xw, y = windows
-    clf = SiameseVotingClassifier(
-        encoder_params=CNN_ENCODER, **TINY_SIAMESE, random_state=0
-    ).fit(Xw, y)
+    clf = SiameseVotingClassifier(**CNN_ENCODER, **TINY_SIAMESE, random_state=0).fit(
+        Xw, y
+    )
     path = tmp_path_factory.mktemp("siamese") / "model.skm"
     save(clf, path)
     return path

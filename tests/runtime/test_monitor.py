@@ -391,7 +391,7 @@ def test_unknown_gesture_gets_nan_or_the_fallback(synthetic):
 
 def test_predicted_gestures_route_windows(synthetic):
     gc = GestureClassifier(
-        network_params={"conv_channels": (4,)},
+        conv_channels=(4,),
         head_hidden=(8,),
         max_epochs=1,
         random_state=0,
@@ -474,9 +474,7 @@ def test_real_trial_frame_by_frame_equals_batch(needle_passing):
 def test_real_trial_predicted_gestures_equal_batch(needle_passing):
     frame = needle_passing.frame
     train = frame[(frame.supertrial != 1) & frame.gesture.isin(["G2", "G3", "G4"])]
-    gc = GestureClassifier(
-        network_params={"conv_channels": (4,)}, head_hidden=(8,), max_epochs=1
-    )
+    gc = GestureClassifier(conv_channels=(4,), head_hidden=(8,), max_epochs=1)
     pipe = make_pipeline(
         EulerFeatures(),
         Downsample(2),
