@@ -1,0 +1,304 @@
+"""Tests of ``sksiam monitor``: the command's JSON lines equal RuntimeMonitor.replay."""
+
+import io
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import joblib
+import numpy as np
+import pytest
+from sklearn.model_selection import FixedThresholdClassifier
+from sklearn.pipeline import make_pipeline
+
+from sksiam.classification import WindowClassifier
+from sksiam.cli import main
+from sksiam.compose import GestureRouter
+from sksiam.datasets import make_surgical_kinematics
+from sksiam.datasets._jigsaws import _parse_kinematics
+from sksiam.io import save
+from sksiam.runtime import RuntimeMonitor
+from sksiam.transformations import (
+    ChannelStandardScaler,
+    Downsample,
+    EulerFeatures,
+    SlidingWindows,
+)
+from sksiam.utils import KINEMATICS_FEATURE_NAMES
+
+COLUMNS = list(KINEMATICS_FEATURE_NAMES)
+
+# TEMP until cli.py registers the command
+from sksiam.cli import _COMMANDS, register_command  # noqa: E402
+from sksiam.runtime._cli import HELP, add_monitor_arguments, run_monitor  # noqa: E402
+
+if "monitor" not in _COMMANDS:
+    register_command("monitor", help=HELP, add_arguments=add_monitor_arguments)(
+        run_monitor
+    )
+
+
+def pipeline(final):
+    return make_pipeline(
+        EulerFeatures(),
+        Downsample(2),
+        SlidingWindows(30, 20),
+        ChannelStandardScaler(),
+        final,
+    )
+
+
+@pytest.fixture(scope="module")
+def synthetic():
+    return make_surgical_kinematics(n_surgeons=2, n_trials=2, random_state=0)
+
+
+@pytest.fixture(scope="module")
+def fitted(synthetic):
+    return pipeline(WindowClassifier()).fit(synthetic.frame, synthetic.frame["error"])
+
+
+@pytest.fixture(scope="module")
+def model_file(fitted, tmp_path_factory):
+    return save(fitted, tmp_path_factory.mktemp("model") / "detector.skm")
+
+
+@pytest.fixture(scope="module")
+def trial(synthetic):
+    return np.array(synthetic.trials["Suturing_B001"][:400])
+
+
+def text_lines(frames):
+    # %.17g round-trips every float64, so the command reads the same frames.
+    return "".join(" ".join(f"{v:.17g}" for v in row) + "\n" for row in frames)
+
+
+def run(monkeypatch, capsys, argv, stdin=""):
+    """``sksiam monitor ARGV`` in-process: (exit code, JSON records, stderr)."""
+    monkeypatch.setattr(sys, "stdin", io.StringIO(stdin))
+    code = main(["monitor", *map(str, argv)])
+    out, err = capsys.readouterr()
+    return code, [json.loads(line) for line in out.splitlines()], err
+
+
+def assert_same_events(records, events):
+    assert len(records) == len(events) > 0
+    for r, e in zip(records, events, strict=True):
+        assert (r["window"], r["frame"], r["alarm"]) == (e.window, e.end_frame, e.alarm)
+        assert r["time"] == pytest.approx(e.time, abs=1e-6)
+        if math.isnan(e.probability):
+            assert r["probability"] is None
+        else:
+            assert r["probability"] == pytest.approx(e.probability, abs=1e-6)
+        assert r["gesture"] == e.gesture and r["latency_ms"] >= 0
+
+
+# ----------------------------------------------------------- equals replay
+
+
+def test_stdin_lines_equal_replay(monkeypatch, capsys, fitted, model_file, trial):
+    code, records, err = run(
+        monkeypatch, capsys, ["--model", model_file, "-"], text_lines(trial)
+    )
+    assert code == 0 and err == ""
+    assert_same_events(records, list(RuntimeMonitor(fitted).replay(trial)))
+    assert [r["line"] for r in records] == [r["frame"] + 1 for r in records]
+    assert set(records[0]) == {
+        "window",
+        "time",
+        "frame",
+        "line",
+        "gesture",
+        "probability",
+        "alarm",
+        "latency_ms",
+        "held_frames",
+    }
+
+
+def test_batches_threshold_and_joblib_give_the_same_events(
+    monkeypatch, capsys, fitted, trial, tmp_path
+):
+    path = tmp_path / "detector.joblib"
+    joblib.dump(fitted, path)
+    argv = ["--model", path, "--batch", 7, "--threshold", 0.3]
+    code, records, _ = run(monkeypatch, capsys, argv, text_lines(trial))
+    assert code == 0
+    events = list(RuntimeMonitor(fitted, threshold=0.3).replay(trial))
+    assert_same_events(records, events)
+    assert any(r["alarm"] for r in records)
+
+
+@pytest.mark.filterwarnings("ignore:GestureRouter. the training rows of key")
+def test_csv_file_with_gesture_column_routes_like_replay(
+    monkeypatch, capsys, synthetic, trial, tmp_path
+):
+    router = pipeline(GestureRouter(WindowClassifier(), by=("task", "gesture")))
+    router.fit(synthetic.frame, synthetic.frame["error"])
+    model = save(router, tmp_path / "router.skm")
+    gestures = np.where(np.arange(len(trial)) < 200, "G2", "G3")
+    order = COLUMNS[::-1]  # any column order; the header says which is which
+    header = ",".join(["gesture", *order]) + "\n"
+    rows = [
+        ",".join([g, *(f"{row[COLUMNS.index(c)]:.17g}" for c in order)]) + "\n"
+        for g, row in zip(gestures, trial, strict=True)
+    ]
+    path = tmp_path / "trial.csv"
+    path.write_text(header + "".join(rows))
+    argv = ["--model", model, "--task", "Suturing", path]
+    code, records, err = run(monkeypatch, capsys, argv)
+    assert code == 0, err
+    monitor = RuntimeMonitor(router, context={"task": "Suturing"})
+    assert_same_events(records, list(monitor.replay(trial, gestures=gestures)))
+    assert {r["gesture"] for r in records} == {"G2", "G3"}
+    # A fixed --gesture routes JIGSAWS lines on stdin.
+    argv = ["--model", model, "--task", "Suturing", "--gesture", "G3"]
+    code, records, _ = run(monkeypatch, capsys, argv, text_lines(trial))
+    assert code == 0
+    events = list(monitor.replay(trial, gestures=["G3"] * len(trial)))
+    assert_same_events(records, events)
+    # Without the routing values the command says which option gives them.
+    code, _, err = run(monkeypatch, capsys, ["--model", model, "-"], "1 2\n")
+    assert code == 2 and "'task'" in err
+    argv = ["--model", model, "--task", "Suturing", "-"]
+    code, _, err = run(monkeypatch, capsys, argv, text_lines(trial[:3]))
+    assert code == 2 and "--gesture" in err
+
+
+def test_the_model_threshold_is_the_default(
+    monkeypatch, capsys, fitted, synthetic, trial, tmp_path
+):
+    wrapped = FixedThresholdClassifier(pipeline(WindowClassifier()), threshold=0.2)
+    wrapped.fit(synthetic.frame, synthetic.frame["error"])
+    path = tmp_path / "fixed.joblib"
+    joblib.dump(wrapped, path)
+    code, records, _ = run(monkeypatch, capsys, ["--model", path], text_lines(trial))
+    assert code == 0
+    events = list(RuntimeMonitor(wrapped.estimator_, threshold=0.2).replay(trial))
+    assert_same_events(records, events)
+    assert [r["alarm"] for r in records] != [
+        e.alarm for e in RuntimeMonitor(fitted).replay(trial)
+    ]
+
+
+# ------------------------------------------------------------- bad lines
+
+
+def test_bad_lines_are_skipped_with_their_line_number(
+    monkeypatch, capsys, fitted, model_file, trial
+):
+    lines = text_lines(trial).splitlines(keepends=True)
+    bad = {4: "1 2 3\n", 9: lines[9].replace(" ", " x", 1), 20: "\n"}
+    damaged = [bad.get(i, line) for i, line in enumerate(lines)]
+    argv = ["--model", model_file, "--batch", 4]
+    code, records, err = run(monkeypatch, capsys, argv, "".join(damaged))
+    assert code == 0
+    assert "line 5: expected 76 whitespace-separated values" in err
+    assert "line 10: column 2: 'x" in err and "Line skipped." in err
+    assert "skipped 2 bad line(s)" in err  # the blank line is not bad
+    kept = np.delete(trial, [4, 9, 20], axis=0)
+    assert_same_events(records, list(RuntimeMonitor(fitted).replay(kept)))
+    # --on-error stop: exit code 2 after the events before the bad line.
+    late = lines[:150] + ["oops\n"] + lines[150:]
+    argv = ["--model", model_file, "--on-error", "stop"]
+    code, records, err = run(monkeypatch, capsys, argv, "".join(late))
+    assert code == 2 and "line 151:" in err and "--on-error stop" in err
+    assert [r["frame"] for r in records] == [58, 98, 138]
+
+
+def test_frames_the_monitor_refuses_are_bad_lines(
+    monkeypatch, capsys, fitted, model_file, trial
+):
+    # Not a rotation (PSML block scaled), inside a batch: only that line goes.
+    broken = trial.copy()
+    broken[70, COLUMNS.index("PSML_rot_R11")] = 5.0
+    argv = ["--model", model_file, "--batch", 8]
+    code, records, err = run(monkeypatch, capsys, argv, text_lines(broken))
+    assert code == 0
+    assert "line 71: " in err and "rotation" in err and err.count("Line skipped") == 1
+    kept = np.delete(trial, 70, axis=0)
+    assert_same_events(records, list(RuntimeMonitor(fitted).replay(kept)))
+    # NaN is held (the monitor's policy) and reported with its line.
+    held = trial.copy()
+    held[65, 40] = np.nan
+    code, records, err = run(monkeypatch, capsys, argv, text_lines(held))
+    assert code == 0 and "line 66: frame 65" in err and "held" in err
+    assert records[1]["held_frames"] == 1
+
+
+def test_pace_feeds_frames_no_faster_than_asked(monkeypatch, capsys, model_file, trial):
+    start = time.perf_counter()
+    argv = ["--model", model_file, "--pace", 500]
+    code, records, _ = run(monkeypatch, capsys, argv, text_lines(trial[:120]))
+    assert code == 0 and len(records) == 2
+    assert time.perf_counter() - start >= 119 / 500
+
+
+def test_usage_errors_name_the_file_or_option(
+    monkeypatch, capsys, fitted, model_file, tmp_path
+):
+    code, _, err = run(monkeypatch, capsys, ["--model", tmp_path / "none.skm"])
+    assert code == 2 and "--model" in err and "none.skm" in err
+    junk = tmp_path / "junk.bin"
+    junk.write_bytes(b"not a model")
+    code, _, err = run(monkeypatch, capsys, ["--model", junk])
+    assert code == 2 and "neither a sksiam.io model file nor a joblib file" in err
+    step = tmp_path / "step.skm"
+    save(fitted[-1], step)
+    code, _, err = run(monkeypatch, capsys, ["--model", step])
+    assert code == 2 and "not a fitted sklearn Pipeline" in err
+    code, _, err = run(monkeypatch, capsys, ["--model", model_file, tmp_path / "x"])
+    assert code == 2 and "no such input file" in err
+    code, _, err = run(monkeypatch, capsys, ["--model", model_file, "--batch", 0])
+    assert code == 2 and "--batch" in err
+    csv = "1.0,2.0\n3.0,4.0\n"
+    argv = ["--model", model_file, "--format", "csv"]
+    code, _, err = run(monkeypatch, capsys, argv, csv)
+    assert code == 2 and "line 1: CSV input needs a header" in err
+
+
+# ---------------------------------------------------------------- real data
+
+
+def test_real_trial_through_a_pipe_equals_replay(data_home, fitted, model_file):
+    folder = data_home / "Needle_Passing" / "kinematics" / "AllGestures"
+    files = sorted(folder.glob("*.txt*"), key=lambda p: p.stat().st_size)
+    if not files:
+        pytest.skip(f"no kinematics file in {folder}")
+    path = files[0]
+    frames = _parse_kinematics(path)
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    root = Path(__file__).parents[2]
+    proc = subprocess.run(
+        [sys.executable, "-m", "sksiam", "monitor", "--model", model_file, path],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd=root,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    records = [json.loads(line) for line in proc.stdout.splitlines()]
+    assert_same_events(records, list(RuntimeMonitor(fitted).replay(frames)))
+
+
+def test_real_trial_lines_on_stdin_equal_replay(
+    monkeypatch, capsys, data_home, fitted, model_file
+):
+    path = data_home / "Suturing" / "kinematics" / "AllGestures"
+    files = sorted(path.glob("Suturing_B001.txt*"))
+    if not files:
+        pytest.skip(f"no Suturing_B001 kinematics in {path}")
+    import gzip
+
+    raw = files[0].read_bytes()
+    text = gzip.decompress(raw) if files[0].name.endswith(".gz") else raw
+    lines = text.decode().splitlines(keepends=True)[:600]
+    frames = _parse_kinematics(files[0])[:600]
+    code, records, _ = run(monkeypatch, capsys, ["--model", model_file], "".join(lines))
+    assert code == 0
+    assert_same_events(records, list(RuntimeMonitor(fitted).replay(frames)))
