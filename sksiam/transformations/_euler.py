@@ -4,7 +4,6 @@ import warnings
 from numbers import Real
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 from sklearn.base import _fit_context
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted
@@ -35,6 +34,155 @@ def _angle_names(convention):
         # Proper Euler sequence (zxz, ...): an axis repeats, so number them.
         return [f"euler_{a}{i + 1}" for i, a in enumerate(axes)]
     return [f"euler_{a}" for a in axes]
+
+
+# The angle code works on an entry-major view M of the (n, 3, 3) matrices,
+# M[i, j] being entry (i, j) of every frame, in chunks of frames small enough
+# to stay in cache: elementwise arithmetic on vectors, no per-matrix linear
+# algebra (an SVD per matrix took most of the time of EulerFeatures).
+_CHUNK = 8192
+# Newton's polar iteration converges quadratically: once a step changes a
+# matrix by at most this, the next would change it below float64 rounding.
+_POLAR_TOL = 1e-8
+_POLAR_MAX_ITER = 100
+# Middle-angle distance (radians) to its singular value within which the third
+# angle is set to 0, as scipy's Rotation.as_euler does.
+_LOCK_EPS = 1e-7
+
+
+def _chunks(n):
+    return (slice(s, min(s + _CHUNK, n)) for s in range(0, n, _CHUNK))
+
+
+def _cofactors(Y):
+    """Cofactor matrices (3, 3, n) of (3, 3, n) matrices: X^-T = cof / det."""
+    C = np.empty_like(Y)
+    tmp = np.empty(Y.shape[-1])
+    for r, (p, q) in enumerate(((1, 2), (2, 0), (0, 1))):
+        for c, (u, v) in enumerate(((1, 2), (2, 0), (0, 1))):
+            np.multiply(Y[p, u], Y[q, v], out=C[r, c])
+            C[r, c] -= np.multiply(Y[p, v], Y[q, u], out=tmp)
+    return C
+
+
+def _rotation_errors(M):
+    """``det(R)`` and ``max |R R^T - I|`` of every (3, 3, n) matrix."""
+    n = M.shape[-1]
+    det, err = np.empty(n), np.zeros(n)
+    for sl in _chunks(n):
+        Y = np.ascontiguousarray(M[..., sl])
+        # Triple product of the rows: first row of the cofactors times the first.
+        det[sl] = np.einsum("in,in->n", Y[0], _cofactors(Y)[0])
+        e = err[sl]
+        for i in range(3):
+            for j in range(i, 3):
+                g = np.einsum("kn,kn->n", Y[i], Y[j])
+                np.maximum(e, np.abs(g - 1 if i == j else g), out=e)
+    return det, err
+
+
+def _nearest_rotation(M):
+    """Orthogonal polar factor of every (3, 3, n) matrix with positive determinant.
+
+    Newton's iteration ``X <- (g X + X^-T / g) / 2`` (Higham, *Functions of
+    Matrices*, ch. 8), with Frobenius scaling ``g`` while far from
+    convergence. For a positive determinant the polar factor is the nearest
+    rotation, the one scipy's ``Rotation.from_matrix`` finds by SVD. JIGSAWS
+    matrices (``max |R R^T - I|`` <= 4.1e-3, mostly about 1e-6) converge in 2
+    or 3 steps.
+    """
+    n = M.shape[-1]
+    Q = np.empty(M.shape)
+    for sl in _chunks(n):
+        X = np.ascontiguousarray(M[..., sl], dtype=float)
+        far = None
+        for _ in range(_POLAR_MAX_ITER):
+            Z = _cofactors(X)
+            det = np.einsum("in,in->n", X[0], Z[0])
+            if far is None:
+                Z /= 2 * det
+                Z += X / 2
+            else:
+                # g = sqrt(|X^-1|_F / |X|_F), with |X^-1|_F = |cof|_F / |det|.
+                ratio = np.einsum("ijn,ijn->n", Z, Z) / np.einsum("ijn,ijn->n", X, X)
+                g = np.where(far, (ratio / det**2) ** 0.25, 1.0)
+                Z /= 2 * g * det
+                Z += X * (g / 2)
+            delta = np.abs(Z - X).max(axis=(0, 1))
+            X = Z
+            if delta.max() <= _POLAR_TOL:
+                break
+            far = delta > 1e-2
+            if not far.any():
+                far = None
+        Q[..., sl] = X
+    return Q
+
+
+def _unwrap_rows(angles, offsets):
+    """:func:`numpy.unwrap` along axis 0 of each row ``offsets[i]:offsets[i + 1]``.
+
+    The same arithmetic as numpy's, on all frames at once; only the rows with
+    a correction (a jump of more than pi) take a cumulative sum of their own.
+    """
+    d = np.diff(angles, axis=0)
+    corr = np.mod(d + np.pi, 2 * np.pi) - np.pi
+    corr[(corr == -np.pi) & (d > 0)] = np.pi
+    corr -= d
+    corr[np.abs(d) < np.pi] = 0
+    corr[offsets[1:-1] - 1] = 0  # no correction from one row to the next
+    jumps = np.flatnonzero(corr.any(axis=1)) + 1
+    if not len(jumps):
+        return angles
+    out = angles.copy()
+    for i in np.unique(np.searchsorted(offsets, jumps, side="right") - 1):
+        start, stop = offsets[i], offsets[i + 1]
+        out[start + 1 : stop] += np.cumsum(corr[start : stop - 1], axis=0)
+    return out
+
+
+def _parity(i, j, k):
+    return 1 if (j - i) % 3 == 1 and (k - j) % 3 == 1 else -1
+
+
+def _euler_from_rotation(M, convention):
+    """Euler angles (n, 3) of rotation matrices stored as (3, 3, n).
+
+    Closed form from the matrix entries, equal to scipy's
+    ``Rotation.as_euler`` to rounding, including at gimbal lock where, like
+    scipy, the third angle is set to 0. Also returns the distance (n,) of the
+    middle angle to gimbal lock.
+    """
+    intrinsic = convention.isupper()
+    # An extrinsic sequence is the reversed intrinsic one with reversed angles.
+    seq = convention.lower() if intrinsic else convention.lower()[::-1]
+    i, j, t = ("xyz".index(ch) for ch in seq)
+    k = 3 - i - j  # the axis that is neither the first nor the middle one
+    s = _parity(i, j, k)
+    if i == t:  # proper Euler sequence: R = R_i(a) R_j(b) R_i(c)
+        b = np.arctan2(np.hypot(M[i, j], M[i, k]), M[i, i])
+        a = np.arctan2(M[j, i], -s * M[k, i])
+        c = np.arctan2(M[i, j], s * M[i, k])
+        dist = np.minimum(b, np.pi - b)
+    else:  # Tait-Bryan: R = R_i(a) R_j(b) R_k(c)
+        b = np.arctan2(s * M[i, k], np.hypot(M[i, i], M[i, j]))
+        a = np.arctan2(-s * M[j, k], M[k, k])
+        c = np.arctan2(-s * M[i, j], M[i, i])
+        dist = np.pi / 2 - np.abs(b)
+    angles = np.stack([a, b, c] if intrinsic else [c, b, a]).T
+    lock = np.flatnonzero(dist <= _LOCK_EPS)
+    if len(lock):
+        # Only the rotation R_i(a) R_j(b) (intrinsic) or R_j(b) R_k(c)
+        # (extrinsic) is left; column / row j of R gives its free angle.
+        if intrinsic:
+            first = np.arctan2(s * M[k, j, lock], M[j, j, lock])
+        elif i == t:
+            first = np.arctan2(-s * M[j, k, lock], M[j, j, lock])
+        else:
+            first = np.arctan2(s * M[j, i, lock], M[j, j, lock])
+        angles[lock, 0] = first
+        angles[lock, 2] = 0.0
+    return angles, dist
 
 
 class EulerFeatures(_RowTransformer):
@@ -107,18 +255,23 @@ class EulerFeatures(_RowTransformer):
 
     Notes
     -----
-    The conversion uses :class:`scipy.spatial.transform.Rotation`. Since the
-    JIGSAWS matrices are only approximately orthonormal,
-    :meth:`~scipy.spatial.transform.Rotation.from_matrix` first projects each
-    one onto the nearest rotation (orthogonal Procrustes); the angles are
-    those of that rotation. On real data the projection moves the entries by
-    about 1e-6.
+    Since the JIGSAWS matrices are only approximately orthonormal, each one
+    is first projected onto the nearest rotation (its orthogonal polar
+    factor, by Newton's iteration, vectorized over frames; 2 or 3 steps on
+    real data); the angles are those of that rotation, in closed form from
+    its entries. They equal those of
+    :meth:`scipy.spatial.transform.Rotation.from_matrix` (projection by SVD)
+    then :meth:`~scipy.spatial.transform.Rotation.as_euler` to 1e-12 rad: at
+    most 3e-13 over every frame of the 66 trials, all four manipulators,
+    conventions ``"xyz"`` and ``"ZXY"``. The projection matters: the angles
+    of the unprojected matrices differ by up to 1.9e-3 rad (PSML).
 
     At gimbal lock (middle angle at +-pi/2, or 0 / pi for sequences such as
     ``"zxz"``) only the sum or difference of the first and third angles is
-    defined; scipy then sets the third angle to 0. The angles still give the
-    right rotation, but the first and third angles may jump between
-    neighbouring frames near gimbal lock, which unwrapping cannot remove. A
+    defined; within 1e-7 rad of it the third angle is set to 0, as scipy
+    does. The angles still give the rotation (to twice that distance), but
+    the first and third angles may jump between neighbouring frames near
+    gimbal lock, which unwrapping cannot remove. A
     warning names the first row and frame within 1e-6 rad of gimbal lock. On
     the JIGSAWS patient-side manipulators the ``"xyz"`` middle angle comes
     within 0.1 degree of gimbal lock but never reaches it (1% of frames are
@@ -257,57 +410,24 @@ class EulerFeatures(_RowTransformer):
             i = int(np.searchsorted(offsets, g, side="right") - 1)
             return where(i), int(g - offsets[i])
 
-        parts = []
+        cols = []
         for m in manips:
             block = frames[:, block_slice(m)]
             angles = self._angles(block[:, _ROT].reshape(-1, 3, 3), m, locate)
-            parts.append((block, angles))
-
-        outputs = []
-        for i in range(len(arrays)):
-            sl = slice(offsets[i], offsets[i + 1])
-            cols = []
-            for block, angles in parts:
-                a = angles[sl]
-                if self.unwrap:
-                    a = np.unwrap(a, axis=0)
-                if self.degrees:
-                    a = np.degrees(a)
-                cols += [block[sl][:, _BEFORE], a, block[sl][:, _AFTER]]
-            outputs.append(np.concatenate(cols, axis=1))
+            if self.unwrap:
+                angles = _unwrap_rows(angles, offsets)
+            if self.degrees:
+                angles = np.degrees(angles)
+            cols += [block[:, _BEFORE], angles, block[:, _AFTER]]
+        out = np.concatenate(cols, axis=1)
+        outputs = [out[offsets[i] : offsets[i + 1]] for i in range(len(arrays))]
         return self._wrap(X, outputs, kind)
 
     def _angles(self, R, manipulator, locate):
         """Check the rotation matrices of one block and return their angles."""
-        # Triple product: much faster than np.linalg.det on many 3x3 matrices.
-        det = np.einsum("ni,ni->n", R[:, 0], np.cross(R[:, 1], R[:, 2]))
-        bad = det <= 0
-        if self.check_rotation:
-            gram = np.einsum("nij,nkj->nik", R, R) - np.eye(3)
-            err = np.abs(gram).max(axis=(1, 2))
-            bad |= err > self.rotation_tol
-        if bad.any():
-            g = int(np.flatnonzero(bad)[0])
-            row, frame = locate(g)
-            first = block_slice(manipulator).start + _ROT[0]
-            orth = np.abs(R[g] @ R[g].T - np.eye(3)).max()
-            raise ValueError(
-                f"EulerFeatures: {row}, frame {frame}: the {manipulator} rotation "
-                f"block (columns {first}..{first + 8}, {manipulator}_rot_R11.."
-                f"{manipulator}_rot_R33) is not a rotation matrix: "
-                f"max|R R^T - I| = {orth:.3g} (rotation_tol={self.rotation_tol}), "
-                f"det(R) = {det[g]:.4g} (expected > 0). Real JIGSAWS matrices are "
-                "orthonormal to about 4e-3 with det(R) close to 1; check the column "
-                "layout of the data, or raise rotation_tol."
-            )
-        angles = Rotation.from_matrix(R).as_euler(
-            self.convention, suppress_warnings=True
-        )
-        mid = angles[:, 1]
-        if self.convention[0].lower() == self.convention[2].lower():
-            dist = np.minimum(np.abs(mid), np.abs(np.pi - mid))
-        else:
-            dist = np.abs(np.pi / 2 - np.abs(mid))
+        M = R.transpose(1, 2, 0)
+        self._check_rotations(M, manipulator, locate)
+        angles, dist = _euler_from_rotation(_nearest_rotation(M), self.convention)
         locked = np.flatnonzero(dist < _GIMBAL_EPS)
         if len(locked):
             row, frame = locate(int(locked[0]))
@@ -320,6 +440,27 @@ class EulerFeatures(_RowTransformer):
                 UserWarning,
             )
         return angles
+
+    def _check_rotations(self, M, manipulator, locate):
+        """Raise if a matrix of the entry-major (3, 3, n) `M` is not a rotation."""
+        det, err = _rotation_errors(M)
+        bad = det <= 0
+        if self.check_rotation:
+            bad |= err > self.rotation_tol
+        if bad.any():
+            g = int(np.flatnonzero(bad)[0])
+            row, frame = locate(g)
+            first = block_slice(manipulator).start + _ROT[0]
+            orth = err[g]
+            raise ValueError(
+                f"EulerFeatures: {row}, frame {frame}: the {manipulator} rotation "
+                f"block (columns {first}..{first + 8}, {manipulator}_rot_R11.."
+                f"{manipulator}_rot_R33) is not a rotation matrix: "
+                f"max|R R^T - I| = {orth:.3g} (rotation_tol={self.rotation_tol}), "
+                f"det(R) = {det[g]:.4g} (expected > 0). Real JIGSAWS matrices are "
+                "orthonormal to about 4e-3 with det(R) close to 1; check the column "
+                "layout of the data, or raise rotation_tol."
+            )
 
     def get_feature_names_out(self, input_features=None):
         """Names of the output features, e.g. ``PSML_pos_x``, ``PSML_euler_x``.

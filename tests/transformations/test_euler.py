@@ -309,7 +309,9 @@ def test_property_angles_give_back_the_rotations(quats, convention, unwrap):
     assert out.shape == (n, 26)
     for k, m in enumerate(("PSML", "PSMR")):
         got = Rotation.from_euler(convention, out[:, 13 * k + 3 : 13 * k + 6])
-        np.testing.assert_allclose(got.as_matrix(), R, atol=1e-8)
+        # Within 1e-7 rad of gimbal lock the third angle is set to 0 (as scipy
+        # does), which leaves an error of up to twice that distance.
+        np.testing.assert_allclose(got.as_matrix(), R, atol=2.5e-7)
         np.testing.assert_array_equal(
             np.delete(out[:, 13 * k : 13 * (k + 1)], [3, 4, 5], axis=1),
             X[:, block_slice(m)][:, KEPT],
