@@ -525,9 +525,17 @@ def run_monitor(args):
     context = dict(args.context)
     if args.task is not None:
         context["task"] = args.task
-    monitor = RuntimeMonitor(
-        pipeline, threshold=threshold, context=context, frame_rate=args.frame_rate
-    )
+    try:
+        monitor = RuntimeMonitor(
+            pipeline, threshold=threshold, context=context, frame_rate=args.frame_rate
+        )
+    except TypeError as exc:  # a final step outside the window protocol
+        raise ValueError(f"--model {args.model}: {exc}") from None
+    except ValueError as exc:
+        hint = ""
+        if "context" in str(exc):  # a routing value the model needs
+            hint = " On the command line: --task NAME or --context KEY=VALUE."
+        raise ValueError(f"--model {args.model}: {exc}{hint}") from None
     stream, name, guess = _open_input(args.input)
     need_gesture = _routes_by_gesture(monitor)
     session = _Session(monitor, args, name, sys.stdout, sys.stderr, need_gesture)

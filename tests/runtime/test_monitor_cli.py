@@ -17,7 +17,7 @@ from sklearn.pipeline import make_pipeline
 
 from sksiam.classification import WindowClassifier
 from sksiam.cli import main
-from sksiam.compose import GestureRouter
+from sksiam.compose import GestureRouter, WindowThresholdClassifierCV
 from sksiam.datasets import make_surgical_kinematics
 from sksiam.datasets._jigsaws import _parse_kinematics
 from sksiam.io import save
@@ -183,6 +183,21 @@ def test_the_model_threshold_is_the_default(
     assert [r["alarm"] for r in records] != [
         e.alarm for e in RuntimeMonitor(fitted).replay(trial)
     ]
+    # A tuned threshold as the pipeline's last step.
+    tuned = pipeline(WindowThresholdClassifierCV(WindowClassifier(), thresholds=5))
+    tuned.fit(synthetic.frame, synthetic.frame["error"])
+    path = save(tuned, tmp_path / "tuned.skm")
+    code, records, _ = run(monkeypatch, capsys, ["--model", path], text_lines(trial))
+    threshold = tuned[-1].best_threshold_
+    assert_same_events(
+        records, list(RuntimeMonitor(tuned, threshold=threshold).replay(trial))
+    )
+    # scikit-learn's threshold classifier inside the pipeline has no windows.
+    inside = pipeline(FixedThresholdClassifier(WindowClassifier(), threshold=0.2))
+    inside.fit(synthetic.frame, synthetic.frame["error"])
+    joblib.dump(inside, path := tmp_path / "inside.joblib")
+    code, _, err = run(monkeypatch, capsys, ["--model", path], text_lines(trial))
+    assert code == 2 and "--model" in err and "window protocol" in err
 
 
 # ------------------------------------------------------------- bad lines
