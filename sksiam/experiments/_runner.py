@@ -20,20 +20,22 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 from joblib import Parallel, delayed, effective_n_jobs, parallel_config
-from scipy.stats import rankdata
 from sklearn.base import clone
 from sklearn.model_selection import GridSearchCV
 from sklearn.pipeline import make_pipeline
 
 from .. import __version__
-from ..classification import aggregate_rows
 from ..compose import SETUPS, GestureRouter
-from ..metrics import make_window_scorer, predict_proba_windows
+from ..metrics import (
+    make_window_scorer,
+    predict_proba_windows,
+    window_instance_scores,
+)
 from ..model_selection import LeaveOneSupertrialOut
 from ..transformations import (
     ChannelStandardScaler,
 )
-from ..utils import KINEMATICS, get_sequences
+from ..utils import KINEMATICS, get_sequences, natural_sort_key
 from ._constants import (
     ALL_GESTURES,
     ALL_TASKS,
@@ -199,47 +201,6 @@ def _prepare(X, y, profile, gestures, folds):
 # ------------------------------------------------------------------- scoring
 
 
-def _roc_auc(y_true, y_score):
-    """Binary ROC AUC through the rank-sum statistic (ties get half credit).
-
-    The same value as :func:`sklearn.metrics.roc_auc_score`, without its input
-    validation, which dominates the cost of the many small groups scored here.
-    """
-    ranks = rankdata(y_score)
-    n_pos = int(y_true.sum())
-    n_neg = len(y_true) - n_pos
-    return float((ranks[y_true == 1].sum() - n_pos * (n_pos + 1) / 2) / (n_pos * n_neg))
-
-
-def _binary_scores(y_true, y_pred, y_score):
-    """The scores of one group of windows or instances (labels 0/1).
-
-    From the confusion counts, with scikit-learn's conventions: F1, precision
-    and recall are 0 when undefined, MCC is 0 when undefined, balanced
-    accuracy is the mean recall of the classes present, ROC AUC is NaN with a
-    single class.
-    """
-    tp = int(np.sum((y_true == 1) & (y_pred == 1)))
-    fp = int(np.sum((y_true == 0) & (y_pred == 1)))
-    fn = int(np.sum((y_true == 1) & (y_pred == 0)))
-    tn = int(np.sum((y_true == 0) & (y_pred == 0)))
-    recalls = [tp / (tp + fn)] if tp + fn else []
-    recalls += [tn / (tn + fp)] if tn + fp else []
-    denominator = float(tp + fp) * (tp + fn) * (tn + fp) * (tn + fn)
-    return {
-        "f1": 2 * tp / (2 * tp + fp + fn) if tp + fp + fn else 0.0,
-        "precision": tp / (tp + fp) if tp + fp else 0.0,
-        "recall": tp / (tp + fn) if tp + fn else 0.0,
-        "roc_auc": _roc_auc(y_true, y_score) if 0 < tp + fn < len(y_true) else np.nan,
-        "balanced_accuracy": float(np.mean(recalls)) if recalls else np.nan,
-        "mcc": (tp * tn - fp * fn) / np.sqrt(denominator) if denominator else 0.0,
-        "tp": tp,
-        "fp": fp,
-        "fn": fn,
-        "tn": tn,
-    }
-
-
 def _route_keys(frame, setup):
     """The router key of every row, as one string (all rows alike for G*T*)."""
     by = SETUPS[setup]
@@ -254,13 +215,6 @@ def _score_fold(model, data, X, fold, setup):
     train, test = data.folds[fold]
     X_test, y_test = X.iloc[test], data.y[test]
     proba, rows = predict_proba_windows(model, X_test)
-    classes = np.asarray(model.classes_)
-    pos = np.flatnonzero(classes == 1)
-    p1 = proba[:, pos[0]] if len(pos) else np.zeros(len(proba))
-    pred_w = classes[proba.argmax(axis=1)]
-    row_proba = aggregate_rows(proba, rows, len(test), "mean")
-    pred_i = classes[row_proba.argmax(axis=1)]
-    p1_i = row_proba[:, pos[0]] if len(pos) else np.zeros(len(test))
     yw = y_test[rows]
 
     meta_test = data.meta.iloc[test]
@@ -270,51 +224,54 @@ def _score_fold(model, data, X, fold, setup):
     counts_train = data.counts[train]
     err_train = data.y[train]
 
-    out = []
     tasks = sorted(pd.unique(meta_test["task"]).tolist())
-    gestures = sorted(
-        pd.unique(meta_test["gesture"]).tolist(), key=lambda g: (len(g), g)
-    )
+    gestures = sorted(pd.unique(meta_test["gesture"]).tolist(), key=natural_sort_key)
     task_col = meta_test["task"].to_numpy()
     gesture_col = meta_test["gesture"].to_numpy()
+    everything = np.ones(len(test), bool)
+    masks = {}
     for task in [*tasks, ALL_TASKS]:
-        in_task = np.ones(len(test), bool) if task == ALL_TASKS else task_col == task
+        in_task = everything if task == ALL_TASKS else task_col == task
         for gesture in [*gestures, ALL_GESTURES]:
-            mask = in_task & (
-                np.ones(len(test), bool)
-                if gesture == ALL_GESTURES
-                else gesture_col == gesture
+            in_gesture = (
+                everything if gesture == ALL_GESTURES else gesture_col == gesture
             )
-            if not mask.any():
-                continue
-            wmask = mask[rows]
-            w = _binary_scores(yw[wmask], pred_w[wmask], p1[wmask])
-            i = _binary_scores(y_test[mask], pred_i[mask], p1_i[mask])
-            used = np.isin(keys_train, np.unique(keys_test[mask]))
-            train_windows = int(counts_train[used].sum())
-            train_err = int(counts_train[used][err_train[used] == 1].sum())
-            row = {
-                "setup": setup,
-                "task": task,
-                "gesture": gesture,
-                "fold": fold,
-                **{f"window_{k}": w[k] for k in _SCORE_NAMES},
-                **{f"instance_{k}": i[k] for k in _SCORE_NAMES},
-                "n_windows": int(wmask.sum()),
-                "n_instances": int(mask.sum()),
-                "n_erroneous_instances": int(y_test[mask].sum()),
-                "error_pct": 100.0 * float(yw[wmask].mean()),
-                "train_n_windows": train_windows,
-                "train_error_pct": (
-                    100.0 * train_err / train_windows if train_windows else np.nan
-                ),
-                **{f"window_{k}": w[k] for k in ("tp", "fp", "fn", "tn")},
-            }
-            out.append(row)
+            if (in_task & in_gesture).any():
+                masks[task, gesture] = in_task & in_gesture
+    scores = window_instance_scores(
+        y_test, proba, rows, model.classes_, row_masks=masks
+    )
+    out = []
+    for (task, gesture), mask in masks.items():
+        cell, wmask = scores[task, gesture], mask[rows]
+        used = np.isin(keys_train, np.unique(keys_test[mask]))
+        train_windows = int(counts_train[used].sum())
+        train_err = int(counts_train[used][err_train[used] == 1].sum())
+        row = {
+            "setup": setup,
+            "task": task,
+            "gesture": gesture,
+            "fold": fold,
+            **{k: cell[k] for k in _SCORE_COLUMNS},
+            "n_windows": int(wmask.sum()),
+            "n_instances": int(mask.sum()),
+            "n_erroneous_instances": int(y_test[mask].sum()),
+            "error_pct": 100.0 * float(yw[wmask].mean()),
+            "train_n_windows": train_windows,
+            "train_error_pct": (
+                100.0 * train_err / train_windows if train_windows else np.nan
+            ),
+            **{f"window_{k}": cell[f"window_{k}"] for k in _COUNTS},
+        }
+        out.append(row)
     return out
 
 
 _SCORE_NAMES = ("f1", "precision", "recall", "roc_auc", "balanced_accuracy", "mcc")
+_SCORE_COLUMNS = [
+    f"{kind}_{k}" for kind in ("window", "instance") for k in _SCORE_NAMES
+]
+_COUNTS = ("tp", "fp", "fn", "tn")
 
 
 # --------------------------------------------------------------------- a unit
@@ -536,15 +493,24 @@ def _results_in_order(frame):
             "n": frame["network"],
             "f": frame["fold"],
             "t": frame["task"].map(lambda t: (t == ALL_TASKS, t)),
-            "g": frame["gesture"].map(lambda g: (g == ALL_GESTURES, len(g), g)),
+            "g": frame["gesture"].map(
+                lambda g: (g == ALL_GESTURES, natural_sort_key(g))
+            ),
         }
     )
     idx = sorted(range(len(frame)), key=lambda i: tuple(keys.iloc[i]))
     return frame.iloc[idx].reset_index(drop=True)
 
 
-def _parallel_results(tasks, n_jobs, backend, scheduler):
-    """Yield the results of `tasks` (delayed calls) as they finish."""
+def _parallel_results(tasks, n_jobs, backend, scheduler, shared=()):
+    """Yield the results of `tasks` (delayed calls) as they finish.
+
+    `shared` lists the large objects the tasks take as arguments (the
+    prepared data). With the dask backend they go to every worker once
+    (joblib's ``scatter``) and the tasks carry references to them; without
+    it, dask sizes such an object by its Python header, does not scatter it,
+    and pickles it into the graph of every submitted batch.
+    """
     tasks = list(tasks)
     client = None
     if backend == "dask":
@@ -564,6 +530,8 @@ def _parallel_results(tasks, n_jobs, backend, scheduler):
         config = {"n_jobs": n_jobs}
         if backend is not None:
             config["backend"] = backend
+        if backend == "dask" and shared:
+            config["scatter"] = list(shared)
         with parallel_config(**config):
             try:
                 parallel = Parallel(return_as="generator_unordered", batch_size=1)
@@ -801,7 +769,8 @@ def run_experiments(
     bar = _Progress(len(units), len(units) - len(todo), progress)
     try:
         tasks = (delayed(_run_unit)(u, data, plans[u][0], plans[u][1]) for u in todo)
-        for unit, frame, info in _parallel_results(tasks, n_jobs, backend, scheduler):
+        results = _parallel_results(tasks, n_jobs, backend, scheduler, shared=[data])
+        for unit, frame, info in results:
             _write_unit(units_dir, unit, frame, info, plans[unit][2], hashes[unit])
             bar.update(unit, _unit_seconds(frame))
     finally:

@@ -14,6 +14,7 @@ scikit-learn's own scorers, e.g. ``scoring="f1"`` or ``"roc_auc"``.
 """
 
 from ..utils._predict import predict_proba_windows, predict_windows
+from ._detection import detection_scores, window_instance_scores
 from ._report import format_window_report, mean_fold_report, window_report
 from ._scorers import (
     make_window_multi_scorer,
@@ -39,6 +40,7 @@ from ._window import (
 )
 
 __all__ = [
+    "detection_scores",
     "expand_to_windows",
     "format_window_report",
     "make_window_multi_scorer",
@@ -52,6 +54,7 @@ __all__ = [
     "window_balanced_accuracy_scorer",
     "window_f1_score",
     "window_f1_scorer",
+    "window_instance_scores",
     "window_matthews_corrcoef",
     "window_mcc_scorer",
     "window_precision_score",

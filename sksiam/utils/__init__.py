@@ -7,6 +7,7 @@ from ._layout import (
     MANIPULATORS,
     block_slice,
 )
+from ._sorting import natural_sort_key
 from ._windows import (
     KINEMATICS,
     SIDE_FEATURES,
@@ -30,6 +31,7 @@ __all__ = [
     "add_side_features",
     "check_side_features",
     "check_windows",
+    "natural_sort_key",
     "side_feature_names",
     "get_sequences",
     "replace_sequences",

@@ -8,14 +8,6 @@ import warnings
 import numpy as np
 import pandas as pd
 import pytest
-from sklearn.metrics import (
-    balanced_accuracy_score,
-    f1_score,
-    matthews_corrcoef,
-    precision_score,
-    recall_score,
-    roc_auc_score,
-)
 
 from sksiam.classification import WindowClassifier
 from sksiam.compose import SETUPS
@@ -30,7 +22,7 @@ from sksiam.experiments import (
     run_demo,
     run_experiments,
 )
-from sksiam.experiments._runner import _binary_scores, unit_seed
+from sksiam.experiments._runner import unit_seed
 
 CHEAP = ["all-erroneous", "logreg-summary"]
 
@@ -401,35 +393,6 @@ def test_bad_data(Xy, tmp_path):
         run_experiments(X, np.asarray(y)[:-1], tmp_path, progress=False)
     with pytest.raises(TypeError, match="DataFrame"):
         run_experiments(list(X["kinematics"]), y, tmp_path, progress=False)
-
-
-# -- scores --------------------------------------------------------------------
-
-
-@pytest.mark.parametrize("seed", range(5))
-def test_binary_scores_match_scikit_learn(seed):
-    rng = np.random.RandomState(seed)
-    n = rng.randint(2, 60)
-    y_true = (rng.uniform(size=n) < rng.uniform()).astype(int)
-    y_score = np.round(rng.uniform(size=n), 1)  # ties
-    y_pred = (y_score > 0.5).astype(int)
-    got = _binary_scores(y_true, y_pred, y_score)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        expected = {
-            "f1": f1_score(y_true, y_pred, zero_division=0.0),
-            "precision": precision_score(y_true, y_pred, zero_division=0.0),
-            "recall": recall_score(y_true, y_pred, zero_division=0.0),
-            "balanced_accuracy": balanced_accuracy_score(y_true, y_pred),
-            "mcc": matthews_corrcoef(y_true, y_pred),
-        }
-    if 0 < y_true.sum() < n:
-        expected["roc_auc"] = roc_auc_score(y_true, y_score)
-    else:
-        assert np.isnan(got["roc_auc"])
-    for key, value in expected.items():
-        assert got[key] == pytest.approx(value), key
-    assert got["tp"] + got["fp"] + got["fn"] + got["tn"] == n
 
 
 # -- demo and real data --------------------------------------------------------
