@@ -1,6 +1,7 @@
 """Hyper-parameter profiles of the Table I runner and the detectors they build."""
 
 from dataclasses import dataclass, field
+from numbers import Integral
 from types import MappingProxyType
 
 from sklearn.base import clone
@@ -8,6 +9,7 @@ from sklearn.ensemble import HistGradientBoostingClassifier
 from sklearn.linear_model import LogisticRegression
 from sklearn.pipeline import Pipeline, make_pipeline
 from sklearn.preprocessing import StandardScaler
+from sklearn.utils._param_validation import Interval, StrOptions, validate_params
 
 from ..classification import (
     CNNClassifier,
@@ -27,7 +29,7 @@ from ..transformations import (
     WindowContext,
     WindowStatistics,
 )
-from ._constants import BASELINES, DETECTORS, NETWORKS
+from ._constants import BASELINES, DETECTORS, NETWORKS, PROFILE_NAMES, SETUP_NAMES
 
 __all__ = [
     "PROFILES",
@@ -262,53 +264,111 @@ def _build(name, params, random_state, device):
     if name == "hgb-rich":
         steps = [WindowStatistics(), InstanceHistory(), context]
         return _side_detector(steps, params, random_state)
-    raise ValueError(
-        f"Unknown detector {name!r}; valid detectors: "
-        f"{list(NETWORKS + BASELINES + DETECTORS)}."
-    )
+    raise ValueError(f"make_detector has no builder for the detector {name!r}.")
 
 
+#: Names that other commands used for a detector, and its name now.
+_RENAMED = {"logreg": "logreg-summary"}
+
+_PROFILE = [StrOptions(set(PROFILE_NAMES)), Profile]
+
+
+def _check_name(name):
+    valid = list(NETWORKS + BASELINES + DETECTORS)
+    if name in _RENAMED:
+        raise ValueError(
+            f"Unknown detector {name!r}: it is called {_RENAMED[name]!r} now "
+            f"(valid detectors: {valid})."
+        )
+    if name not in valid:
+        raise ValueError(f"Unknown detector {name!r}; valid detectors: {valid}.")
+
+
+@validate_params(
+    {
+        "name": [str],
+        "profile": _PROFILE,
+        "random_state": ["random_state"],
+        "device": "no_validation",
+        "warm_start": ["boolean"],
+        "max_epochs": [Interval(Integral, 1, None, closed="left"), None],
+    },
+    prefer_skip_nested_validation=True,
+)
 def make_detector(
-    name, profile="quick", *, random_state=0, device="cpu", warm_start=False
+    name,
+    profile="quick",
+    *,
+    random_state=0,
+    device="cpu",
+    warm_start=False,
+    max_epochs=None,
 ):
-    """Build a Table I detector (a network or a baseline) as a profile sets it.
+    """Build a detector by name, as a profile sets it: the one detector factory.
+
+    The Table I runner, the leaderboard, ``sksiam end-to-end`` and
+    :func:`make_detector_pipeline` build their detectors here.
 
     Parameters
     ----------
     name : str
         One of ``"cnn"``, ``"lstm"``, ``"siamese-cnn"``, ``"siamese-lstm"``
-        (the paper's networks) or ``"all-erroneous"``, ``"majority"``
+        (the paper's networks), ``"all-erroneous"``, ``"majority"``
         (:class:`~sksiam.classification.TrivialWindowClassifier`),
         ``"hgb-summary"`` (gradient boosting) and ``"logreg-summary"``
-        (logistic regression), both on
-        :func:`~sksiam.classification.window_summary_features`.
-    profile : str or Profile, default="quick"
-        Hyper-parameters to use (see :data:`PROFILES`).
-    random_state : int, default=0
+        (standard-scaled logistic regression), both on
+        :func:`~sksiam.classification.window_summary_features`, or one of
+        :data:`~sksiam.experiments.DETECTORS` (``"context"``,
+        ``"recommended"``, ``"hgb-rich"``, ``"resnet"``, ``"inceptiontime"``).
+    profile : {"quick", "paper", "demo"} or Profile, default="quick"
+        Hyper-parameters to use (see :data:`PROFILES`): ``"paper"`` the
+        paper's sizes and epochs, ``"quick"`` the paper's CNN with smaller
+        LSTMs and fewer Siamese pairs, ``"demo"`` tiny networks.
+    random_state : int, RandomState instance or None, default=0
         Seed of the estimator (where it has one).
     device : str, default="cpu"
         Where the networks train.
     warm_start : bool, default=False
         Set ``warm_start`` on the networks (the carry-over audit only); the
         baselines have none and always refit from scratch.
+    max_epochs : int, default=None
+        Training epochs of a network, instead of the profile's; ignored by
+        the detectors that do not train in epochs (the baselines and the
+        gradient-boosting detectors).
 
     Returns
     -------
     estimator : window-protocol classifier
         Unfitted.
 
+    Raises
+    ------
+    ValueError
+        If `name` is not a detector name; a former name (``"logreg"``) is
+        answered with the name it has now.
+
     Examples
     --------
     >>> from sksiam.experiments import make_detector
     >>> make_detector("cnn", "paper").get_params()["conv_channels"]
     (64, 128)
+    >>> make_detector("lstm", "demo", max_epochs=1).max_epochs
+    1
     >>> make_detector("all-erroneous").strategy
     'all_erroneous'
+    >>> make_detector("logreg")
+    Traceback (most recent call last):
+    ...
+    ValueError: Unknown detector 'logreg': it is called 'logreg-summary' now ...
     """
+    _check_name(name)
     profile = get_profile(profile)
     est = _build(name, profile.detectors.get(name, {}), random_state, device)
-    if warm_start and "warm_start" in est.get_params():
+    params = est.get_params()
+    if warm_start and "warm_start" in params:
         est.set_params(warm_start=True)
+    if max_epochs is not None and "max_epochs" in params:
+        est.set_params(max_epochs=max_epochs)
     return est
 
 
@@ -345,18 +405,27 @@ def split_side_steps(detector):
     return [], detector
 
 
+@validate_params({"profile": _PROFILE}, prefer_skip_nested_validation=True)
 def preprocessing_steps(profile="quick"):
     """The stateless steps before scaling, as `profile` sets them.
 
     Parameters
     ----------
-    profile : str or Profile, default="quick"
+    profile : {"quick", "paper", "demo"} or Profile, default="quick"
         See :data:`PROFILES`.
 
     Returns
     -------
     steps : list of estimators
         EulerFeatures, Downsample and SlidingWindows.
+
+    Examples
+    --------
+    >>> from sksiam.experiments import preprocessing_steps
+    >>> [type(step).__name__ for step in preprocessing_steps()]
+    ['EulerFeatures', 'Downsample', 'SlidingWindows']
+    >>> preprocessing_steps()[2].get_params()["window"]
+    30
     """
     pre = get_profile(profile).preprocessing
     return [
@@ -366,8 +435,25 @@ def preprocessing_steps(profile="quick"):
     ]
 
 
+@validate_params(
+    {
+        "name": [str],
+        "setup": [StrOptions(set(SETUP_NAMES)), None],
+        "profile": _PROFILE,
+        "random_state": ["random_state"],
+        "device": "no_validation",
+        "max_epochs": [Interval(Integral, 1, None, closed="left"), None],
+    },
+    prefer_skip_nested_validation=True,
+)
 def make_detector_pipeline(
-    name="recommended", setup=None, profile="quick", *, random_state=0, device="cpu"
+    name="recommended",
+    setup=None,
+    profile="quick",
+    *,
+    random_state=0,
+    device="cpu",
+    max_epochs=None,
 ):
     """A whole unfitted detector that takes the rows of ``load_jigsaws`` as they are.
 
@@ -394,6 +480,8 @@ def make_detector_pipeline(
         Seed of the detector.
     device : str, default="cpu"
         Where networks train.
+    max_epochs : int, default=None
+        Training epochs of a network detector (see :func:`make_detector`).
 
     Returns
     -------
@@ -412,15 +500,19 @@ def make_detector_pipeline(
     from ..compose import SETUPS, GestureRouter
 
     side, final = split_side_steps(
-        make_detector(name, profile, random_state=random_state, device=device)
+        make_detector(
+            name,
+            profile,
+            random_state=random_state,
+            device=device,
+            max_epochs=max_epochs,
+        )
     )
     if setup is None:
         knows_gesture = any(
             "gesture" in getattr(step, "indicators", ()) for step in side
         )
         setup = "G*T*" if knows_gesture else "GST*"
-    if setup not in SETUPS:
-        raise ValueError(f"Unknown setup {setup!r}; valid setups: {list(SETUPS)}.")
     return make_pipeline(
         *preprocessing_steps(profile),
         ChannelStandardScaler(),

@@ -55,7 +55,7 @@ def test_pipeline_form_and_default_setup():
     assert pipe.steps[-1][1].by is None  # one model that reads the gesture
     assert make_detector_pipeline("cnn").steps[-1][1].by == "gesture"
     assert make_detector_pipeline("recommended", "GST*").steps[-1][1].by == "gesture"
-    with pytest.raises(ValueError, match="Unknown setup"):
+    with pytest.raises(ValueError, match="'setup' parameter of make_detector_pipe"):
         make_detector_pipeline("recommended", "G**")
 
 

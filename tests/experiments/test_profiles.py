@@ -1,0 +1,62 @@
+"""make_detector: the one detector factory, by name and profile."""
+
+import pytest
+from sklearn.utils._param_validation import InvalidParameterError
+
+from sksiam.experiments import (
+    BASELINES,
+    DETECTORS,
+    NETWORKS,
+    make_detector,
+    make_detector_pipeline,
+)
+
+
+@pytest.mark.parametrize("name", NETWORKS + BASELINES + DETECTORS)
+def test_every_name_builds_seeded_and_placed(name):
+    est = make_detector(name, "demo", random_state=3, device="cpu")
+    params = est.get_params()
+    if "random_state" in params:
+        assert params["random_state"] == 3
+    if "device" in params:
+        assert params["device"] == "cpu"
+
+
+def test_max_epochs_overrides_the_profile_of_networks_only():
+    assert make_detector("cnn", "paper").max_epochs == 4
+    assert make_detector("cnn", "paper", max_epochs=1).max_epochs == 1
+    siamese = make_detector("siamese-lstm", "quick", max_epochs=2)
+    assert siamese.max_epochs == 2 and siamese.max_references == 200
+    # No epochs to set: the baselines are unchanged.
+    assert repr(make_detector("hgb-summary", max_epochs=2)) == repr(
+        make_detector("hgb-summary")
+    )
+    pipe = make_detector_pipeline("lstm", "GST*", "demo", max_epochs=1)
+    assert pipe.steps[-1][1].estimator.max_epochs == 1
+
+
+def test_warm_start_reaches_networks():
+    assert make_detector("lstm", "demo", warm_start=True).warm_start
+    assert "warm_start" not in make_detector("majority", warm_start=True).get_params()
+
+
+def test_former_and_unknown_names():
+    with pytest.raises(ValueError, match="'logreg'.*called 'logreg-summary'"):
+        make_detector("logreg")
+    with pytest.raises(ValueError, match=r"Unknown detector 'svm'.*'cnn'"):
+        make_detector("svm")
+    with pytest.raises(ValueError, match="called 'logreg-summary'"):
+        make_detector_pipeline("logreg")
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"profile": "fast"}, "'profile' parameter"),
+        ({"max_epochs": 0}, "'max_epochs' parameter"),
+        ({"warm_start": "yes"}, "'warm_start' parameter"),
+    ],
+)
+def test_parameter_validation(kwargs, match):
+    with pytest.raises(InvalidParameterError, match=match):
+        make_detector("cnn", **kwargs)
