@@ -1,6 +1,5 @@
 """RuntimeMonitor: a fitted sksiam pipeline run on a stream of kinematics frames."""
 
-import copy
 import math
 import time
 import warnings
@@ -15,13 +14,9 @@ from sklearn.utils.validation import check_is_fitted
 from ..classification import BaseWindowClassifier
 from ..classification._base import _unfrozen, window_proba_function
 from ..compose import GestureRouter, UnknownKeyWarning
-from ..transformations import (
-    ChannelStandardScaler,
-    Downsample,
-    EulerFeatures,
-    SlidingWindows,
-)
-from ..utils import KINEMATICS, KINEMATICS_FEATURE_NAMES, block_slice
+from ..transformations import EulerFeatures, SlidingWindows
+from ..transformations._side import _SideTransformer
+from ..utils import KINEMATICS, KINEMATICS_FEATURE_NAMES
 
 __all__ = [
     "MonitorEvent",
@@ -129,135 +124,12 @@ def events_to_frame(events):
 
 
 # ----------------------------------------------------------------- stages
-# Each stage turns the frames that arrived since the previous window into what
-# the corresponding pipeline step gives for them as part of the whole stream.
-
-
-class _EulerStage:
-    """EulerFeatures on a stream: angles unwrapped over the stream so far.
-
-    ``np.unwrap`` is causal (an angle's correction depends on the frames
-    before it only), so carrying the last raw angles and the running sum of
-    corrections from one chunk to the next gives, bit for bit, what
-    EulerFeatures gives on the whole stream at once.
-    """
-
-    def __init__(self, euler):
-        self.unwrap, self.degrees = euler.unwrap, euler.degrees
-        self.step = copy.copy(euler)
-        self.step.unwrap, self.step.degrees = False, False
-        names = euler.get_feature_names_out()
-        self.angles = np.array([i for i, n in enumerate(names) if "_euler_" in n])
-        columns = list(KINEMATICS_FEATURE_NAMES)
-        self.rotations = {
-            m: [columns.index(f"{m}_rot_R{i}{j}") for i in (1, 2, 3) for j in (1, 2, 3)]
-            for m in euler.manipulators
-        }
-        self.check_rotation, self.rotation_tol = (
-            euler.check_rotation,
-            euler.rotation_tol,
-        )
-        self.reset()
-
-    def check(self, frames, first):
-        """Raise as EulerFeatures would on a block that is not a rotation.
-
-        The same test as EulerFeatures (triple-product determinant and
-        ``max |R R^T - I|``), run when the frames arrive, so that the frames
-        are not consumed; later, at the window's completion, EulerFeatures
-        then accepts them.
-        """
-        for m, cols in self.rotations.items():
-            R = frames[:, cols].reshape(-1, 3, 3)
-            det = np.einsum("ni,ni->n", R[:, 0], np.cross(R[:, 1], R[:, 2]))
-            bad = det <= 0
-            if self.check_rotation:
-                gram = np.einsum("nij,nkj->nik", R, R) - np.eye(3)
-                bad |= np.abs(gram).max(axis=(1, 2)) > self.rotation_tol
-            if bad.any():
-                i = int(np.flatnonzero(bad)[0])
-                orth = np.abs(R[i] @ R[i].T - np.eye(3)).max()
-                raise ValueError(
-                    f"RuntimeMonitor: frame {first + i} (counted from 0 since reset): "
-                    f"the {m} rotation block ({m}_rot_R11..{m}_rot_R33) is not a "
-                    f"rotation matrix: max|R R^T - I| = {orth:.3g} (rotation_tol="
-                    f"{self.rotation_tol}), det(R) = {det[i]:.4g}; no frame of this "
-                    "call was consumed."
-                )
-
-    def reset(self):
-        self.last = None  # raw angles of the previous frame
-        self.correction = None  # running sum of np.unwrap's corrections
-
-    def push(self, frames):
-        out = self.step.transform([frames])[0]
-        if not self.unwrap and not self.degrees:
-            return out
-        a = out[:, self.angles]
-        if self.unwrap:
-            a = self._unwrap(a)
-        if self.degrees:
-            a = np.degrees(a)
-        out[:, self.angles] = a
-        return out
-
-    def _unwrap(self, a):
-        # The arithmetic of np.unwrap (period 2 pi), carried across chunks.
-        period = 2 * np.pi
-        if self.last is None:
-            head, p = a[:1], a
-            self.correction = np.zeros(a.shape[1])
-        else:
-            head, p = a[:0], np.concatenate([self.last[None], a])
-        self.last = a[-1].copy()
-        dd = np.diff(p, axis=0)
-        if len(dd) == 0:
-            return head
-        high = period / 2
-        ddmod = np.mod(dd + high, period) - high
-        np.copyto(ddmod, high, where=(ddmod == -high) & (dd > 0))
-        ph_correct = ddmod - dd
-        np.copyto(ph_correct, 0, where=np.abs(dd) < high)
-        # cumsum from the carried sum, so every partial sum is the same float
-        # as in one cumsum over the whole stream.
-        running = np.cumsum(np.concatenate([self.correction[None], ph_correct]), 0)
-        self.correction = running[-1]
-        return np.concatenate([head, p[1:] + running[1:]])
-
-
-class _DownsampleStage:
-    """Downsample on a stream: keep frames 0, factor, 2 * factor, ... of it."""
-
-    def __init__(self, step):
-        self.factor = int(step.factor)
-        self.reset()
-
-    def reset(self):
-        self.seen = 0
-
-    def push(self, frames):
-        first = (-self.seen) % self.factor
-        self.seen += len(frames)
-        return frames[first :: self.factor]
-
-
-class _ScaleStage:
-    """ChannelStandardScaler on frames or windows: per-channel arithmetic."""
-
-    def __init__(self, step, ndim):
-        shape = (1, -1) if ndim == 2 else (1, -1, 1)
-        self.mean = np.asarray(step.mean_, dtype=float).reshape(shape)
-        self.scale = np.asarray(step.scale_, dtype=float).reshape(shape)
-
-    def reset(self):
-        pass
-
-    def push(self, values):
-        return (values - self.mean) / self.scale
+# The steps stream in their own streaming form (``step.stream()``, see
+# sksiam/transformations/_streaming.py); these adapt the other window steps.
 
 
 class _TransformStage:
-    """Any other transformer of window stacks, called on one row."""
+    """A transformer of window stacks without a streaming form, on one row."""
 
     def __init__(self, step):
         self.step = step
@@ -314,17 +186,11 @@ class _Detector:
             self.single = self._positive(final, _monitor_proba(final))
             return
         check_is_fitted(self.router, "estimators_")
-        self.columns = self.router._columns()
-        self.by_key = {
-            key: self._positive(est, _monitor_proba(est))
-            for key, est in self.router.estimators_.items()
-        }
-        fallback = getattr(self.router, "fallback_estimator_", None)
-        self.fallback = (
-            None
-            if fallback is None
-            else self._positive(fallback, _monitor_proba(fallback))
-        )
+        self.columns = self.router.key_columns
+        # Key -> P(pos_label) function, or None (no detector); made here for
+        # the keys seen in fit, so that no window waits for it.
+        self._by_model = {}
+        self.by_key = {key: self._function_for(key) for key in self.router.keys_}
         gc = getattr(self.router, "gesture_classifier_", None)
         if gc is not None:
             inner = _unfrozen(gc)
@@ -341,6 +207,16 @@ class _Detector:
                         pd.DataFrame({**context, KINEMATICS: [stack]}, index=[0])
                     )[0]
                 )
+
+    def _function_for(self, key):
+        """``stack, side -> P(pos_label)`` of the router's model for `key`."""
+        try:
+            est = self.router.estimator_for(key)
+        except KeyError:
+            return None
+        if id(est) not in self._by_model:
+            self._by_model[id(est)] = self._positive(est, _monitor_proba(est))
+        return self._by_model[id(est)]
 
     def _positive(self, estimator, proba):
         """``stack -> P(pos_label)`` of one window."""
@@ -395,7 +271,9 @@ class _Detector:
             key = values[self.columns[0]]
         else:
             key = tuple(values[c] for c in self.columns)
-        fn = self.by_key.get(key, self.fallback)
+        if key not in self.by_key:
+            self.by_key[key] = self._function_for(key)
+        fn = self.by_key[key]
         if fn is None:
             # A predicted gesture without a detector (e.g. "other") is a state
             # the gesture classifier was trained to report, not a surprise.
@@ -607,44 +485,36 @@ class RuntimeMonitor:
                 "RuntimeMonitor: the pipeline ends with SlidingWindows; it needs a "
                 "final window-protocol classifier."
             )
-        streamable = (EulerFeatures, Downsample, ChannelStandardScaler)
         for name, step in steps[:w]:
-            if not isinstance(step, streamable):
+            if not hasattr(step, "stream") or isinstance(step, _SideTransformer):
                 raise ValueError(
                     f"RuntimeMonitor: step {name!r} ({type(step).__name__}) comes "
-                    "before SlidingWindows, where only EulerFeatures, Downsample and "
-                    "ChannelStandardScaler have a known streaming form."
+                    "before SlidingWindows but has no streaming form (a stream() "
+                    "method, as EulerFeatures, Downsample and ChannelStandardScaler "
+                    "have)."
                 )
         for _, step in steps[:-1]:
             check_is_fitted(step)
         windows = steps[w][1]
         self.window, self.stride = int(windows.window), int(windows.stride)
-        self._frame_stages, self.factor = [], 1
-        for _, step in steps[:w]:
-            if isinstance(step, EulerFeatures):
-                self._frame_stages.append(_EulerStage(step))
-            elif isinstance(step, Downsample):
-                self._frame_stages.append(_DownsampleStage(step))
-                self.factor *= int(step.factor)
-            else:
-                self._frame_stages.append(_ScaleStage(step, ndim=2))
+        self._frame_stages = [step.stream() for _, step in steps[:w]]
+        self.factor = math.prod(stage.factor for stage in self._frame_stages)
+        self._windows = windows.stream()
         self._window_stages = [
-            _ScaleStage(step, ndim=3)
-            if isinstance(step, ChannelStandardScaler)
-            else _SideStage(step)
+            _SideStage(step)
+            if isinstance(step, _SideTransformer)
+            else step.stream()
             if hasattr(step, "stream")
             else _TransformStage(step)
             for _, step in steps[w + 1 : -1]
         ]
         first = steps[0][1]
         self.n_columns = int(first.n_channels_in_)
+        # Only the columns the first step reads matter (finiteness included).
         if isinstance(first, EulerFeatures):
-            manips = list(first.manipulators)
-            self._used = np.concatenate(
-                [np.arange(self.n_columns)[block_slice(m)] for m in manips]
-            )
+            self._used = first._used_columns(first._check_manipulators())
         else:
-            self._used = slice(None)
+            self._used = np.arange(self.n_columns)
         self._detector = _Detector(steps[-1][1], self.pos_label)
 
     # -- public API ----------------------------------------------------------
@@ -689,14 +559,12 @@ class RuntimeMonitor:
                     "RuntimeMonitor: give the gesture to update(), not in context."
                 )
             self._detector.check_context(self.context)
-        for stage in self._frame_stages + self._window_stages:
+        for stage in [*self._frame_stages, self._windows, *self._window_stages]:
             stage.reset()
         self.n_frames_seen = 0
         self.n_windows = 0
         self._pending = []  # frames not yet through the steps before windowing
         self._broken = None
-        self._ring = None  # last `window` samples, a circular buffer
-        self._n_samples = 0
         self._last_good = None
         self._held = []  # frame indices held since the current window's start
         self._last_gesture = None
@@ -710,7 +578,10 @@ class RuntimeMonitor:
         return False
 
     def _check_frames(self, frames):
-        a = np.asarray(frames, dtype=float)
+        """`frames` as a float array (n_frames, n_columns); n_frames may be 0."""
+        a = self._as_float(frames)
+        if a.ndim == 1 and a.size == 0:
+            return np.empty((0, self.n_columns))
         if a.ndim == 1:
             a = a[None]
         if a.ndim != 2 or a.shape[1] != self.n_columns:
@@ -721,17 +592,50 @@ class RuntimeMonitor:
             )
         return a
 
+    def _column_name(self, j):
+        if self.n_columns == len(KINEMATICS_FEATURE_NAMES):
+            return f"{j} ({KINEMATICS_FEATURE_NAMES[j]})"
+        return str(j)
+
+    def _as_float(self, frames):
+        """`frames` as floats, or a ValueError naming the first non-number."""
+        try:
+            return np.asarray(frames, dtype=float)
+        except (TypeError, ValueError) as exc:
+            error = exc
+        try:
+            values = np.asarray(frames, dtype=object)
+        except ValueError:  # ragged
+            values = None
+        if values is not None and values.ndim in (1, 2):
+            values = values.reshape(-1, values.shape[-1])
+            for i, j in np.ndindex(values.shape):
+                try:
+                    float(values[i, j])
+                except (TypeError, ValueError):
+                    raise ValueError(
+                        f"RuntimeMonitor: frame {self.n_frames_seen + i} (counted "
+                        f"from 0 since reset; frame {i} of this call), column "
+                        f"{self._column_name(j)} holds {values[i, j]!r}, not a "
+                        "number; no frame of this call was consumed."
+                    ) from error
+        raise ValueError(
+            "RuntimeMonitor: frames must be numbers, one frame of "
+            f"{self.n_columns} values or an array (n_frames, {self.n_columns}); "
+            f"{error}. No frame of this call was consumed."
+        ) from error
+
     def _fill_nonfinite(self, a):
-        """Hold (or raise on) the frames of `a` with NaN or infinity."""
-        used = a[:, self._used]
-        bad = ~np.isfinite(used).all(axis=1)
+        """Hold (or raise on) the frames with NaN or infinity in a read column."""
+        bad_values = ~np.isfinite(a[:, self._used])
+        bad = bad_values.any(axis=1)
         if not bad.any():
             return a, None
         i = int(np.flatnonzero(bad)[0])
-        cols = np.flatnonzero(~np.isfinite(a[i]))
+        cols = self._used[bad_values[i]]
         where = (
             f"frame {self.n_frames_seen + i} (counted from 0 since reset) has NaN "
-            f"or infinity in column(s) {cols[:8].tolist()}"
+            f"or infinity in column(s) {cols[:8].tolist()}, read by the pipeline"
         )
         if self.nonfinite == "raise":
             raise ValueError(
@@ -795,6 +699,8 @@ class RuntimeMonitor:
             )
         a = self._check_frames(frames)
         n = len(a)
+        if n == 0:
+            return []
         gestures = None
         if gesture is not None and not isinstance(gesture, str) and np.ndim(gesture):
             gestures = list(gesture)
@@ -809,7 +715,15 @@ class RuntimeMonitor:
         first = self.n_frames_seen
         for stage in self._frame_stages:
             if hasattr(stage, "check"):
-                stage.check(a, first)
+                # The step's own test, before the frames are consumed (they go
+                # through the steps when a window completes).
+                try:
+                    stage.check(a, first)
+                except ValueError as exc:
+                    raise ValueError(
+                        f"RuntimeMonitor: {exc} (frames counted from 0 since "
+                        "reset); no frame of this call was consumed."
+                    ) from exc
 
         # Committed from here on: the frames are consumed.
         self.n_frames_seen = first + n
@@ -825,9 +739,9 @@ class RuntimeMonitor:
                 stop = done - first + 1
                 self._pending.append(a[begin:stop])
                 begin = stop
-                self._flush()
                 g = gestures[stop - 1] if gestures is not None else gesture
-                events.append(self._emit(done, g, t0))
+                for window in self._flush():
+                    events.append(self._emit(window, done, g, t0))
         except Exception as exc:
             # Not expected once the frames passed the checks above; the stream
             # can no longer be trusted to stay aligned.
@@ -838,7 +752,7 @@ class RuntimeMonitor:
         return events
 
     def _flush(self):
-        """Run the pending frames through the steps before SlidingWindows."""
+        """Run the pending frames through the steps; return the windows made."""
         frames = (
             self._pending[0]
             if len(self._pending) == 1
@@ -847,23 +761,11 @@ class RuntimeMonitor:
         self._pending = []
         for stage in self._frame_stages:
             frames = stage.push(frames)
-        self._push_samples(frames)
+        return self._windows.push(frames)
 
-    def _push_samples(self, samples):
-        """Append samples to the ring buffer of the last `window` samples."""
-        if self._ring is None:
-            self._ring = np.empty((self.window, samples.shape[1]))
-        skip = max(0, len(samples) - self.window)
-        self._n_samples += skip
-        for row in samples[skip:]:
-            self._ring[self._n_samples % self.window] = row
-            self._n_samples += 1
-
-    def _emit(self, done, gesture, t0):
+    def _emit(self, window, done, gesture, t0):
         k = self.n_windows
-        # The last `window` samples, oldest first, channels first.
-        order = (self._n_samples + np.arange(self.window)) % self.window
-        stack = self._ring[order].T[None]
+        stack = window[None]
         side_inputs = []  # (side stage, the stack as it reaches that stage)
         for stage in self._window_stages:
             if isinstance(stage, _SideStage):
@@ -916,13 +818,14 @@ class RuntimeMonitor:
         event : MonitorEvent
             The events, in order.
         """
-        frames = np.asarray(frames, dtype=float)
+        frames = self._as_float(frames)
         if frames.ndim != 2:
             raise ValueError(
                 f"RuntimeMonitor.replay: frames must be 2-D (n_frames, "
                 f"{self.n_columns}); got shape {frames.shape}."
             )
-        if gestures is not None and len(gestures) != len(frames):
+        one = gestures is None or isinstance(gestures, str) or np.ndim(gestures) == 0
+        if not one and len(gestures) != len(frames):
             raise ValueError(
                 f"RuntimeMonitor.replay: gestures has {len(gestures)} entries for "
                 f"{len(frames)} frames."
@@ -932,5 +835,5 @@ class RuntimeMonitor:
         self.reset(context=context)
         batch = int(batch)
         for start in range(0, len(frames), batch):
-            g = None if gestures is None else gestures[start : start + batch]
+            g = gestures if one else gestures[start : start + batch]
             yield from self.update(frames[start : start + batch], gesture=g)

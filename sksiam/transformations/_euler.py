@@ -1,5 +1,6 @@
 """Rotation matrices to Euler angles: the paper's kinematic features."""
 
+import copy
 import warnings
 from numbers import Real
 
@@ -10,6 +11,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from ..utils import BLOCK_FIELDS, KINEMATICS_FEATURE_NAMES, MANIPULATORS, block_slice
 from ._base import _RowTransformer
+from ._streaming import check_chunk
 
 __all__ = ["EulerFeatures"]
 
@@ -404,23 +406,28 @@ class EulerFeatures(_RowTransformer):
         self._check_finite(arrays, where, self._used_columns(manips))
         lengths = np.array([len(a) for a in arrays])
         offsets = np.concatenate([[0], np.cumsum(lengths)])
-        frames = np.concatenate(arrays, axis=0) if len(arrays) > 1 else arrays[0]
 
         def locate(g):
             i = int(np.searchsorted(offsets, g, side="right") - 1)
             return where(i), int(g - offsets[i])
 
-        cols = []
-        for m in manips:
-            block = frames[:, block_slice(m)]
-            angles = self._angles(block[:, _ROT].reshape(-1, 3, 3), m, locate)
+        # Each output row gathered at once from its input row, the angles
+        # written afterwards over the first three rotation entries; cheaper
+        # than concatenating all frames and then all columns.
+        used = self._used_columns(manips).reshape(len(manips), -1)
+        taken = used[:, np.r_[_BEFORE, _ROT[:3], _AFTER]].ravel()
+        outputs = [np.take(a, taken, axis=1) for a in arrays]
+        for k, m in enumerate(manips):
+            rot = used[k, _ROT]
+            R = np.concatenate([a[:, rot] for a in arrays], axis=0)
+            angles = self._angles(R.reshape(-1, 3, 3), m, locate)
             if self.unwrap:
                 angles = _unwrap_rows(angles, offsets)
             if self.degrees:
                 angles = np.degrees(angles)
-            cols += [block[:, _BEFORE], angles, block[:, _AFTER]]
-        out = np.concatenate(cols, axis=1)
-        outputs = [out[offsets[i] : offsets[i + 1]] for i in range(len(arrays))]
+            at = 13 * k + len(_BEFORE)
+            for i, out in enumerate(outputs):
+                out[:, at : at + 3] = angles[offsets[i] : offsets[i + 1]]
         return self._wrap(X, outputs, kind)
 
     def _angles(self, R, manipulator, locate):
@@ -483,3 +490,134 @@ class EulerFeatures(_RowTransformer):
         )
         names = [f"{m}_{f}" for m in self._check_manipulators() for f in fields]
         return np.asarray(names, dtype=object)
+
+    def stream(self):
+        """The streaming form: angles unwrapped over the whole stream.
+
+        Frames pushed in chunks give what :meth:`transform` gives on one row
+        holding all of them: :func:`numpy.unwrap` is causal (the correction
+        of a frame depends on the frames before it only), so the stream
+        carries the last raw angles and the running sum of corrections from
+        one chunk to the next, and adds them as one cumulative sum over the
+        whole row would. Applying :meth:`transform` to each chunk instead
+        would restart the unwrapping at every chunk. The equality is to
+        float64 rounding: numpy's vectorized arithmetic may round a frame's
+        angle one unit in the last place differently depending on how many
+        frames it is computed with.
+
+        Returns
+        -------
+        stream : object
+            With ``push(frames)`` (an array ``(n_frames, 76)``; returns its
+            ``(n_frames, 13 * len(manipulators))`` features), ``check(frames,
+            first=None)`` (raises as ``push`` would on a block that is not a
+            rotation, naming the frame by its position in the stream, and
+            changes nothing), ``reset()`` and ``factor`` (1).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from sksiam.transformations import EulerFeatures
+        >>> from sksiam.utils import block_slice
+        >>> theta = np.linspace(0, 4 * np.pi, 9)     # two turns about z
+        >>> frames = np.zeros((9, 76))
+        >>> for m in ("MTML", "MTMR", "PSML", "PSMR"):
+        ...     frames[:, block_slice(m)][:, 3:12] = np.eye(3).ravel()
+        >>> psml = frames[:, block_slice("PSML")]     # a view: R11 R12 R21 R22
+        >>> psml[:, 3], psml[:, 4] = np.cos(theta), -np.sin(theta)
+        >>> psml[:, 6], psml[:, 7] = np.sin(theta), np.cos(theta)
+        >>> euler = EulerFeatures().fit([frames])
+        >>> stream = euler.stream()
+        >>> out = np.concatenate([stream.push(frames[:4]), stream.push(frames[4:])])
+        >>> np.allclose(out, euler.transform([frames])[0], rtol=0, atol=1e-12)
+        True
+        >>> np.allclose(out[:, 5], theta)            # PSML_euler_z, unwrapped
+        True
+        >>> np.allclose(euler.transform([frames[4:]])[0][:, 5], theta[4:])
+        False
+        """
+        check_is_fitted(self)
+        return _EulerStream(self)
+
+
+class _EulerStream:
+    """EulerFeatures.stream(): see there."""
+
+    factor = 1
+
+    def __init__(self, step):
+        self.step = step
+        # The same transformer giving raw angles, unwrapped here over the stream.
+        self._raw = copy.copy(step)
+        self._raw.unwrap, self._raw.degrees = False, False
+        names = step.get_feature_names_out()
+        self._angle_columns = np.flatnonzero(["_euler_" in n for n in names])
+        self._n_out = len(names)
+        self.reset()
+
+    def reset(self):
+        self.n_frames_seen = 0
+        self._last = None  # raw angles of the previous frame
+        self._correction = None  # running sum of np.unwrap's corrections
+
+    def check(self, frames, first=None):
+        """Raise if a rotation block of `frames` is not a rotation.
+
+        `first` is the stream position of ``frames[0]`` (by default, the
+        frames pushed so far), for the error message.
+        """
+        frames = check_chunk(self.step, frames)
+        first = self.n_frames_seen if first is None else int(first)
+        for m in self.step._check_manipulators():
+            R = frames[:, block_slice(m)][:, _ROT].reshape(-1, 3, 3)
+            # The test of transform (entry-major matrices), frames named in
+            # the stream.
+            self.step._check_rotations(
+                R.transpose(1, 2, 0), m, lambda g: ("the stream", first + g)
+            )
+        return frames
+
+    def push(self, frames):
+        frames = self.check(frames)
+        if len(frames) == 0:
+            return np.empty((0, self._n_out))
+        out = self._raw.transform([frames])[0]
+        a = out[:, self._angle_columns]
+        if self.step.unwrap:
+            a, self._last, self._correction = _unwrap_after(
+                a, self._last, self._correction
+            )
+        if self.step.degrees:
+            a = np.degrees(a)
+        out[:, self._angle_columns] = a
+        self.n_frames_seen += len(frames)
+        return out
+
+
+def _unwrap_after(a, last, correction):
+    """``np.unwrap(a, axis=0)`` continued from a stream's previous chunk.
+
+    `last` holds the raw angles of the frame before `a` and `correction` the
+    running sum of corrections up to it (both None at the stream's start).
+    Returns the unwrapped `a` and the new `last` and `correction`. The
+    arithmetic is numpy's (period 2 pi), and the corrections are summed from
+    the carried sum, so that every partial sum is the same float as in one
+    cumulative sum over the whole stream.
+    """
+    period = 2 * np.pi
+    if last is None:
+        head, p = a[:1], a
+        correction = np.zeros(a.shape[1])
+    else:
+        head, p = a[:0], np.concatenate([last[None], a])
+    last = a[-1].copy()
+    dd = np.diff(p, axis=0)
+    if len(dd) == 0:
+        return head, last, correction
+    high = period / 2
+    ddmod = np.mod(dd + high, period) - high
+    np.copyto(ddmod, high, where=(ddmod == -high) & (dd > 0))
+    ph_correct = ddmod - dd
+    np.copyto(ph_correct, 0, where=np.abs(dd) < high)
+    running = np.cumsum(np.concatenate([correction[None], ph_correct]), axis=0)
+    return np.concatenate([head, p[1:] + running[1:]]), last, running[-1]

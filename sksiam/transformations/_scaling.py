@@ -5,6 +5,7 @@ from sklearn.base import _fit_context
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import _RowTransformer
+from ._streaming import check_chunk
 
 __all__ = ["ChannelStandardScaler"]
 
@@ -19,6 +20,11 @@ def _frames(a):
 def _per_channel(vector, ndim):
     """Shape a per-channel vector to broadcast over a (..., C) or (n, C, W) array."""
     return vector if ndim == 2 else vector[:, None]
+
+
+def _standardize(a, mean, scale):
+    """``(a - mean) / scale`` per channel of a sequence or window stack."""
+    return (a - _per_channel(mean, a.ndim)) / _per_channel(scale, a.ndim)
 
 
 class ChannelStandardScaler(_RowTransformer):
@@ -143,11 +149,33 @@ class ChannelStandardScaler(_RowTransformer):
         check_is_fitted(self)
         arrays, where, kind = self._validate_rows(X, reset=False)
         self._check_finite(arrays, where)
-        outputs = [
-            (a - _per_channel(self.mean_, a.ndim)) / _per_channel(self.scale_, a.ndim)
-            for a in arrays
-        ]
+        outputs = [_standardize(a, self.mean_, self.scale_) for a in arrays]
         return self._wrap(X, outputs, kind)
+
+    def stream(self):
+        """The streaming form: frames or windows standardized as they arrive.
+
+        The arithmetic of :meth:`transform`, with a shape check only instead
+        of its row validation (a runtime monitor calls it once per window).
+
+        Returns
+        -------
+        stream : object
+            With ``push(chunk)`` (frames ``(n_frames, n_channels)`` or a window
+            stack ``(n_windows, n_channels, window)``; returns it
+            standardized), ``reset()`` and ``factor`` (1); see
+            ``sksiam/transformations/_streaming.py``.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from sksiam.transformations import ChannelStandardScaler
+        >>> s = ChannelStandardScaler().fit([np.array([[0.0], [2.0]])]).stream()
+        >>> s.push(np.array([[3.0]])).tolist(), s.push(np.ones((1, 1, 2))).tolist()
+        ([[2.0]], [[[0.0, 0.0]]])
+        """
+        check_is_fitted(self)
+        return _ScalerStream(self)
 
     def inverse_transform(self, X):
         """Undo the standardization.
@@ -175,3 +203,19 @@ class ChannelStandardScaler(_RowTransformer):
         tags = super().__sklearn_tags__()
         tags.input_tags.three_d_array = True
         return tags
+
+
+class _ScalerStream:
+    """ChannelStandardScaler.stream(): stateless, chunk by chunk."""
+
+    factor = 1
+
+    def __init__(self, step):
+        self.step = step
+
+    def reset(self):
+        pass
+
+    def push(self, chunk):
+        a = check_chunk(self.step, chunk, ndims=(2, 3))
+        return _standardize(a, self.step.mean_, self.step.scale_)

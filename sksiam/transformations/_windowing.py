@@ -9,6 +9,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from ..utils._validation import check_int
 from ._base import _RowTransformer
+from ._streaming import check_chunk
 
 __all__ = ["Downsample", "SlidingWindows", "count_windows", "window_starts"]
 
@@ -183,6 +184,32 @@ class Downsample(_RowTransformer):
         outputs = [a[:: self.factor].copy() for a in arrays]
         return self._wrap(X, outputs, kind)
 
+    def stream(self):
+        """The streaming form: frames pushed in chunks, kept as in one row.
+
+        Frame ``0, factor, 2 * factor, ...`` of the stream is kept, whichever
+        chunk it arrives in, so the concatenated outputs equal
+        ``transform([stream])[0]``.
+
+        Returns
+        -------
+        stream : object
+            With ``push(frames)`` (an array ``(n_frames, n_channels)``; returns
+            the kept frames), ``reset()`` and ``factor`` (see
+            ``sksiam/transformations/_streaming.py``).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from sksiam.transformations import Downsample
+        >>> frames = np.arange(7.0)[:, None]
+        >>> s = Downsample(3).fit([frames]).stream()
+        >>> [s.push(chunk).ravel().tolist() for chunk in (frames[:2], frames[2:])]
+        [[0.0], [3.0, 6.0]]
+        """
+        check_is_fitted(self)
+        return _DownsampleStream(self)
+
 
 class SlidingWindows(_RowTransformer):
     """Cut each row's sequence into a stack of sliding windows.
@@ -339,3 +366,86 @@ class SlidingWindows(_RowTransformer):
             view = sliding_window_view(seq, self.window, axis=0)
             outputs.append(view[starts])
         return self._wrap(X, outputs, kind)
+
+    def stream(self):
+        """The streaming form: each window as soon as its last frame arrives.
+
+        Pushing the frames of a row in chunks gives the windows of
+        ``transform([row])[0]`` in order, each in the push that completes it,
+        as long as the row holds at least one full window: a stream does not
+        know its end, so it makes neither the padded window of a row shorter
+        than `window` nor, with ``tail="end"``, the extra last window.
+
+        Returns
+        -------
+        stream : object
+            With ``push(frames)`` (an array ``(n_frames, n_channels)``;
+            returns the windows it completed, ``(n_new, n_channels,
+            window)``), ``reset()``, ``factor`` (1) and ``n_windows`` (the
+            windows made since the reset).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from sksiam.transformations import SlidingWindows
+        >>> frames = np.arange(7.0)[:, None]
+        >>> s = SlidingWindows(window=3, stride=2).fit([frames]).stream()
+        >>> [s.push(chunk).shape for chunk in (frames[:2], frames[2:5], frames[5:])]
+        [(0, 1, 3), (2, 1, 3), (1, 1, 3)]
+        >>> s.push(frames[:0]).shape, s.n_windows
+        ((0, 1, 3), 3)
+        """
+        check_is_fitted(self)
+        return _WindowsStream(self)
+
+
+class _DownsampleStream:
+    """Downsample.stream(): keeps frames 0, factor, 2 * factor, ... of the stream."""
+
+    def __init__(self, step):
+        self.step = step
+        self.factor = int(step.factor)
+        self.reset()
+
+    def reset(self):
+        self.n_frames_seen = 0
+
+    def push(self, frames):
+        frames = check_chunk(self.step, frames)
+        first = (-self.n_frames_seen) % self.factor
+        self.n_frames_seen += len(frames)
+        return frames[first :: self.factor].copy()
+
+
+class _WindowsStream:
+    """SlidingWindows.stream(): the full windows of the stream as they complete."""
+
+    factor = 1
+
+    def __init__(self, step):
+        self.step = step
+        self.window, self.stride = int(step.window), int(step.stride)
+        self.reset()
+
+    def reset(self):
+        self.n_windows = 0
+        self._buffer = np.empty((0, self.step.n_channels_in_))
+        self._base = 0  # stream position of the buffer's first frame
+
+    def push(self, frames):
+        frames = check_chunk(self.step, frames)
+        buffer = np.concatenate([self._buffer, frames]) if len(frames) else self._buffer
+        end = self._base + len(buffer)
+        starts = self.stride * np.arange(self.n_windows, self.n_windows + len(buffer))
+        starts = starts[starts + self.window <= end]
+        # (n - window + 1, n_channels, window): channels first, as in transform.
+        if len(starts):
+            view = sliding_window_view(buffer, self.window, axis=0)
+            windows = view[starts - self._base].copy()
+        else:
+            windows = np.empty((0, buffer.shape[1], self.window))
+        self.n_windows += len(starts)
+        # Keep the frames from the next window's start on (none of a gap).
+        keep = min(max(0, self.stride * self.n_windows - self._base), len(buffer))
+        self._buffer, self._base = buffer[keep:], self._base + keep
+        return windows

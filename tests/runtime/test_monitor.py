@@ -311,7 +311,7 @@ def test_a_block_that_is_not_a_rotation_raises_and_consumes_nothing(synthetic):
     stream(monitor, trial[:30])
     frame = trial[30].copy()
     frame[COLUMNS.index("PSMR_rot_R11")] *= 2.0
-    with pytest.raises(ValueError, match=r"frame 30 .*PSMR rotation block"):
+    with pytest.raises(ValueError, match=r"frame 30\b.*PSMR rotation block"):
         monitor.update(frame)
     assert monitor.n_frames_seen == 30
     assert [e.end_frame for e in stream(monitor, trial[30:])] == [58, 98]
