@@ -31,9 +31,9 @@ class TrivialWindowClassifier(BaseWindowClassifier):
         returns the class frequencies of the training windows as
         probabilities, so that threshold-free scores (ROC AUC) are those of
         chance.
-    pos_label : int or str, default=1
-        The erroneous class, used by ``"all_erroneous"``; it must be among
-        the training labels.
+    pos_label : int, bool or str, default=1
+        The erroneous class, used by ``"all_erroneous"`` and
+        ``aggregate="any"``; it must then be among the training labels.
     aggregate : {"mean", "majority", "any"}, default="mean"
         How window probabilities become a row probability; see
         :func:`~sksiam.classification.aggregate_rows`.
@@ -71,7 +71,6 @@ class TrivialWindowClassifier(BaseWindowClassifier):
     _parameter_constraints: dict = {
         **BaseWindowClassifier._parameter_constraints,
         "strategy": [StrOptions({"prior", "majority", "all_erroneous"})],
-        "pos_label": "no_validation",
     }
 
     def __init__(self, strategy="prior", *, pos_label=1, aggregate="mean"):
@@ -88,13 +87,7 @@ class TrivialWindowClassifier(BaseWindowClassifier):
         counts = np.bincount(y, minlength=len(self.classes_))
         self.class_prior_ = counts / counts.sum()
         if self.strategy == "all_erroneous":
-            hit = np.flatnonzero(self.classes_ == self.pos_label)
-            if len(hit) == 0:
-                raise ValueError(
-                    f"strategy='all_erroneous' predicts pos_label={self.pos_label!r}, "
-                    f"which is not among the training labels {self.classes_.tolist()}."
-                )
-            self._constant = int(hit[0])
+            self._constant = self._positive_index("strategy='all_erroneous'")
         else:
             self._constant = int(np.argmax(counts))
 

@@ -47,8 +47,6 @@ class _NeuralWindowClassifier(_TorchWindowClassifier):
 
     _module_class = None
     _architecture_params = ()
-    #: The dict parameter the flat architecture parameters replace, if any.
-    _deprecated_architecture = None
 
     _parameter_constraints: dict = {
         **_TorchWindowClassifier._parameter_constraints,

@@ -360,6 +360,7 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
     }
 
     _binary_only = True
+    _deprecated_architecture = "encoder_params"
 
     def __init__(
         self,

@@ -92,6 +92,9 @@ class _TorchWindowClassifier(BaseWindowClassifier):
     #: Whether the family detects errors against a normal class (two classes).
     _binary_only = False
 
+    #: The dict parameter the flat architecture parameters replace, if any.
+    _deprecated_architecture = None
+
     def _train(self, windows, y, side, *, device, seed, rng, warm):
         raise NotImplementedError
 
@@ -116,6 +119,15 @@ class _TorchWindowClassifier(BaseWindowClassifier):
             )
 
     def _fit_windows(self, windows, y, rows, side=None):
+        old = self._deprecated_architecture
+        if old is not None and isinstance(getattr(self, old), dict):
+            warnings.warn(
+                f"{type(self).__name__}: {old} is deprecated and will be removed; "
+                "pass the sizes as parameters of their own: "
+                f"{', '.join(f'{k}={v!r}' for k, v in getattr(self, old).items())}.",
+                FutureWarning,
+                stacklevel=3,  # the caller of fit
+            )
         self._check_n_classes()
         device = check_device(self.device)
         rng = check_random_state(self.random_state)
@@ -129,9 +141,9 @@ class _TorchWindowClassifier(BaseWindowClassifier):
         return check_sizes("head_hidden", self.head_hidden, allow_empty=True)
 
     def _deprecated_dict(self, name, *, allowed=None):
-        """The dict of the deprecated parameter `name` ({} when unset), warning.
+        """The dict of the deprecated parameter `name` ({} when unset).
 
-        `allowed` (if given) lists the keys it may hold.
+        `allowed` (if given) lists the keys it may hold. ``fit`` warns once.
         """
         old = getattr(self, name)
         if old is None or isinstance(old, str):  # None or "deprecated": unset
@@ -142,13 +154,6 @@ class _TorchWindowClassifier(BaseWindowClassifier):
                 f"{type(self).__name__}: unknown {name} {unknown}; this network "
                 f"accepts {list(allowed)}."
             )
-        warnings.warn(
-            f"{type(self).__name__}: {name} is deprecated and will be removed; "
-            "pass the sizes as parameters of their own: "
-            f"{', '.join(f'{k}={v!r}' for k, v in old.items())}.",
-            FutureWarning,
-            stacklevel=6,
-        )
         return dict(old)
 
     def _architecture(self, names, *, deprecated=None):

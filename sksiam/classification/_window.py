@@ -67,6 +67,11 @@ class WindowClassifier(BaseWindowClassifier):
     aggregate : {"mean", "majority", "any"}, default="mean"
         How window probabilities become a row probability; see
         :func:`~sksiam.classification.aggregate_rows`.
+    pos_label : int, bool or str, default=1
+        The erroneous class, which ``aggregate="any"`` flags in a row as soon
+        as one of its windows is; nothing else reads it. With
+        ``aggregate="any"``, binary labels without it are refused with an
+        error naming ``pos_label``.
 
     Attributes
     ----------
@@ -95,6 +100,15 @@ class WindowClassifier(BaseWindowClassifier):
     array([0, 1, 0, 1])
     >>> clf.predict_windows(X[:1]).shape
     (3,)
+
+    With ``aggregate="any"``, one erroneous window flags its row; string
+    labels name the erroneous class with `pos_label`:
+
+    >>> labels = np.where(y == 1, "error", "normal")
+    >>> X_mixed = [np.concatenate([X[0][:2], X[1][:1]])]  # 2 normal, 1 erroneous
+    >>> clf = WindowClassifier(aggregate="any", pos_label="error").fit(X, labels)
+    >>> clf.predict_windows(X_mixed).tolist(), clf.predict(X_mixed).tolist()
+    (['normal', 'normal', 'error'], ['error'])
     """
 
     _parameter_constraints: dict = {
@@ -105,10 +119,13 @@ class WindowClassifier(BaseWindowClassifier):
 
     _supports_side = True
 
-    def __init__(self, estimator=None, *, features="flatten", aggregate="mean"):
+    def __init__(
+        self, estimator=None, *, features="flatten", aggregate="mean", pos_label=1
+    ):
         self.estimator = estimator
         self.features = features
         self.aggregate = aggregate
+        self.pos_label = pos_label
 
     def _featurize(self, windows, side):
         if self.features is None:

@@ -239,11 +239,25 @@ class _WindowScorer(_BaseScorer):
                 kwargs["sample_weight"] = kwargs["sample_weight"][window_mask]
         return self.sign * float(self._metric(y_true, y_windows, **kwargs))
 
+    def _check_pos_label(self, y_true, kwargs):
+        """Binary labels of `y_true` must hold pos_label, where the metric reads it."""
+        if kwargs.get("average", "binary") != "binary":
+            return  # a multi-class average ignores pos_label
+        labels = np.unique(y_true).tolist()
+        if len(labels) == 2 and not any(c == self.pos_label for c in labels):
+            raise ValueError(
+                f"{self!r}: pos_label={self.pos_label!r} is not among the labels "
+                f"{labels} of y; pass the erroneous class as pos_label (to "
+                "make_window_scorer or window_scoring)."
+            )
+
     def _metric(self, y_true, y_windows, **kwargs):
         kwargs = {**self.kwargs, **kwargs}
         if callable(self.metric):
             return self.metric(y_true, y_windows, **kwargs)
         func, _, pos_mode = _METRICS[self.metric]
+        if pos_mode is not None:
+            self._check_pos_label(y_true, kwargs)
         if pos_mode == "kwarg":
             return func(y_true, y_windows, pos_label=self.pos_label, **kwargs)
         if pos_mode == "binarize":

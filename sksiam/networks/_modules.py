@@ -56,6 +56,10 @@ class CNNEncoder(nn.Module):
     >>> enc = CNNEncoder(26, 30)
     >>> enc(torch.zeros(4, 26, 30)).shape, enc.output_dim
     (torch.Size([4, 512]), 512)
+    >>> CNNEncoder(26, 15)
+    Traceback (most recent call last):
+    ...
+    ValueError: Windows of length 15 are too short ... need at least 16 samples; ...
     """
 
     def __init__(
@@ -68,16 +72,20 @@ class CNNEncoder(nn.Module):
         dropout=0.2,
     ):
         super().__init__()
+        # Each block keeps (length - kernel_size + 1) // pool samples.
+        shortest = 1
+        for _ in conv_channels:
+            shortest = shortest * pool + kernel_size - 1
+        if window < shortest:
+            raise ValueError(
+                f"Windows of length {window} are too short for {len(conv_channels)} "
+                f"convolution blocks with kernel_size={kernel_size} and pool={pool}, "
+                f"which need at least {shortest} samples; use longer windows or "
+                "smaller conv_channels / kernel_size / pool."
+            )
         layers = []
-        length, in_ch = window, n_channels
+        in_ch = n_channels
         for out_ch in conv_channels:
-            length = (length - kernel_size + 1) // pool
-            if length < 1:
-                raise ValueError(
-                    f"Windows of length {window} are too short for {len(conv_channels)}"
-                    f" convolution blocks with kernel_size={kernel_size} and "
-                    f"pool={pool}; use longer windows or a smaller kernel."
-                )
             layers += [
                 nn.Conv1d(in_ch, out_ch, kernel_size),
                 nn.ReLU(),

@@ -60,7 +60,7 @@ def test_string_labels_and_pos_label():
 
 
 def test_all_erroneous_needs_pos_label_in_training():
-    with pytest.raises(ValueError, match=r"pos_label=1.*training labels \[0\]"):
+    with pytest.raises(ValueError, match=r"pos_label=1 is not among the classes \[0\]"):
         TrivialWindowClassifier("all_erroneous").fit(X[1:], [0, 0])
 
 

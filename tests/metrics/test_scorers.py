@@ -120,6 +120,28 @@ def test_pos_label_and_response():
     assert hard_ok(clf, X, y) == pytest.approx(0.5)
 
 
+@pytest.mark.parametrize(
+    "metric, response",
+    [("f1", "predict"), ("recall", "predict"), ("roc_auc", "predict")],
+)
+def test_string_labels_need_pos_label(metric, response):
+    # {"error", "normal"}: the default pos_label=1 is no label of y. The scorer
+    # says so by name rather than scoring a class nobody meant.
+    X = learnable_frame()
+    names = np.array(["normal", "error"])
+    y = names[X["error"].to_numpy()]
+    clf = WindowClassifier(pos_label="error").fit(X, y)
+    expected = make_window_scorer(metric, response=response)(
+        WindowClassifier().fit(X, X["error"]), X, X["error"]
+    )
+    scorer = make_window_scorer(metric, response=response, pos_label="error")
+    assert scorer(clf, X, y) == pytest.approx(expected)
+    with pytest.raises(
+        ValueError, match=r"pos_label=1 is not among the labels \['error', 'normal'\]"
+    ):
+        make_window_scorer(metric, response=response)(clf, X, y)
+
+
 def test_callable_metric_and_sign(fitted):
     clf, X, y = fitted
 
