@@ -32,15 +32,6 @@ from sksiam.utils import KINEMATICS_FEATURE_NAMES
 
 COLUMNS = list(KINEMATICS_FEATURE_NAMES)
 
-# TEMP until cli.py registers the command
-from sksiam.cli import _COMMANDS, register_command  # noqa: E402
-from sksiam.runtime._cli import HELP, add_monitor_arguments, run_monitor  # noqa: E402
-
-if "monitor" not in _COMMANDS:
-    register_command("monitor", help=HELP, add_arguments=add_monitor_arguments)(
-        run_monitor
-    )
-
 
 def pipeline(final):
     return make_pipeline(
