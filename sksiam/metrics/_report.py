@@ -1,18 +1,14 @@
 """Per-gesture tables of window-level detection scores."""
 
-import re
+from numbers import Integral
 
 import numpy as np
 import pandas as pd
-from sklearn.metrics import (
-    average_precision_score,
-    f1_score,
-    precision_score,
-    recall_score,
-    roc_auc_score,
-)
+from sklearn.utils._param_validation import Interval, validate_params
 
-from ._window import _window_targets
+from ..utils import natural_sort_key
+from ._detection import detection_scores
+from ._window import _POS_LABEL, _ZERO_DIVISION, _window_targets
 
 __all__ = ["format_window_report", "mean_fold_report", "window_report"]
 
@@ -21,37 +17,31 @@ _SCORES = ["f1", "precision", "recall", "f1_all_erroneous"]
 _RANKING = ["roc_auc", "average_precision"]
 
 
-def _natural_key(label):
-    # "G10" after "G9": compare digit runs as numbers.
-    parts = re.split(r"(\d+)", str(label))
-    return [(0, int(p), "") if p.isdigit() else (1, 0, p) for p in parts]
-
-
 def _scores(y_true, y_pred, y_score, pos_label, zero_division):
     """Window scores of one group of windows."""
-    kw = {"pos_label": pos_label, "zero_division": zero_division}
-    if len(y_true) == 0:
-        out = dict.fromkeys(_SCORES, np.nan)
-    else:
-        out = {
-            "f1": f1_score(y_true, y_pred, **kw),
-            "precision": precision_score(y_true, y_pred, **kw),
-            "recall": recall_score(y_true, y_pred, **kw),
-            # The trivial detector that flags every window: the floor to beat.
-            "f1_all_erroneous": f1_score(
-                y_true == pos_label, np.ones(len(y_true), dtype=bool), zero_division=0
-            ),
-        }
-    if y_score is not None:
-        positive = y_true == pos_label
-        both = 0 < positive.sum() < len(positive)
-        out["roc_auc"] = roc_auc_score(positive, y_score) if both else np.nan
-        out["average_precision"] = (
-            average_precision_score(positive, y_score) if both else np.nan
-        )
-    return {k: float(v) for k, v in out.items()}
+    scores = detection_scores(
+        y_true, y_pred, y_score, pos_label=pos_label, zero_division=zero_division
+    )
+    names = _SCORES if y_score is None else _SCORES + _RANKING
+    return {k: scores[k] for k in names}
 
 
+@validate_params(
+    {
+        "frame_or_y": ["array-like"],
+        "y_pred_windows": ["array-like"],
+        "rows": ["array-like"],
+        "gestures": ["array-like", None],
+        "y_score_windows": ["array-like", None],
+        "labels": ["array-like", None],
+        "target": [str],
+        "by": [str],
+        "pos_label": _POS_LABEL,
+        "zero_division": _ZERO_DIVISION,
+        "micro_label": [str],
+    },
+    prefer_skip_nested_validation=True,
+)
 def window_report(
     frame_or_y,
     y_pred_windows,
@@ -177,7 +167,7 @@ def window_report(
                 "its group."
             )
         if labels is None:
-            labels = sorted(pd.unique(gestures).tolist(), key=_natural_key)
+            labels = sorted(pd.unique(gestures).tolist(), key=natural_sort_key)
         labels = list(labels)
         in_labels = np.isin(gestures, labels)
     else:
@@ -216,6 +206,7 @@ def window_report(
     return report
 
 
+@validate_params({"reports": [list, tuple]}, prefer_skip_nested_validation=True)
 def mean_fold_report(reports):
     """Average per-fold window reports: the mean of per-fold scores.
 
@@ -276,6 +267,10 @@ def mean_fold_report(reports):
     return out
 
 
+@validate_params(
+    {"report": [pd.DataFrame], "digits": [Interval(Integral, 0, None, closed="left")]},
+    prefer_skip_nested_validation=True,
+)
 def format_window_report(report, *, digits=2):
     """Render a window report as aligned text.
 

@@ -8,6 +8,8 @@ row of every window (:func:`sksiam.utils.window_rows`), expand the labels to
 the windows and call the matching scikit-learn metric.
 """
 
+from numbers import Real
+
 import numpy as np
 from sklearn.metrics import (
     average_precision_score,
@@ -18,6 +20,7 @@ from sklearn.metrics import (
     recall_score,
     roc_auc_score,
 )
+from sklearn.utils._param_validation import Options, StrOptions, validate_params
 
 __all__ = [
     "expand_to_windows",
@@ -29,6 +32,19 @@ __all__ = [
     "window_recall_score",
     "window_roc_auc_score",
 ]
+
+
+_POS_LABEL = [Real, str, "boolean"]
+_ZERO_DIVISION = [Options(Real, {0.0, 1.0}), "nan", StrOptions({"warn"})]
+
+
+def _constraints(scores, **more):
+    """validate_params constraints of a window metric (`scores` per window)."""
+    return validate_params(
+        {"y_true": ["array-like"], scores: ["array-like"], "rows": ["array-like"]}
+        | more,
+        prefer_skip_nested_validation=True,
+    )
 
 
 def _check_rows(rows, n_rows, *, name="rows"):
@@ -50,6 +66,10 @@ def _check_rows(rows, n_rows, *, name="rows"):
     return rows
 
 
+@validate_params(
+    {"values": ["array-like"], "rows": ["array-like"]},
+    prefer_skip_nested_validation=True,
+)
 def expand_to_windows(values, rows):
     """Give every window the value of its row.
 
@@ -117,6 +137,7 @@ def _binarize(y_true_windows, pos_label, metric):
     return (y_true_windows == pos_label).astype(int)
 
 
+@_constraints("y_pred_windows", pos_label=_POS_LABEL, zero_division=_ZERO_DIVISION)
 def window_f1_score(y_true, y_pred_windows, rows, *, pos_label=1, zero_division="warn"):
     """F1 score of the positive class over windows.
 
@@ -163,6 +184,7 @@ def window_f1_score(y_true, y_pred_windows, rows, *, pos_label=1, zero_division=
     return float(f1_score(yt, yp, pos_label=pos_label, zero_division=zero_division))
 
 
+@_constraints("y_pred_windows", pos_label=_POS_LABEL, zero_division=_ZERO_DIVISION)
 def window_precision_score(
     y_true, y_pred_windows, rows, *, pos_label=1, zero_division="warn"
 ):
@@ -197,6 +219,7 @@ def window_precision_score(
     )
 
 
+@_constraints("y_pred_windows", pos_label=_POS_LABEL, zero_division=_ZERO_DIVISION)
 def window_recall_score(
     y_true, y_pred_windows, rows, *, pos_label=1, zero_division="warn"
 ):
@@ -229,6 +252,7 @@ def window_recall_score(
     return float(recall_score(yt, yp, pos_label=pos_label, zero_division=zero_division))
 
 
+@_constraints("y_pred_windows", adjusted=["boolean"])
 def window_balanced_accuracy_score(y_true, y_pred_windows, rows, *, adjusted=False):
     """Balanced accuracy over windows (mean of the per-class recalls).
 
@@ -259,6 +283,7 @@ def window_balanced_accuracy_score(y_true, y_pred_windows, rows, *, adjusted=Fal
     return float(balanced_accuracy_score(yt, yp, adjusted=adjusted))
 
 
+@_constraints("y_pred_windows")
 def window_matthews_corrcoef(y_true, y_pred_windows, rows):
     """Matthews correlation coefficient over windows.
 
@@ -288,6 +313,7 @@ def window_matthews_corrcoef(y_true, y_pred_windows, rows):
     return float(matthews_corrcoef(yt, yp))
 
 
+@_constraints("y_score_windows", pos_label=_POS_LABEL)
 def window_roc_auc_score(y_true, y_score_windows, rows, *, pos_label=1):
     """Area under the ROC curve over windows (threshold-free).
 
@@ -317,6 +343,7 @@ def window_roc_auc_score(y_true, y_score_windows, rows, *, pos_label=1):
     return float(roc_auc_score(_binarize(yt, pos_label, "ROC AUC"), ys))
 
 
+@_constraints("y_score_windows", pos_label=_POS_LABEL)
 def window_average_precision_score(y_true, y_score_windows, rows, *, pos_label=1):
     """Average precision (area under the precision-recall curve) over windows.
 
