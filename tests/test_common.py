@@ -5,7 +5,24 @@ single-channel window per row; transformers read them as one sequence whose rows
 are frames (see each class's docstring).
 """
 
-from sklearn.utils.estimator_checks import parametrize_with_checks
+import pytest
+from _settings import (
+    CHECKS_CNN,
+    CHECKS_GESTURE_ENCODERS,
+    CHECKS_INCEPTION,
+    CHECKS_LSTM,
+    CHECKS_RESNET,
+    CHECKS_SIAMESE,
+    CHECKS_TRAINING,
+    public_estimator_classes,
+)
+from sklearn.base import clone
+from sklearn.utils.estimator_checks import (
+    check_global_output_transform_pandas,
+    check_set_output_transform,
+    check_set_output_transform_pandas,
+    parametrize_with_checks,
+)
 
 from sksiam.classification import (
     CNNClassifier,
@@ -29,54 +46,20 @@ from sksiam.transformations import (
     Downsample,
     EulerFeatures,
     InstanceHistory,
+    RocketFeatures,
     SlidingWindows,
     WindowContext,
     WindowStatistics,
 )
 
-# Tiny networks that still pass check_classifiers_train's accuracy threshold.
-TINY_CNN = CNNClassifier(
-    conv_channels=(8,),
-    kernel_size=1,
-    pool=1,
-    head_hidden=(8,),
-    lr=1e-2,
-    max_epochs=4,
-    batch_size=8,
-    random_state=0,
-)
-TINY_LSTM = LSTMClassifier(
-    hidden_sizes=(8,),
-    head_hidden=(8,),
-    head_dropout=0.0,
-    lr=1e-2,
-    max_epochs=4,
-    batch_size=8,
-    random_state=0,
-)
-TINY_SIAMESE = SiameseVotingClassifier(
-    conv_channels=(4,),
-    kernel_size=1,
-    pool=1,
-    head_hidden=(8,),
-    n_pairs=128,
-    lr=0.02,
-    batch_size=32,
-    max_epochs=3,
-    random_state=0,
-)
-
-_TINY_TRAINING = dict(
-    head_hidden=(8,), lr=1e-2, max_epochs=4, batch_size=8, random_state=0
-)
+TINY_CNN = CNNClassifier(**CHECKS_CNN)
+TINY_LSTM = LSTMClassifier(**CHECKS_LSTM)
+TINY_SIAMESE = SiameseVotingClassifier(**CHECKS_SIAMESE)
 TINY_GESTURE_CNN = GestureClassifier(
-    conv_channels=(8,),
-    kernel_size=1,
-    pool=1,
-    **_TINY_TRAINING,
+    **CHECKS_GESTURE_ENCODERS["cnn"], **CHECKS_TRAINING
 )
 TINY_GESTURE_LSTM = GestureClassifier(
-    network="lstm", hidden_sizes=(8,), **_TINY_TRAINING
+    network="lstm", **CHECKS_GESTURE_ENCODERS["lstm"], **CHECKS_TRAINING
 )
 
 ESTIMATORS = [
@@ -87,19 +70,11 @@ ESTIMATORS = [
     TrivialWindowClassifier(strategy="all_erroneous"),
     TINY_CNN,
     TINY_LSTM,
-    ResNetClassifier(
-        conv_channels=(8,), kernel_sizes=(3,), lr=1e-2, batch_size=8, random_state=0
-    ),
-    InceptionTimeClassifier(
-        n_filters=4,
-        depth=3,
-        kernel_sizes=(3,),
-        bottleneck=4,
-        lr=1e-2,
-        batch_size=8,
-        random_state=0,
-    ),
+    ResNetClassifier(**CHECKS_RESNET),
+    InceptionTimeClassifier(**CHECKS_INCEPTION),
     TINY_SIAMESE,
+    # The default sizes: the checks' narrow arrays meet the one short-window error.
+    SiameseVotingClassifier(),
     TINY_GESTURE_CNN,
     TINY_GESTURE_LSTM,
     # by=None is the G*T* setup: one model, so plain arrays (what the checks pass) work.
@@ -122,6 +97,7 @@ ESTIMATORS = [
     WindowContext(),
     WindowStatistics(),
     InstanceHistory(),
+    RocketFeatures(num_kernels=84, random_state=0),
     # cv=3: the checks' data has no supertrial column for the default cv.
     CrossFitScores(WindowClassifier(), cv=3),
 ]
@@ -172,8 +148,65 @@ _EULER = {
 }
 
 
+# The detectors whose fit needs the erroneous class of a binary y (pos_weight, the
+# Siamese normal references) refuse labels without pos_label, as TrivialWindow-
+# Classifier(strategy="all_erroneous") does.
+_NO_POS_LABEL = {
+    "check_classifiers_classes": (
+        "labels 'one'/'two' do not contain pos_label=1; fit refuses them with an "
+        "error naming pos_label (pass pos_label='two')"
+    )
+}
+_NEEDS_POS_LABEL = (
+    "CNNClassifier",
+    "LSTMClassifier",
+    "ResNetClassifier",
+    "InceptionTimeClassifier",
+    "SiameseVotingClassifier",
+)
+
+# The default CNN encoder (two blocks, kernel_size=5, pool=2) needs windows of at
+# least 16 samples; the checks' arrays have 1-10 columns (one window of 1-10
+# samples per row), so every check that fits meets fit's one documented
+# ValueError ("Windows of length 2 are too short ... at least 16 samples").
+_SHORT_WINDOWS = "the checks' windows (1-10 samples) are shorter than 16"
+_DEFAULT_SIAMESE = {
+    name: _SHORT_WINDOWS
+    for name in [
+        "check_classifier_data_not_an_array",
+        "check_classifiers_train",
+        "check_dict_unchanged",
+        "check_dont_overwrite_parameters",
+        "check_dtype_object",
+        "check_estimators_dtypes",
+        "check_estimators_fit_returns_self",
+        "check_estimators_nan_inf",
+        "check_estimators_overwrite_params",
+        "check_estimators_pickle",
+        "check_f_contiguous_array_estimator",
+        "check_fit2d_1feature",
+        "check_fit2d_predict1d",
+        "check_fit_check_is_fitted",
+        "check_fit_idempotent",
+        "check_fit_score_takes_y",
+        "check_methods_sample_order_invariance",
+        "check_methods_subset_invariance",
+        "check_n_features_in",
+        "check_n_features_in_after_fitting",
+        "check_pipeline_consistency",
+        "check_positive_only_tag_during_fit",
+        "check_readonly_memmap_input",
+        "check_supervised_y_2d",
+    ]
+}
+
+
 def _expected_failed_checks(estimator):
     name = type(estimator).__name__
+    if name == "SiameseVotingClassifier" and estimator.kernel_size == 5:
+        return {**_DEFAULT_SIAMESE, **_NO_POS_LABEL}
+    if name in _NEEDS_POS_LABEL:
+        return _NO_POS_LABEL
     if name == "EulerFeatures":
         return _EULER
     if name in ("Downsample", "SlidingWindows"):
@@ -208,3 +241,48 @@ def _expected_failed_checks(estimator):
 @parametrize_with_checks(ESTIMATORS, expected_failed_checks=_expected_failed_checks)
 def test_sklearn_compatible(estimator, check):
     check(estimator)
+
+
+def test_every_public_estimator_is_checked():
+    public = public_estimator_classes()
+    assert "WindowClassifier" in public and "SlidingWindows" in public
+    checked = {type(est) for est in ESTIMATORS}
+    missing = sorted(name for name, cls in public.items() if cls not in checked)
+    assert not missing, (
+        f"estimators exported by sksiam but absent from tests/test_common.py's "
+        f"ESTIMATORS table: {missing}; add them (tiny settings from tests/_settings)"
+    )
+
+
+# sklearn runs its set_output checks outside parametrize_with_checks.
+_SET_OUTPUT_CHECKS = [
+    check_set_output_transform,
+    check_set_output_transform_pandas,
+    check_global_output_transform_pandas,
+]
+_SET_OUTPUT_XFAIL = {
+    "EulerFeatures": _NEEDS_76_COLUMNS,
+    "Downsample": "one sequence gives fewer frames than the input index has rows",
+    "SlidingWindows": "one sequence gives a window stack, which is no table",
+}
+
+
+def _set_output_cases():
+    for est in ESTIMATORS:
+        if not hasattr(est, "transform"):
+            continue
+        name = type(est).__name__
+        for check in _SET_OUTPUT_CHECKS:
+            reason = _SET_OUTPUT_XFAIL.get(name)
+            pandas = check is not check_set_output_transform
+            marks = (
+                [pytest.mark.xfail(reason=reason, strict=True)]
+                if reason and (pandas or name == "EulerFeatures")
+                else []
+            )
+            yield pytest.param(est, check, id=f"{name}-{check.__name__}", marks=marks)
+
+
+@pytest.mark.parametrize("transformer, check", list(_set_output_cases()))
+def test_set_output_checks(transformer, check):
+    check(type(transformer).__name__, clone(transformer))

@@ -76,7 +76,11 @@ def seed_from_random_state(random_state):
     Examples
     --------
     >>> from sksiam.classification._torch_utils import seed_from_random_state
-    >>> seed_from_random_state(0) == seed_from_random_state(0)
+    >>> seed_from_random_state(0), seed_from_random_state(0)
+    (209652396, 209652396)
+    >>> import numpy as np
+    >>> np.random.seed(1)
+    >>> seed_from_random_state(None) == seed_from_random_state(1)
     True
     """
     return int(check_random_state(random_state).randint(np.iinfo(np.int32).max))
