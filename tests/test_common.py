@@ -5,7 +5,24 @@ single-channel window per row; transformers read them as one sequence whose rows
 are frames (see each class's docstring).
 """
 
-from sklearn.utils.estimator_checks import parametrize_with_checks
+import pytest
+from _settings import (
+    CHECKS_CNN,
+    CHECKS_GESTURE_ENCODERS,
+    CHECKS_INCEPTION,
+    CHECKS_LSTM,
+    CHECKS_RESNET,
+    CHECKS_SIAMESE,
+    CHECKS_TRAINING,
+    public_estimator_classes,
+)
+from sklearn.base import clone
+from sklearn.utils.estimator_checks import (
+    check_global_output_transform_pandas,
+    check_set_output_transform,
+    check_set_output_transform_pandas,
+    parametrize_with_checks,
+)
 
 from sksiam.classification import (
     CNNClassifier,
@@ -29,54 +46,20 @@ from sksiam.transformations import (
     Downsample,
     EulerFeatures,
     InstanceHistory,
+    RocketFeatures,
     SlidingWindows,
     WindowContext,
     WindowStatistics,
 )
 
-# Tiny networks that still pass check_classifiers_train's accuracy threshold.
-TINY_CNN = CNNClassifier(
-    conv_channels=(8,),
-    kernel_size=1,
-    pool=1,
-    head_hidden=(8,),
-    lr=1e-2,
-    max_epochs=4,
-    batch_size=8,
-    random_state=0,
-)
-TINY_LSTM = LSTMClassifier(
-    hidden_sizes=(8,),
-    head_hidden=(8,),
-    head_dropout=0.0,
-    lr=1e-2,
-    max_epochs=4,
-    batch_size=8,
-    random_state=0,
-)
-TINY_SIAMESE = SiameseVotingClassifier(
-    conv_channels=(4,),
-    kernel_size=1,
-    pool=1,
-    head_hidden=(8,),
-    n_pairs=128,
-    lr=0.02,
-    batch_size=32,
-    max_epochs=3,
-    random_state=0,
-)
-
-_TINY_TRAINING = dict(
-    head_hidden=(8,), lr=1e-2, max_epochs=4, batch_size=8, random_state=0
-)
+TINY_CNN = CNNClassifier(**CHECKS_CNN)
+TINY_LSTM = LSTMClassifier(**CHECKS_LSTM)
+TINY_SIAMESE = SiameseVotingClassifier(**CHECKS_SIAMESE)
 TINY_GESTURE_CNN = GestureClassifier(
-    conv_channels=(8,),
-    kernel_size=1,
-    pool=1,
-    **_TINY_TRAINING,
+    **CHECKS_GESTURE_ENCODERS["cnn"], **CHECKS_TRAINING
 )
 TINY_GESTURE_LSTM = GestureClassifier(
-    network="lstm", hidden_sizes=(8,), **_TINY_TRAINING
+    network="lstm", **CHECKS_GESTURE_ENCODERS["lstm"], **CHECKS_TRAINING
 )
 
 ESTIMATORS = [
@@ -87,18 +70,8 @@ ESTIMATORS = [
     TrivialWindowClassifier(strategy="all_erroneous"),
     TINY_CNN,
     TINY_LSTM,
-    ResNetClassifier(
-        conv_channels=(8,), kernel_sizes=(3,), lr=1e-2, batch_size=8, random_state=0
-    ),
-    InceptionTimeClassifier(
-        n_filters=4,
-        depth=3,
-        kernel_sizes=(3,),
-        bottleneck=4,
-        lr=1e-2,
-        batch_size=8,
-        random_state=0,
-    ),
+    ResNetClassifier(**CHECKS_RESNET),
+    InceptionTimeClassifier(**CHECKS_INCEPTION),
     TINY_SIAMESE,
     # The default sizes: the checks' narrow arrays meet the one short-window error.
     SiameseVotingClassifier(),
@@ -124,6 +97,7 @@ ESTIMATORS = [
     WindowContext(),
     WindowStatistics(),
     InstanceHistory(),
+    RocketFeatures(num_kernels=84, random_state=0),
     # cv=3: the checks' data has no supertrial column for the default cv.
     CrossFitScores(WindowClassifier(), cv=3),
 ]
@@ -267,3 +241,48 @@ def _expected_failed_checks(estimator):
 @parametrize_with_checks(ESTIMATORS, expected_failed_checks=_expected_failed_checks)
 def test_sklearn_compatible(estimator, check):
     check(estimator)
+
+
+def test_every_public_estimator_is_checked():
+    public = public_estimator_classes()
+    assert "WindowClassifier" in public and "SlidingWindows" in public
+    checked = {type(est) for est in ESTIMATORS}
+    missing = sorted(name for name, cls in public.items() if cls not in checked)
+    assert not missing, (
+        f"estimators exported by sksiam but absent from tests/test_common.py's "
+        f"ESTIMATORS table: {missing}; add them (tiny settings from tests/_settings)"
+    )
+
+
+# sklearn runs its set_output checks outside parametrize_with_checks.
+_SET_OUTPUT_CHECKS = [
+    check_set_output_transform,
+    check_set_output_transform_pandas,
+    check_global_output_transform_pandas,
+]
+_SET_OUTPUT_XFAIL = {
+    "EulerFeatures": _NEEDS_76_COLUMNS,
+    "Downsample": "one sequence gives fewer frames than the input index has rows",
+    "SlidingWindows": "one sequence gives a window stack, which is no table",
+}
+
+
+def _set_output_cases():
+    for est in ESTIMATORS:
+        if not hasattr(est, "transform"):
+            continue
+        name = type(est).__name__
+        for check in _SET_OUTPUT_CHECKS:
+            reason = _SET_OUTPUT_XFAIL.get(name)
+            pandas = check is not check_set_output_transform
+            marks = (
+                [pytest.mark.xfail(reason=reason, strict=True)]
+                if reason and (pandas or name == "EulerFeatures")
+                else []
+            )
+            yield pytest.param(est, check, id=f"{name}-{check.__name__}", marks=marks)
+
+
+@pytest.mark.parametrize("transformer, check", list(_set_output_cases()))
+def test_set_output_checks(transformer, check):
+    check(type(transformer).__name__, clone(transformer))

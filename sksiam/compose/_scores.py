@@ -13,6 +13,7 @@ from sklearn.utils.validation import (
 
 from ..classification._base import window_proba_function
 from ..model_selection import LeaveOneSupertrialOut
+from ..transformations._base import _RowsOutputMixin
 from ..utils import (
     add_side_features,
     check_side_features,
@@ -41,7 +42,7 @@ def _scores_per_row(estimator, X, pos_label):
     return np.split(scores, np.cumsum(counts)[:-1])
 
 
-class CrossFitScores(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
+class CrossFitScores(_RowsOutputMixin, TransformerMixin, BaseEstimator):
     """Append a window detector's error probability to the side features.
 
     A step of a pipeline, after the window and side-feature steps: its

@@ -14,12 +14,21 @@ Every transformer accepts two kinds of input:
 
 In both shapes the channel axis is axis 1, so "channels" means the same thing
 for sequences and for window stacks.
+
+Every transformer accepts ``set_output(transform="pandas")`` and honours
+``sklearn.set_config(transform_output="pandas")``: rows stay rows (a DataFrame
+of rows is pandas output already), one numeric sequence comes out as a
+DataFrame of frames (see :meth:`_RowsOutputMixin.set_output`).
 """
+
+import functools
 
 import numpy as np
 import pandas as pd
 from scipy import sparse
 from sklearn.base import BaseEstimator, TransformerMixin, _fit_context
+from sklearn.utils._param_validation import StrOptions, validate_params
+from sklearn.utils._set_output import _get_output_config
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from ..utils import KINEMATICS, get_sequences, replace_sequences
@@ -63,22 +72,125 @@ def _first_nonfinite(a):
     return int(np.flatnonzero(bad)[0]) if bad.any() else None
 
 
-class _RowTransformer(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
+_OUTPUTS = ("default", "pandas")
+
+
+def _output_container(estimator):
+    """ "default" or "pandas": set_output's choice, else sklearn's global one."""
+    dense = _get_output_config("transform", estimator)["dense"]
+    if dense not in _OUTPUTS:
+        raise ValueError(
+            f"{type(estimator).__name__}: transform output {dense!r} (set_output or "
+            "sklearn.set_config(transform_output=...)) is not supported; its rows "
+            "hold one array per cell, which only pandas stores: use 'default' or "
+            "'pandas'."
+        )
+    return dense
+
+
+def _as_output(estimator, X, Xt):
+    """`Xt`, the output of transform on `X`, in the configured container.
+
+    Rows pass as they are: a DataFrame of rows is pandas output already, and a
+    list of rows stays a list (the container sksiam's streaming stages pass
+    and index). Only numbers, from one numeric sequence, become a DataFrame.
+    """
+    pandas = _output_container(estimator) == "pandas"
+    if not pandas or not isinstance(Xt, np.ndarray) or Xt.dtype == object:
+        return Xt
+    if Xt.ndim != 2:
+        raise ValueError(
+            f"{type(estimator).__name__}: pandas output needs a table, but one "
+            f"numeric sequence gives an array of shape {Xt.shape}; pass rows (a "
+            "DataFrame with a 'kinematics' column) or use "
+            "set_output(transform='default')."
+        )
+    # A frame per row, as sklearn's transformers give, with the input's index
+    # when the output keeps the input's frames.
+    same_rows = isinstance(X, pd.DataFrame) and len(X) == len(Xt)
+    return pd.DataFrame(
+        Xt,
+        columns=estimator.get_feature_names_out(),
+        index=X.index if same_rows else None,
+        copy=False,
+    )
+
+
+def _wrap_output(method):
+    @functools.wraps(method)
+    def wrapped(self, X, *args, **kwargs):
+        return _as_output(self, X, method(self, X, *args, **kwargs))
+
+    return wrapped
+
+
+class _RowsOutputMixin:
+    """``set_output`` for steps whose output is rows of per-row arrays.
+
+    scikit-learn's own output wrapping is switched off (it would flatten rows
+    into a feature table); ``transform`` and ``fit_transform`` defined by a
+    subclass are wrapped here instead, following ``set_output`` or
+    ``sklearn.set_config(transform_output=...)``.
+    """
+
+    def __init_subclass__(cls, auto_wrap_output_keys=None, **kwargs):
+        super().__init_subclass__(auto_wrap_output_keys=auto_wrap_output_keys, **kwargs)
+        for name in ("transform", "fit_transform"):
+            if name in cls.__dict__:
+                setattr(cls, name, _wrap_output(cls.__dict__[name]))
+
+    @validate_params(
+        {"transform": [StrOptions(set(_OUTPUTS)), None]},
+        prefer_skip_nested_validation=True,
+    )
+    def set_output(self, *, transform=None):
+        """Set the output container of ``transform`` and ``fit_transform``.
+
+        Rows (a DataFrame with a ``kinematics`` column, one array per
+        cell) come out as rows under either setting: a DataFrame of rows is
+        pandas output already. The setting decides what one numeric sequence
+        (what scikit-learn's own tools pass) gives.
+
+        Parameters
+        ----------
+        transform : {"default", "pandas"}, default=None
+            - ``"default"``: the output follows the input: a DataFrame of rows
+              gives a DataFrame of rows, a list of rows a list (the steps that
+              add side features give a DataFrame, which alone carries them),
+              one numeric sequence a numeric array.
+            - ``"pandas"``: as ``"default"`` for rows; one numeric sequence
+              gives a DataFrame of frames whose columns are
+              ``get_feature_names_out()`` (with the input's index when the
+              output keeps the input's frames). A numeric window stack (one
+              sequence through ``SlidingWindows``) is no table and raises a
+              ValueError.
+            - ``None``: unchanged.
+
+            ``"polars"`` is not supported: a cell of a row holds an array.
+            Without a call, ``sklearn.set_config(transform_output=...)``
+            decides, as for scikit-learn's transformers.
+
+        Returns
+        -------
+        self : estimator instance
+            The transformer.
+        """
+        if transform is not None:
+            if not hasattr(self, "_sklearn_output_config"):
+                self._sklearn_output_config = {}
+            self._sklearn_output_config["transform"] = transform
+        return self
+
+
+class _RowTransformer(_RowsOutputMixin, TransformerMixin, BaseEstimator):
     """Base of the transformers that map each row to one new row.
 
     Subclasses set ``_row_ndims`` (the array dimensions a row may have) and
-    call :meth:`_validate_rows` in ``fit`` and ``transform``.
-
-    Output wrapping by ``set_output`` is disabled on purpose: the output of a
-    transformer is a container of per-row arrays, which
-    ``set_output(transform="pandas")`` would mangle into a feature table.
+    call :meth:`_validate_rows` in ``fit`` and ``transform``; ``set_output``
+    comes from :class:`_RowsOutputMixin`.
     """
 
     _row_ndims = (2,)
-
-    def __init_subclass__(cls, auto_wrap_output_keys=None, **kwargs):
-        # Keep wrapping off in subclasses too (sklearn re-enables it by default).
-        super().__init_subclass__(auto_wrap_output_keys=auto_wrap_output_keys, **kwargs)
 
     def _where(self, X, i, kind):
         if kind == "array":

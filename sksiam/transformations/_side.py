@@ -29,6 +29,7 @@ from ..utils import (
     get_sequences,
     side_feature_names,
 )
+from ._base import _RowsOutputMixin
 
 __all__ = ["InstanceHistory", "WindowContext", "WindowStatistics"]
 
@@ -58,17 +59,15 @@ def _stacks(X, name):
     return stacks
 
 
-class _SideTransformer(TransformerMixin, BaseEstimator, auto_wrap_output_keys=None):
+class _SideTransformer(_RowsOutputMixin, TransformerMixin, BaseEstimator):
     """Base of the steps that append side features and keep rows as rows.
 
     Subclasses implement ``_fit_rows(X, stacks)``, ``_row_features(X, stacks,
     side)`` (a list of ``(n_windows, k)`` arrays) and ``_feature_names()``;
-    and ``stream()``.
+    and ``stream()``. They always give a DataFrame of rows, so
+    ``set_output`` (of :class:`_RowsOutputMixin`) changes nothing but is
+    accepted, as a Pipeline's ``set_output`` needs.
     """
-
-    def __init_subclass__(cls, auto_wrap_output_keys=None, **kwargs):
-        # Rows stay rows: sklearn's set_output wrapping would flatten them.
-        super().__init_subclass__(auto_wrap_output_keys=auto_wrap_output_keys, **kwargs)
 
     def _fit_rows(self, X, stacks):
         pass

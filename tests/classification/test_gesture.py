@@ -5,6 +5,7 @@ import warnings
 import numpy as np
 import pandas as pd
 import pytest
+from _settings import ENCODERS as TINY
 from sklearn.base import clone
 from sklearn.frozen import FrozenEstimator
 from sklearn.pipeline import make_pipeline
@@ -21,11 +22,6 @@ from sksiam.transformations import (
     EulerFeatures,
     SlidingWindows,
 )
-
-TINY = {
-    "cnn": dict(conv_channels=(4,), kernel_size=3),
-    "lstm": dict(hidden_sizes=(8,)),
-}
 
 
 def tiny(network="cnn", **params):

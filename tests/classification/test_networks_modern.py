@@ -7,6 +7,8 @@ import numpy as np
 import pandas as pd
 import pytest
 import torch
+from _settings import NETWORKS as TINY
+from _settings import TRAIN
 from sklearn.base import clone
 
 import sksiam.io
@@ -28,17 +30,7 @@ from sksiam.utils import SIDE_FEATURES, add_side_features
 
 N_CHANNELS, WINDOW = 3, 12
 
-TINY = {
-    ResNetClassifier: dict(conv_channels=(4, 8), kernel_sizes=(4, 3)),
-    InceptionTimeClassifier: dict(
-        n_filters=3, depth=3, kernel_sizes=(3, 5), bottleneck=4
-    ),
-    CNNClassifier: dict(
-        conv_channels=(8,), kernel_size=3, pool=2, head_hidden=(8,), dropout=0.0
-    ),
-    LSTMClassifier: dict(hidden_sizes=(8,), head_hidden=(8,), head_dropout=0.0),
-}
-TRAIN = dict(lr=1e-2, batch_size=16, max_epochs=6)
+
 MODERN = [ResNetClassifier, InceptionTimeClassifier]
 ALL = [*MODERN, CNNClassifier, LSTMClassifier]
 

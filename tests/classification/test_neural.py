@@ -7,6 +7,8 @@ import numpy as np
 import pandas as pd
 import pytest
 import torch
+from _settings import NETWORKS as TINY
+from _settings import TRAIN
 from sklearn.base import clone
 from sklearn.model_selection import GridSearchCV
 from sklearn.pipeline import Pipeline
@@ -16,15 +18,6 @@ from sksiam.classification import CNNClassifier, LSTMClassifier
 from sksiam.networks import CNNNet, LSTMNet
 
 N_CHANNELS, WINDOW = 3, 12
-
-# Tiny networks that still learn the synthetic signal within seconds.
-TINY = {
-    CNNClassifier: dict(
-        conv_channels=(8,), kernel_size=3, pool=2, head_hidden=(8,), dropout=0.0
-    ),
-    LSTMClassifier: dict(hidden_sizes=(8,), head_hidden=(8,), head_dropout=0.0),
-}
-TRAIN = dict(lr=1e-2, batch_size=16, max_epochs=8)
 
 
 def tiny(cls, **params):

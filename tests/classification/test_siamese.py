@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import torch
+from _settings import ENCODERS
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from sklearn.base import clone
@@ -24,8 +25,7 @@ from sksiam.classification._siamese import (
 from sksiam.networks import CNNEncoder
 
 N_CHANNELS, WINDOW = 3, 16
-TINY_CNN = {"conv_channels": (6,), "kernel_size": 3, "pool": 2}
-TINY_LSTM = {"hidden_sizes": (6,)}
+TINY_CNN, TINY_LSTM = ENCODERS["cnn"], ENCODERS["lstm"]
 
 
 def make_rows(n_rows, seed, error_rate=0.5):

@@ -47,7 +47,7 @@ def test_global_pandas_output_leaves_rows_alone():
         out = ChannelStandardScaler().fit_transform(df)
     assert list(out.columns) == ["kinematics", "g"]
     assert out["kinematics"].iloc[0].shape == (4, 2)
-    assert not hasattr(ChannelStandardScaler(), "set_output")
+    assert hasattr(ChannelStandardScaler(), "set_output")
 
 
 def test_row_arrays_of_wrong_dimension():
