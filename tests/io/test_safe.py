@@ -4,6 +4,7 @@ import json
 import pickle
 import warnings
 import zipfile
+from pathlib import Path
 
 import joblib
 import numpy as np
@@ -26,7 +27,7 @@ from sksiam.classification import (
     TrivialWindowClassifier,
     WindowClassifier,
 )
-from sksiam.compose import GestureRouter
+from sksiam.compose import GestureRouter, WindowVotingClassifier
 from sksiam.datasets import make_surgical_kinematics
 from sksiam.io import ModelFileError, ModelVersionWarning, load, read_manifest, save
 from sksiam.networks import CNNEncoder
@@ -102,8 +103,10 @@ CLASSIFIERS = {
         **TINY_SIAMESE,
         random_state=0,
     ),
+    # A class as encoder takes its sizes from encoder_params only (deprecated,
+    # but the flat parameters do not reach a callable encoder).
     "siamese-encoder-class": SiameseVotingClassifier(
-        CNNEncoder, **CNN_ENCODER, **TINY_SIAMESE, random_state=0
+        CNNEncoder, encoder_params=CNN_ENCODER, **TINY_SIAMESE, random_state=0
     ),
 }
 
@@ -117,6 +120,7 @@ def _assert_same_predictions(a, b, X):
         )
 
 
+@pytest.mark.filterwarnings("ignore:.*encoder_params is deprecated:FutureWarning")
 @pytest.mark.parametrize("name", sorted(CLASSIFIERS))
 def test_round_trip_classifier(name, windows, tmp_path):
     Xw, y = windows
@@ -520,14 +524,27 @@ def test_load_refuses_missing_entries(siamese_file, tmp_path):
     with pytest.raises(ModelFileError, match=f"{entry} is missing"):
         load(path)
 
-    path = _copy(siamese_file, tmp_path, "noparam.skm")
+    path = _copy(siamese_file, tmp_path, "unknownparam.skm")
 
-    def drop_param(manifest):
-        del manifest["root"]["params"]["lr"]
+    def add_param(manifest):
+        manifest["root"]["params"]["bogus"] = 1
         return manifest
 
-    _rewrite(path, manifest=drop_param)
-    with pytest.raises(ModelFileError, match=r"missing: \['lr'\]"):
+    _rewrite(path, manifest=add_param)
+    with pytest.raises(ModelFileError, match=r"missing: \[\], unknown: \['bogus'\]"):
+        load(path)
+
+    path = save(
+        WindowVotingClassifier([("prior", TrivialWindowClassifier())]),
+        tmp_path / "noestimators.skm",
+    )
+
+    def drop_required(manifest):
+        del manifest["root"]["params"]["estimators"]
+        return manifest
+
+    _rewrite(path, manifest=drop_required)
+    with pytest.raises(ModelFileError, match=r"missing: \['estimators'\]"):
         load(path)
 
     path = _copy(siamese_file, tmp_path, "nomanifest.skm")
@@ -609,9 +626,13 @@ def test_load_max_bytes(siamese_file, tmp_path):
     assert isinstance(load(siamese_file, max_bytes=total), SiameseVotingClassifier)
     with pytest.raises(ModelFileError, match=rf"hold {total} bytes, more than"):
         load(siamese_file, max_bytes=total - 1)
-    for bad in (-1, 1.5, True, "10"):
-        with pytest.raises(ValueError, match="max_bytes must be"):
+    # scikit-learn's parameter validation (which, as everywhere in
+    # scikit-learn, counts True as the int 1).
+    for bad in (-1, 1.5, "10", [10]):
+        with pytest.raises(ValueError, match="'max_bytes' parameter of load must be"):
             load(siamese_file, max_bytes=bad)
+    with pytest.raises(TypeError, match="'path' parameter of load must be"):
+        load(3)
 
 
 def _tree_nodes_entry(manifest):
@@ -700,3 +721,109 @@ def test_network_saved_on_cuda_loads_on_cpu(windows, tmp_path):
         loaded = load(path)
     assert loaded.net_.device == "cpu"
     np.testing.assert_array_equal(loaded.predict_proba(Xw), clf.predict_proba(Xw))
+
+
+def test_load_fills_parameters_added_after_the_file_was_written(siamese_file, tmp_path):
+    path = _copy(siamese_file, tmp_path)
+
+    def drop_param(manifest):
+        del manifest["root"]["params"]["lr"]
+        return manifest
+
+    _rewrite(path, manifest=drop_param)
+    with pytest.warns(ModelVersionWarning, match=r"SiameseVotingClassifier: lr\)"):
+        loaded = load(path)
+    assert loaded.lr == SiameseVotingClassifier().lr
+
+
+# ------------------------------------------------- files of earlier code
+
+
+def test_reads_files_of_earlier_code():
+    """A file of the one-module sksiam.io (see legacy_model.py) still loads.
+
+    Its estimators predate pos_label and the flat architecture parameters:
+    they take their defaults, with a ModelVersionWarning naming them.
+    """
+    from legacy_model import legacy_inputs
+
+    data = Path(__file__).parent / "data"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)  # encoder_params
+        with pytest.warns(ModelVersionWarning, match="WindowClassifier: pos_label"):
+            loaded = load(data / "legacy_model.skm")
+    X, _ = legacy_inputs()
+    np.testing.assert_allclose(
+        loaded.predict_proba_windows(X),
+        np.load(data / "legacy_proba_windows.npy"),
+        rtol=1e-6,
+    )
+    assert loaded.names_ == ["hgb", "forest", "cnn", "siamese"]
+
+
+# --------------------------------------------------- scikit-learn versions
+
+
+def test_private_class_table_names_the_classes_it_imports():
+    from sksiam.io._allowlist import class_path
+    from sksiam.io._sklearn_private import PRIVATE_CLASSES, private_classes
+
+    assert {path: class_path(cls) for path, cls in private_classes().items()} == {
+        path: path for path in PRIVATE_CLASSES
+    }
+
+
+@pytest.mark.parametrize("version", ["1.5.2", "1.10.0", "2.0.1"])
+def test_tree_internals_refused_outside_supported_sklearn(version, windows, tmp_path):
+    """Tree models rely on scikit-learn's private classes: outside the tested
+    versions saving and loading them says which versions are supported."""
+    import sklearn
+
+    from sksiam.io._sklearn_private import SKLEARN_VERSIONS
+
+    Xw, y = windows
+    low, high = (".".join(map(str, v)) for v in SKLEARN_VERSIONS)
+    supported = rf"scikit-learn {low} to {high} only; this is scikit-learn {version}"
+    hgb = WindowClassifier(
+        HistGradientBoostingClassifier(max_iter=2, random_state=0), features="summary"
+    ).fit(Xw, y)
+    hgb_file = save(hgb, tmp_path / "hgb.skm")
+    logistic = WindowClassifier().fit(Xw, y)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(sklearn, "__version__", version)
+        with pytest.raises(RuntimeError, match=supported):
+            save(hgb, tmp_path / "again.skm")
+        assert not (tmp_path / "again.skm").exists()
+        with pytest.warns(ModelVersionWarning, match="scikit-learn"):
+            with pytest.raises(ModelFileError, match=supported) as excinfo:
+                load(hgb_file)
+        assert str(hgb_file) in str(excinfo.value)
+        # Models without private classes are not affected.
+        path = save(logistic, tmp_path / "logistic.skm")
+    with pytest.warns(ModelVersionWarning, match=f"scikit-learn {version}"):
+        loaded = load(path)
+    _assert_same_predictions(logistic, loaded, Xw)
+
+
+# -------------------------------------------------------------- save errors
+
+
+def test_save_into_a_missing_folder_names_the_target(tmp_path):
+    target = tmp_path / "absent" / "model.skm"
+    with pytest.raises(FileNotFoundError, match="does not exist") as excinfo:
+        save(SlidingWindows(), target)
+    assert excinfo.value.filename == str(target)
+    assert str(target) in str(excinfo.value)
+    assert ".tmp" not in str(excinfo.value)
+
+
+def test_save_stores_containers_of_plain_types_only(tmp_path):
+    """The writer dispatches on the exact container: subclasses carry code."""
+    from collections import OrderedDict, namedtuple
+
+    point = namedtuple("Point", "x y")
+    for value, name in [(OrderedDict(a=1), "OrderedDict"), (point(1, 2), "Point")]:
+        clf = WindowClassifier(estimator=DummyClassifier())
+        clf.estimator.constant = value
+        with pytest.raises(TypeError, match=rf"\.constant: an object of type .*{name}"):
+            save(clf, tmp_path / "m.skm")
