@@ -1,20 +1,34 @@
 """The ``sksiam`` console command.
 
-Subcommands live in a registry: to add one, write a function that takes the
-parsed arguments and returns an exit code, and register it with
-:func:`register_command` (optionally with a function that adds its
-arguments)::
+Every subcommand's options are defined in this module, with the options
+several share (``--data-home``, ``--out``, ``--n-jobs``, ``--random-state``,
+``--device``, ``--profile``, ``--quiet``) written once, so that they read the
+same everywhere. Lists of names follow the option, separated by spaces
+(``--setups GSTS 'GST*'``); commas also separate them (``--setups
+GSTS,GST*``). What a subcommand runs lives beside its code (the experiments'
+in :mod:`sksiam.experiments._cli`) and is imported when it runs, so that
+``sksiam --help`` imports no torch.
+
+To add a subcommand, write a function that takes the parsed arguments and
+returns an exit code, and register it with :func:`register_command`
+(optionally with a function that adds its arguments)::
 
     def _add_demo_arguments(parser):
-        parser.add_argument("--epochs", type=int, default=3)
+        parser.add_argument("--epochs", type=int, default=3, help="...")
 
     @register_command("demo", help="...", add_arguments=_add_demo_arguments)
     def _demo(args):
         ...
         return 0
 
-Exceptions listed in :data:`USER_ERRORS` raised by a subcommand are printed as
-one line on stderr with exit code 2, without a traceback.
+A subcommand whose parser is built elsewhere registers a function
+``add_parser(subparsers)`` with :func:`register_parser`: it adds its parser
+with ``subparsers.add_parser(name, help=..., description=...)`` and sets what
+runs with ``parser.set_defaults(run=function)``.
+
+A mistyped option prints the usage of its subcommand. Exceptions listed in
+:data:`USER_ERRORS` raised by a subcommand are printed as one line on stderr
+with exit code 2, without a traceback.
 """
 
 import argparse
@@ -26,10 +40,19 @@ from dataclasses import dataclass
 from . import __version__
 from .datasets import MissingKinematicsWarning, load_jigsaws, summarize
 from .datasets._common import gesture_key
-from .experiments._cli import COMMANDS as _EXPERIMENT_COMMANDS
-from .experiments._cli import add_data_home_argument
+from .experiments._constants import (
+    BASELINES,
+    CV_NAMES,
+    DETECTORS,
+    LEADERBOARD_DETECTORS,
+    LEADERBOARD_SETUPS,
+    NETWORKS,
+    PROFILE_NAMES,
+    SETUP_NAMES,
+)
+from .runtime._cli import add_monitor_parser
 
-__all__ = ["main", "register_command"]
+__all__ = ["main", "register_command", "register_parser"]
 
 #: Exceptions reported as "sksiam <command>: error: <message>" with exit code 2.
 USER_ERRORS = (FileNotFoundError, NotADirectoryError, PermissionError, ValueError)
@@ -41,12 +64,16 @@ class _Command:
     help: str
     run: Callable[[argparse.Namespace], int]
     add_arguments: Callable[[argparse.ArgumentParser], None] | None
+    description: str | None
 
 
 _COMMANDS = {}
+_PARSERS = []
 
 
-def register_command(name, *, help, add_arguments=None, replace=False):
+def register_command(
+    name, *, help, add_arguments=None, description=None, replace=False
+):
     """Register a ``sksiam`` subcommand (decorator).
 
     Parameters
@@ -58,6 +85,9 @@ def register_command(name, *, help, add_arguments=None, replace=False):
     add_arguments : callable, default=None
         Called with the subcommand's :class:`argparse.ArgumentParser` to add
         its arguments.
+    description : str, default=None
+        Longer description shown by ``sksiam NAME --help``; None repeats
+        `help`.
     replace : bool, default=False
         Whether to replace a subcommand already registered under `name`
         (otherwise that is a ``ValueError``).
@@ -84,10 +114,46 @@ def register_command(name, *, help, add_arguments=None, replace=False):
     def decorator(run):
         if name in _COMMANDS and not replace:
             raise ValueError(f"sksiam subcommand {name!r} is already registered.")
-        _COMMANDS[name] = _Command(name, help, run, add_arguments)
+        _COMMANDS[name] = _Command(name, help, run, add_arguments, description)
         return run
 
     return decorator
+
+
+def register_parser(add_parser):
+    """Register a subcommand whose parser a function builds.
+
+    Parameters
+    ----------
+    add_parser : callable
+        Called as ``add_parser(subparsers)`` with the ``sksiam`` command's
+        subparsers (what :meth:`argparse.ArgumentParser.add_subparsers`
+        returns); it adds one parser with ``subparsers.add_parser(name,
+        help=..., description=...)``, its arguments (each with help text),
+        and what the subcommand runs, a function of the parsed arguments that
+        returns an exit code: ``parser.set_defaults(run=function)``.
+
+    Returns
+    -------
+    add_parser : callable
+        Unchanged, so that this works as a decorator.
+
+    Examples
+    --------
+    >>> from sksiam.cli import _PARSERS, main, register_parser
+    >>> @register_parser
+    ... def add_hello_parser(subparsers):
+    ...     parser = subparsers.add_parser("hello", help="Say hello.")
+    ...     parser.add_argument("--name", default="world", help="who to greet")
+    ...     parser.set_defaults(run=lambda args: print(f"hello {args.name}") or 0)
+    >>> main(["hello", "--name", "JIGSAWS"])
+    hello JIGSAWS
+    0
+    >>> _PARSERS.remove(add_hello_parser)  # keep the doctest out of --help
+    """
+    if add_parser not in _PARSERS:
+        _PARSERS.append(add_parser)
+    return add_parser
 
 
 def _build_parser():
@@ -98,13 +164,25 @@ def _build_parser():
             "from robot kinematics."
         ),
     )
-    parser.add_argument("--version", action="version", version=f"sksiam {__version__}")
+    parser.add_argument(
+        "--version",
+        action="version",
+        version=f"sksiam {__version__}",
+        help="print the version and exit",
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for command in _COMMANDS.values():
-        p = sub.add_parser(command.name, help=command.help, description=command.help)
+        p = sub.add_parser(
+            command.name,
+            help=command.help,
+            description=command.description or command.help,
+        )
         if command.add_arguments is not None:
             command.add_arguments(p)
-    return parser
+        p.set_defaults(run=command.run)
+    for add_parser in _PARSERS:
+        add_parser(sub)
+    return parser, sub
 
 
 def main(argv=None):
@@ -127,27 +205,237 @@ def main(argv=None):
     sksiam ...
     0
     """
-    parser = _build_parser()
+    parser, sub = _build_parser()
     try:
-        args = parser.parse_args(argv)
+        args, extras = parser.parse_known_args(argv)
+        if extras:
+            # Reported by the subcommand's parser, with its usage.
+            where = sub.choices.get(args.command, parser)
+            where.error(f"unrecognized arguments: {' '.join(extras)}")
     except SystemExit as exc:  # --help, --version, usage errors
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
     if args.command is None:
         parser.print_help(sys.stderr)
         return 2
     try:
-        return _COMMANDS[args.command].run(args)
+        return args.run(args)
     except USER_ERRORS as exc:
         message = " ".join(str(exc).split())
         print(f"sksiam {args.command}: error: {message}", file=sys.stderr)
         return 2
 
 
+# ------------------------------------------------------------ shared options
+
+
+class _Names(argparse.Action):
+    """One or more names after the option, separated by spaces or commas.
+
+    Checks them against `choices` with argparse's message; repeating the
+    option adds to the names given before.
+    """
+
+    def __init__(self, option_strings, dest, choices=None, convert=str, **kwargs):
+        # argparse would check each raw token against `choices` (commas and
+        # all), so they are checked here instead.
+        self.names = None if choices is None else tuple(choices)
+        self.convert = convert
+        super().__init__(option_strings, dest, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        names = [n.strip() for v in values for n in v.split(",") if n.strip()]
+        try:
+            names = [self.convert(n) for n in names]
+        except ValueError:
+            raise argparse.ArgumentError(
+                self, f"invalid {self.convert.__name__} value in {values}"
+            ) from None
+        if self.names is not None:
+            for name in names:
+                if name not in self.names:
+                    valid = ", ".join(map(repr, self.names))
+                    raise argparse.ArgumentError(
+                        self, f"invalid choice: {name!r} (choose from {valid})"
+                    )
+        before = getattr(namespace, self.dest, None)
+        if before is None or before is self.default:
+            before = []
+        setattr(namespace, self.dest, [*before, *dict.fromkeys(names)])
+
+
+def _add_names(parser, option, *, choices=None, default=None, metavar, help, **kw):
+    parser.add_argument(
+        option,
+        action=_Names,
+        nargs=kw.pop("nargs", "+"),
+        choices=choices,
+        default=None if default is None else list(default),
+        metavar=metavar,
+        help=help,
+        **kw,
+    )
+
+
+def _int_at_least(low):
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"must be >= {low}; got {value}")
+        return value
+
+    parse.__name__ = f"integer >= {low}"
+    return parse
+
+
+def _n_jobs(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value == 0:
+        raise argparse.ArgumentTypeError(
+            "0 runs nothing; give the number of parallel units, or -1 for every "
+            "core (-2: all but one)"
+        )
+    return value
+
+
+def _share(text):
+    """A share in (0, 1]."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not 0 < value <= 1:
+        raise argparse.ArgumentTypeError(f"must be in (0, 1]; got {value:g}")
+    return value
+
+
+def _threshold(text):
+    """A probability in [0, 1], or ``"recall"``."""
+    if text.strip().lower() == "recall":
+        return "recall"
+    try:
+        value = float(text)
+    except ValueError:
+        value = None
+    if value is None or not 0 <= value <= 1:
+        raise argparse.ArgumentTypeError(
+            f"must be a probability in [0, 1] or 'recall'; got {text!r}"
+        )
+    return value
+
+
+def _add_data_home(parser):
+    parser.add_argument(
+        "--data-home",
+        metavar="DIR",
+        default=None,
+        help="JIGSAWS folder (default: $SKSIAM_DATA_HOME, else ~/sksiam_data/JIGSAWS)",
+    )
+
+
+def _add_out(parser, *, default, help):
+    parser.add_argument("--out", metavar="DIR", default=default, help=help)
+
+
+def _add_profile(parser, *, default, help):
+    parser.add_argument(
+        "--profile",
+        choices=PROFILE_NAMES,
+        default=default,
+        help=f"{help} (default: {default})",
+    )
+
+
+def _add_device(parser):
+    parser.add_argument(
+        "--device",
+        default="cpu",
+        help="where the networks train and run: cpu or cuda (default: cpu)",
+    )
+
+
+def _add_random_state(parser, *, help):
+    parser.add_argument(
+        "--random-state",
+        type=int,
+        default=0,
+        metavar="SEED",
+        help=f"{help} (default: 0)",
+    )
+
+
+def _add_units(parser):
+    """Options of the commands that run units (setup x detector x fold)."""
+    parser.add_argument(
+        "--n-jobs",
+        type=_n_jobs,
+        default=1,
+        metavar="N",
+        help="units (setup x detector x fold) run in parallel (default: 1; -1: "
+        "every core)",
+    )
+    _add_random_state(
+        parser, help="base seed; every unit's seed derives from it and the unit"
+    )
+    parser.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress bar and no table: print only the output folder",
+    )
+
+
+def _add_execution(parser):
+    """Where and how units run: device, backend, resume, figures."""
+    _add_device(parser)
+    parser.add_argument(
+        "--backend",
+        choices=("loky", "threading", "multiprocessing", "dask"),
+        default=None,
+        help="joblib backend for --n-jobs (default: joblib's, loky); dask needs "
+        "sksiam[dask]",
+    )
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        default=None,
+        help="address of a dask.distributed scheduler, with --backend dask",
+    )
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue a run in --out: skip the units already finished with the "
+        "same configuration",
+    )
+    parser.add_argument(
+        "--no-figures", action="store_true", help="do not write the figures"
+    )
+
+
+def _among(names):
+    return ", ".join(names)
+
+
+def _run(name):
+    """The function ``name`` of :mod:`sksiam.experiments._cli`, imported late."""
+
+    def run(args):
+        from .experiments import _cli
+
+        return getattr(_cli, name)(args)
+
+    return run
+
+
 # ----------------------------------------------------------------------- info
 
 
 def _add_info_arguments(parser):
-    add_data_home_argument(parser)
+    _add_data_home(parser)
 
 
 # The gestures of Table I of Li et al. (2022); its totals leave out G5, G8, G9.
@@ -234,74 +522,261 @@ def _show_versions(args):
     return 0
 
 
-# ---------------------------------------------------------- reproduce, demo
-
-# Defined in sksiam.experiments._cli, which imports no torch until they run.
-for _name, _help, _add_arguments, _run in _EXPERIMENT_COMMANDS:
-    register_command(_name, help=_help, add_arguments=_add_arguments)(_run)
+# ---------------------------------------------------------------- reproduce
 
 
-# ----------------------------------------------------------------- end-to-end
+def _add_reproduce_arguments(parser):
+    _add_data_home(parser)
+    _add_out(
+        parser,
+        default="sksiam_results",
+        help="output folder (default: ./sksiam_results)",
+    )
+    _add_names(
+        parser,
+        "--setups",
+        choices=SETUP_NAMES,
+        default=SETUP_NAMES,
+        metavar="SETUP",
+        help=f"setups to run, among {_among(SETUP_NAMES)} (default: all)",
+    )
+    _add_names(
+        parser,
+        "--networks",
+        choices=NETWORKS,
+        default=NETWORKS,
+        metavar="NETWORK",
+        help=f"networks to run, among {_among(NETWORKS)} (default: all)",
+    )
+    _add_names(
+        parser,
+        "--baselines",
+        nargs="*",
+        choices=BASELINES,
+        default=BASELINES,
+        metavar="BASELINE",
+        help=f"baselines run in the same folds, among {_among(BASELINES)} "
+        "(default: all; give the option with no name for none)",
+    )
+    _add_profile(
+        parser,
+        default="quick",
+        help="hyper-parameters: 'quick' (the whole table in minutes on a CPU), "
+        "'paper' (the paper's sizes and epochs; hours on a CPU), 'demo' (tiny)",
+    )
+    parser.add_argument(
+        "--tune",
+        action="store_true",
+        help="nested tuning: GridSearchCV with an inner LOSO on the training "
+        "supertrials over lr / batch size / epochs (the profile's grid), scored "
+        "by window F1",
+    )
+    parser.add_argument(
+        "--audit",
+        choices=["carry-over"],
+        default=None,
+        help="also run the original code's protocol, labelled 'carry-over': one "
+        "model per setup and detector trained on fold after fold (so later folds "
+        "are scored by a model that saw them); never the default",
+    )
+    _add_names(
+        parser,
+        "--folds",
+        convert=int,
+        metavar="K",
+        help="held-out supertrials to run, e.g. --folds 1 3 (default: all)",
+    )
+    _add_execution(parser)
+    _add_units(parser)
+
+
+register_command(
+    "reproduce",
+    help="Reproduce Table I of the paper on a JIGSAWS copy (leak-free, resumable).",
+    description=(
+        "Run Table I of Li et al. (ICRA 2022) on a JIGSAWS copy: every setup x "
+        "detector x Leave-One-SuperTrial-Out fold with a fresh model per fold, "
+        "baselines in the same folds, and write results.csv, summary.md/.csv "
+        "(Table I beside the paper's values), report.md and figures. Quote "
+        "setup names in a shell: --setups 'GST*'."
+    ),
+    add_arguments=_add_reproduce_arguments,
+)(_run("run_reproduce"))
+
+
+# ---------------------------------------------------------------- benchmark
+
+
+def _add_benchmark_arguments(parser):
+    _add_data_home(parser)
+    _add_out(
+        parser,
+        default="sksiam_benchmark",
+        help="output folder (default: ./sksiam_benchmark)",
+    )
+    names = (*NETWORKS, *BASELINES, *DETECTORS)
+    _add_names(
+        parser,
+        "--detectors",
+        choices=names,
+        default=LEADERBOARD_DETECTORS,
+        metavar="NAME",
+        help=f"detectors, among {_among(names)} (sksiam.experiments.make_detector; "
+        f"default: {' '.join(LEADERBOARD_DETECTORS)})",
+    )
+    _add_names(
+        parser,
+        "--setups",
+        choices=SETUP_NAMES,
+        default=LEADERBOARD_SETUPS,
+        metavar="SETUP",
+        help=f"setups, among {_among(SETUP_NAMES)} (default: "
+        f"{' '.join(LEADERBOARD_SETUPS)})",
+    )
+    _add_names(
+        parser,
+        "--cv",
+        choices=CV_NAMES,
+        default=CV_NAMES,
+        metavar="CV",
+        help="cross-validation: loso (leave one supertrial out), louo (leave one "
+        "user out) (default: both)",
+    )
+    _add_profile(parser, default="quick", help="hyper-parameters, as for reproduce")
+    parser.add_argument(
+        "--tune-threshold",
+        choices=("inner", "none"),
+        default=None,
+        help="tune every detector's threshold on window F1 by inner folds of the "
+        "training rows (inner), or none (none); default: the profile's choice "
+        "(inner for the baselines, none for the networks)",
+    )
+    parser.add_argument(
+        "--n-bootstraps",
+        type=_int_at_least(1),
+        default=1000,
+        metavar="B",
+        help="bootstrap resamples of the trials for the intervals (default: 1000)",
+    )
+    _add_execution(parser)
+    _add_units(parser)
+
+
+register_command(
+    "benchmark",
+    help="A leaderboard of error detectors (LOSO and LOUO, thresholds tuned on "
+    "training rows, bootstrap intervals, paired comparisons).",
+    description=(
+        "A leaderboard of error detectors on a JIGSAWS copy: every detector x "
+        "setup x Leave-One-SuperTrial-Out and Leave-One-User-Out fold, the same "
+        "folds for all, a fresh model per fold and a decision threshold tuned on "
+        "the training rows; writes leaderboard.csv/.md (window and instance ROC "
+        "AUC, average precision, F1, MCC with bootstrap intervals over trials), "
+        "paired.csv (each detector against hgb-summary and context) and ROC / "
+        "precision-recall figures. Quote setup names in a shell: --setups 'GST*'."
+    ),
+    add_arguments=_add_benchmark_arguments,
+)(_run("run_benchmark"))
+
+
+# --------------------------------------------------------------------- demo
+
+
+def _add_demo_arguments(parser):
+    _add_out(
+        parser,
+        default=None,
+        help="also write results.csv, summary.md and report.md there (default: "
+        "nothing is kept)",
+    )
+    _add_units(parser)
+
+
+register_command(
+    "demo",
+    help="Run the whole pipeline on synthetic data in about a minute.",
+    description=(
+        "The whole Table I pipeline on synthetic data (no download), in about a "
+        "minute: four setups x four networks with tiny sizes, beside baselines."
+    ),
+    add_arguments=_add_demo_arguments,
+)(_run("run_demo"))
+
+
+# --------------------------------------------------------------- end-to-end
+
+#: Detector names of ``sksiam end-to-end``.
+_E2E_DETECTORS = (*NETWORKS, "logreg", *BASELINES, *DETECTORS)
 
 
 def _add_end_to_end_arguments(parser):
-    # Choices are checked by the command, so that building the parser imports
-    # no torch.
-    add_data_home_argument(parser)
+    _add_data_home(parser)
     parser.add_argument(
         "--synthetic",
         action="store_true",
         help="use make_surgical_kinematics instead of a JIGSAWS folder (a demo)",
     )
-    parser.add_argument(
+    _add_names(
+        parser,
         "--tasks",
-        default="Suturing,Needle_Passing",
-        metavar="LIST",
-        help="comma-separated tasks to load (default: Suturing,Needle_Passing)",
+        default=("Suturing", "Needle_Passing"),
+        metavar="TASK",
+        help="tasks to load (default: Suturing Needle_Passing)",
+    )
+    _add_names(
+        parser,
+        "--gestures",
+        metavar="GESTURE",
+        help="gestures whose instances count as labelled, e.g. --gestures G1 G2 "
+        "(default: all)",
     )
     parser.add_argument(
-        "--gestures", default=None, metavar="LIST", help="labelled gestures (all)"
-    )
-    parser.add_argument(
-        "--setup", default="GST*", help="GSTS, GST*, G*TS or G*T* (default: GST*)"
+        "--setup",
+        choices=SETUP_NAMES,
+        default="GST*",
+        help=f"context setup, one of {_among(SETUP_NAMES)} (default: GST*)",
     )
     parser.add_argument(
         "--detector",
+        choices=_E2E_DETECTORS,
         default="cnn",
-        help="cnn, lstm, siamese-cnn, siamese-lstm or logreg (sized by --quick), "
-        "or a detector of sksiam.experiments.make_detector sized by --profile "
-        "(e.g. context, hgb-rich, recommended, hgb-summary, resnet); detectors "
-        "with side-feature steps are scored in monitor mode (default: cnn)",
+        metavar="NAME",
+        help=f"error detector, one of {_among(_E2E_DETECTORS)}, sized by --profile; "
+        "the names after logreg are those of sksiam.experiments.make_detector; "
+        "detectors with side-feature steps (e.g. context, recommended) are "
+        "scored in monitor mode (default: cnn)",
+    )
+    _add_profile(
+        parser,
+        default="paper",
+        help="hyper-parameters of the detector and the gesture classifier: "
+        "'paper' (the defaults), 'quick' or 'demo' (smaller networks, for a "
+        "fast run; make_detector's profile of that name)",
     )
     parser.add_argument(
-        "--profile",
-        default=None,
-        help="hyper-parameter profile of the make_detector detectors: quick, "
-        "paper or demo (default: quick with --quick, else paper)",
-    )
-    parser.add_argument(
-        "--gesture-network", default="cnn", help="cnn or lstm (default: cnn)"
+        "--gesture-network",
+        choices=("cnn", "lstm"),
+        default="cnn",
+        help="network of the gesture classifier: cnn or lstm (default: cnn)",
     )
     parser.add_argument(
         "--epochs",
-        type=int,
+        type=_int_at_least(1),
         default=None,
         metavar="N",
         help="training epochs of a network detector (default: its own)",
     )
     parser.add_argument(
         "--gesture-epochs",
-        type=int,
+        type=_int_at_least(1),
         default=None,
         metavar="N",
         help="training epochs of the gesture classifier (default: its own)",
     )
     parser.add_argument(
-        "--quick", action="store_true", help="small networks, for a fast run"
-    )
-    parser.add_argument(
         "--threshold",
-        default="0.5",
+        type=_threshold,
+        default=0.5,
         metavar="P|recall",
         help="alarm threshold on the error probability, or 'recall' to set it per "
         "fold from the training trials (inner leave-one-supertrial-out) so that "
@@ -309,37 +784,40 @@ def _add_end_to_end_arguments(parser):
     )
     parser.add_argument(
         "--alarm-recall",
-        type=float,
+        type=_share,
         default=0.8,
         metavar="R",
         help="share of erroneous training instances that must alarm, with "
         "--threshold recall (default: 0.8)",
     )
-    parser.add_argument("--cv", default="loso", help="loso or louo (default: loso)")
     parser.add_argument(
-        "--device", default="cpu", help="torch device of the networks (default: cpu)"
+        "--cv",
+        choices=CV_NAMES,
+        default="loso",
+        help="cross-validation: loso (leave one supertrial out) or louo (leave "
+        "one user out) (default: loso)",
     )
-    parser.add_argument(
-        "--random-state",
-        type=int,
-        default=0,
-        help="seed of the models and of the synthetic data (default: 0)",
-    )
-    parser.add_argument(
-        "--output", metavar="DIR", default=None, help="write the tables as CSV here"
+    _add_device(parser)
+    _add_random_state(parser, help="seed of the models and of the synthetic data")
+    _add_out(
+        parser,
+        default=None,
+        help="write the tables as CSV here (default: none are written)",
     )
 
 
-@register_command(
+register_command(
     "end-to-end",
     help="Gesture recognition then error detection on whole trials, "
     "cross-validated (accuracy, F1 with oracle vs predicted gestures, delays).",
     add_arguments=_add_end_to_end_arguments,
-)
-def _end_to_end(args):
-    from .experiments._end_to_end import run_end_to_end_command
+)(_run("run_end_to_end"))
 
-    return run_end_to_end_command(args)
+
+# ------------------------------------------------------------------ monitor
+
+# Its parser is built in sksiam.runtime._cli, beside what it runs.
+register_parser(add_monitor_parser)
 
 
 if __name__ == "__main__":  # pragma: no cover

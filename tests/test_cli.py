@@ -89,3 +89,130 @@ def test_info_on_the_real_copy(data_home, capsys):
     assert rows["both"].rstrip().endswith("1094 / 456")
     assert "Suturing: 38 with kinematics, 1 labelled without" in out
     assert "Suturing_G001" in out
+
+
+# ------------------------------------------------------- one command line
+
+
+def _subparsers():
+    parser, sub = cli._build_parser()
+    return sub.choices
+
+
+def test_every_option_of_every_subcommand_has_help():
+    commands = _subparsers()
+    assert {"info", "reproduce", "benchmark", "demo", "end-to-end"} <= set(commands)
+    assert "monitor" in commands  # registered from sksiam.runtime._cli
+    for name, parser in commands.items():
+        for action in parser._actions:
+            assert action.help and action.help.strip(), (name, action.option_strings)
+
+
+def test_the_same_words_everywhere():
+    for name, parser in _subparsers().items():
+        options = {o for a in parser._actions for o in a.option_strings}
+        # One word for an output folder, one form for the hyper-parameters.
+        assert not options & {"--output", "--output-dir", "--quick"}, name
+
+
+@pytest.mark.parametrize(
+    "argv, dest, expected",
+    [
+        (["reproduce", "--setups", "GSTS", "G*T*"], "setups", ["GSTS", "G*T*"]),
+        (["reproduce", "--setups", "GSTS,G*T*"], "setups", ["GSTS", "G*T*"]),
+        (["reproduce", "--baselines"], "baselines", []),
+        (["reproduce", "--folds", "1", "3"], "folds", [1, 3]),
+        (["benchmark", "--cv", "louo"], "cv", ["louo"]),
+        (["end-to-end", "--tasks", "Suturing"], "tasks", ["Suturing"]),
+        (["end-to-end", "--gestures", "G1,G2", "G3"], "gestures", ["G1", "G2", "G3"]),
+    ],
+)
+def test_lists_follow_the_option(argv, dest, expected):
+    parser, _ = cli._build_parser()
+    assert getattr(parser.parse_args(argv), dest) == expected
+
+
+def test_list_defaults_are_not_extended():
+    parser, _ = cli._build_parser()
+    assert parser.parse_args(["reproduce"]).setups == ["GSTS", "GST*", "G*TS", "G*T*"]
+    assert parser.parse_args(["reproduce", "--networks", "cnn"]).networks == ["cnn"]
+
+
+@pytest.mark.parametrize("command", ["reproduce", "benchmark", "demo"])
+def test_n_jobs_zero_names_the_option_and_writes_nothing(command, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert cli.main([command, "--n-jobs", "0", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"usage: sksiam {command} ")
+    assert f"sksiam {command}: error: argument --n-jobs: 0 runs nothing" in err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "command, required",
+    [
+        ("info", []),
+        ("reproduce", []),
+        ("benchmark", []),
+        ("demo", []),
+        ("end-to-end", []),
+        ("monitor", ["--model", "m.skm"]),
+    ],
+)
+def test_a_mistyped_option_prints_the_subcommand_usage(command, required, capsys):
+    assert cli.main([command, *required, "--frobnicate"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"usage: sksiam {command} ")
+    last = err.strip().splitlines()[-1]
+    assert last == f"sksiam {command}: error: unrecognized arguments: --frobnicate"
+
+
+@pytest.mark.parametrize(
+    "command", ["info", "reproduce", "benchmark", "demo", "end-to-end", "monitor"]
+)
+def test_every_subcommand_has_help(command, capsys):
+    assert cli.main([command, "--help"]) == 0
+    assert capsys.readouterr().out.startswith(f"usage: sksiam {command} ")
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["benchmark", "--detectors", "svm"], "argument --detectors: invalid choice"),
+        (["benchmark", "--n-bootstraps", "0"], "--n-bootstraps: must be >= 1; got 0"),
+        (["reproduce", "--folds", "one"], "argument --folds: invalid int value"),
+        (["end-to-end", "--profile", "fast"], "argument --profile: invalid choice"),
+    ],
+)
+def test_bad_values_are_usage_errors(argv, message, capsys):
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"usage: sksiam {argv[0]} ") and message in err
+
+
+def test_register_parser_runs_what_the_parser_sets():
+    def add_parser(subparsers):
+        parser = subparsers.add_parser("echo-seed", help="Print a seed.")
+        parser.add_argument("--seed", type=int, default=1, help="the seed")
+        parser.set_defaults(run=lambda args: args.seed)
+
+    cli.register_parser(add_parser)
+    try:
+        assert cli.main(["echo-seed", "--seed", "7"]) == 7
+    finally:
+        cli._PARSERS.remove(add_parser)
+    assert "echo-seed" not in _subparsers()
+
+
+def test_demo_progress_bar_is_labelled_demo(monkeypatch):
+    from sksiam.experiments import _report, _runner
+
+    class Stop(Exception):
+        pass
+
+    def progress(*args, name="reproduce", **kwargs):
+        raise Stop(name)  # what the bar would be labelled; nothing runs
+
+    monkeypatch.setattr(_runner, "_Progress", progress)
+    with pytest.raises(Stop, match="^demo$"):
+        _report.run_demo(setups=["G*T*"], networks=[], baselines=["all-erroneous"])

@@ -1,165 +1,16 @@
-"""The ``sksiam reproduce``, ``sksiam benchmark`` and ``sksiam demo`` subcommands.
+"""What the experiment subcommands of ``sksiam`` run.
 
-:mod:`sksiam.cli` registers the entries of :data:`COMMANDS`. Only light
-modules are imported here; the runner (and torch) load when a command runs.
+``reproduce``, ``benchmark``, ``demo`` and ``end-to-end``: their options are
+defined in :mod:`sksiam.cli`, which imports these functions when a command
+runs; the runner (and torch) load only then.
 """
 
 import importlib.util
 import shlex
 import sys
+import warnings
 
-from ._constants import (
-    BASELINES,
-    CV_NAMES,
-    LEADERBOARD_DETECTORS,
-    LEADERBOARD_SETUPS,
-    NETWORKS,
-    PROFILE_NAMES,
-    SETUP_NAMES,
-)
-
-__all__ = ["COMMANDS"]
-
-_BACKENDS = ("loky", "threading", "multiprocessing", "dask")
-
-
-def add_data_home_argument(parser):
-    """Add the ``--data-home`` option every data-reading subcommand takes."""
-    parser.add_argument(
-        "--data-home",
-        metavar="DIR",
-        default=None,
-        help="JIGSAWS folder (default: $SKSIAM_DATA_HOME, else ~/sksiam_data/JIGSAWS)",
-    )
-
-
-def _add_common(parser):
-    parser.add_argument(
-        "--n-jobs",
-        type=int,
-        default=1,
-        metavar="N",
-        help="units (setup x detector x fold) run in parallel (default: 1; -1: "
-        "every core)",
-    )
-    parser.add_argument(
-        "--random-state",
-        type=int,
-        default=0,
-        metavar="SEED",
-        help="base seed; every unit's seed derives from it and the unit (default: 0)",
-    )
-    parser.add_argument(
-        "--quiet",
-        action="store_true",
-        help="no progress bar and no table: print only the output folder",
-    )
-
-
-def _add_reproduce_arguments(parser):
-    parser.description = (
-        "Run Table I of Li et al. (ICRA 2022) on a JIGSAWS copy: every setup x "
-        "detector x Leave-One-SuperTrial-Out fold with a fresh model per fold, "
-        "baselines in the same folds, and write results.csv, summary.md/.csv "
-        "(Table I beside the paper's values), report.md and figures. Quote "
-        "setup names in a shell: --setups 'GST*'."
-    )
-    add_data_home_argument(parser)
-    parser.add_argument(
-        "--out",
-        metavar="DIR",
-        default="sksiam_results",
-        help="output folder (default: ./sksiam_results)",
-    )
-    parser.add_argument(
-        "--setups",
-        nargs="+",
-        choices=SETUP_NAMES,
-        default=list(SETUP_NAMES),
-        metavar="SETUP",
-        help=f"setups to run, among {', '.join(SETUP_NAMES)} (default: all)",
-    )
-    parser.add_argument(
-        "--networks",
-        nargs="+",
-        choices=NETWORKS,
-        default=list(NETWORKS),
-        metavar="NETWORK",
-        help=f"networks to run, among {', '.join(NETWORKS)} (default: all)",
-    )
-    parser.add_argument(
-        "--baselines",
-        nargs="*",
-        choices=BASELINES,
-        default=list(BASELINES),
-        metavar="BASELINE",
-        help=f"baselines run in the same folds, among {', '.join(BASELINES)} "
-        "(default: all; give the option with no name for none)",
-    )
-    parser.add_argument(
-        "--profile",
-        choices=PROFILE_NAMES,
-        default="quick",
-        help="hyper-parameters: 'quick' (the whole table in minutes on a CPU), "
-        "'paper' (the paper's sizes and epochs; hours on a CPU), 'demo' (tiny) "
-        "(default: quick)",
-    )
-    parser.add_argument(
-        "--tune",
-        action="store_true",
-        help="nested tuning: GridSearchCV with an inner LOSO on the training "
-        "supertrials over lr / batch size / epochs (the profile's grid), scored "
-        "by window F1",
-    )
-    parser.add_argument(
-        "--audit",
-        choices=["carry-over"],
-        default=None,
-        help="also run the original code's protocol, labelled 'carry-over': one "
-        "model per setup and detector trained on fold after fold (so later folds "
-        "are scored by a model that saw them); never the default",
-    )
-    parser.add_argument(
-        "--folds",
-        nargs="+",
-        type=int,
-        default=None,
-        metavar="K",
-        help="held-out supertrials to run (default: all)",
-    )
-    _add_execution_arguments(parser)
-    _add_common(parser)
-
-
-def _add_execution_arguments(parser):
-    """Where and how units run: device, backend, resume, figures."""
-    parser.add_argument(
-        "--device",
-        default="cpu",
-        help="where the networks train: cpu or cuda (default: cpu)",
-    )
-    parser.add_argument(
-        "--backend",
-        choices=_BACKENDS,
-        default=None,
-        help="joblib backend for --n-jobs (default: joblib's, loky); dask needs "
-        "sksiam[dask]",
-    )
-    parser.add_argument(
-        "--scheduler",
-        metavar="ADDRESS",
-        default=None,
-        help="address of a dask.distributed scheduler, with --backend dask",
-    )
-    parser.add_argument(
-        "--resume",
-        action="store_true",
-        help="continue a run in --out: skip the units already finished with the "
-        "same configuration",
-    )
-    parser.add_argument(
-        "--no-figures", action="store_true", help="do not write the figures"
-    )
+__all__ = ["run_benchmark", "run_demo", "run_end_to_end", "run_reproduce"]
 
 
 def _command_line(args):
@@ -193,7 +44,7 @@ def _check_backend(args):
         )
 
 
-def _run_reproduce(args):
+def run_reproduce(args):
     _check_backend(args)
     from ._report import reproduce
     from ._table import overview_table, summarize_results
@@ -236,73 +87,6 @@ def _run_reproduce(args):
     return 0
 
 
-def _add_benchmark_arguments(parser):
-    parser.description = (
-        "A leaderboard of error detectors on a JIGSAWS copy: every detector x "
-        "setup x Leave-One-SuperTrial-Out and Leave-One-User-Out fold, the same "
-        "folds for all, a fresh model per fold and a decision threshold tuned on "
-        "the training rows; writes leaderboard.csv/.md (window and instance ROC "
-        "AUC, average precision, F1, MCC with bootstrap intervals over trials), "
-        "paired.csv (each detector against hgb-summary and context) and ROC / "
-        "precision-recall figures. Quote setup names in a shell: --setups 'GST*'."
-    )
-    add_data_home_argument(parser)
-    parser.add_argument(
-        "--out",
-        metavar="DIR",
-        default="sksiam_benchmark",
-        help="output folder (default: ./sksiam_benchmark)",
-    )
-    parser.add_argument(
-        "--detectors",
-        nargs="+",
-        default=list(LEADERBOARD_DETECTORS),
-        metavar="NAME",
-        help="detectors (names of sksiam.experiments.make_detector; default: "
-        f"{' '.join(LEADERBOARD_DETECTORS)})",
-    )
-    parser.add_argument(
-        "--setups",
-        nargs="+",
-        choices=SETUP_NAMES,
-        default=list(LEADERBOARD_SETUPS),
-        metavar="SETUP",
-        help=f"setups, among {', '.join(SETUP_NAMES)} (default: "
-        f"{' '.join(LEADERBOARD_SETUPS)})",
-    )
-    parser.add_argument(
-        "--cv",
-        nargs="+",
-        choices=CV_NAMES,
-        default=list(CV_NAMES),
-        help="cross-validation: loso (leave one supertrial out), louo (leave one "
-        "user out) (default: both)",
-    )
-    parser.add_argument(
-        "--profile",
-        choices=PROFILE_NAMES,
-        default="quick",
-        help="hyper-parameters, as for reproduce (default: quick)",
-    )
-    parser.add_argument(
-        "--tune-threshold",
-        choices=("inner", "none"),
-        default=None,
-        help="tune every detector's threshold on window F1 by inner folds of the "
-        "training rows (inner), or none (none); default: the profile's choice "
-        "(inner for the baselines, none for the networks)",
-    )
-    parser.add_argument(
-        "--n-bootstraps",
-        type=int,
-        default=1000,
-        metavar="B",
-        help="bootstrap resamples of the trials for the intervals (default: 1000)",
-    )
-    _add_execution_arguments(parser)
-    _add_common(parser)
-
-
 def _benchmark_command_line(args):
     """The command that reproduces this run, every option spelt out."""
     parts = ["sksiam", "benchmark"]
@@ -324,7 +108,7 @@ def _benchmark_command_line(args):
     return shlex.join(parts)
 
 
-def _run_benchmark(args):
+def run_benchmark(args):
     _check_backend(args)
     from ._leaderboard import benchmark, format_leaderboard
 
@@ -364,25 +148,10 @@ def _run_benchmark(args):
     return 0
 
 
-def _add_demo_arguments(parser):
-    parser.description = (
-        "The whole Table I pipeline on synthetic data (no download), in about a "
-        "minute: four setups x four networks with tiny sizes, beside baselines."
-    )
-    parser.add_argument(
-        "--out",
-        metavar="DIR",
-        default=None,
-        help="also write results.csv, summary.md and report.md there (default: "
-        "nothing is kept)",
-    )
-    _add_common(parser)
+def run_demo(args):
+    from ._report import run_demo as demo
 
-
-def _run_demo(args):
-    from ._report import run_demo
-
-    table = run_demo(
+    table = demo(
         args.out,
         n_jobs=args.n_jobs,
         random_state=args.random_state,
@@ -404,25 +173,135 @@ def _run_demo(args):
     return 0
 
 
-#: (name, help, add_arguments, run) of each subcommand.
-COMMANDS = (
-    (
-        "reproduce",
-        "Reproduce Table I of the paper on a JIGSAWS copy (leak-free, resumable).",
-        _add_reproduce_arguments,
-        _run_reproduce,
-    ),
-    (
-        "benchmark",
-        "A leaderboard of error detectors (LOSO and LOUO, thresholds tuned on "
-        "training rows, bootstrap intervals, paired comparisons).",
-        _add_benchmark_arguments,
-        _run_benchmark,
-    ),
-    (
-        "demo",
-        "Run the whole pipeline on synthetic data in about a minute.",
-        _add_demo_arguments,
-        _run_demo,
-    ),
-)
+# --------------------------------------------------------------- end-to-end
+
+#: The detectors ``sksiam end-to-end`` builds itself; other names come from
+#: :func:`~sksiam.experiments.make_detector`.
+_OWN_DETECTORS = ("cnn", "lstm", "siamese-cnn", "siamese-lstm", "logreg")
+
+#: The sizes that shrink a CNN or LSTM encoder, unless the profile is "paper".
+_SMALL_ENCODER = {"cnn": {"conv_channels": (16, 32)}, "lstm": {"hidden_sizes": (32,)}}
+
+
+def _make_detector(name, *, profile, epochs, device, random_state):
+    """The ``--detector`` of ``sksiam end-to-end``, sized by ``--profile``.
+
+    The names of :data:`_OWN_DETECTORS` are built here, their networks shrunk
+    unless the profile is ``"paper"``; the other names come from
+    :func:`~sksiam.experiments.make_detector` with `profile`.
+    """
+    from sklearn.linear_model import LogisticRegression
+
+    from ..classification import (
+        CNNClassifier,
+        LSTMClassifier,
+        SiameseVotingClassifier,
+        WindowClassifier,
+    )
+
+    if name not in _OWN_DETECTORS:
+        from ._profiles import make_detector
+
+        est = make_detector(name, profile, random_state=random_state, device=device)
+        if epochs is not None and "max_epochs" in est.get_params():
+            est.set_params(max_epochs=epochs)
+        return est
+    if name == "logreg":
+        return WindowClassifier(LogisticRegression(max_iter=1000), features="summary")
+    quick = profile != "paper"
+    common = {"device": device, "random_state": random_state}
+    if epochs is not None:
+        common["max_epochs"] = epochs
+    if name in ("cnn", "lstm"):
+        small = {**_SMALL_ENCODER[name], "head_hidden": (32,)} if quick else {}
+        network = CNNClassifier if name == "cnn" else LSTMClassifier
+        return network(**small, **common)
+    encoder = name.split("-")[1]
+    small = {}
+    if quick:
+        small = {**_SMALL_ENCODER[encoder], "head_hidden": (32,), "n_pairs": 500}
+    return SiameseVotingClassifier(encoder, **small, **common)
+
+
+def _make_gesture_classifier(network, *, profile, epochs, device, random_state):
+    """The gesture classifier of ``sksiam end-to-end``: smaller unless "paper"."""
+    from ..classification import GestureClassifier
+
+    params = {"device": device, "random_state": random_state}
+    if epochs is not None:
+        params["max_epochs"] = epochs
+    if profile != "paper":
+        params.update(_SMALL_ENCODER[network], head_hidden=(32,))
+    return GestureClassifier(network, **params)
+
+
+def _write_tables(result, out):
+    """The tables of an end-to-end result as CSV files in the folder `out`."""
+    from pathlib import Path
+
+    import pandas as pd
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    result.windows.to_csv(out / "end_to_end_windows.csv", index=False)
+    result.instances.to_csv(out / "end_to_end_instances.csv", index=False)
+    result.per_gesture.to_csv(out / "end_to_end_per_gesture.csv")
+    result.per_fold.to_csv(out / "end_to_end_per_fold.csv", index=False)
+    pd.Series(result.summary).to_csv(out / "end_to_end_summary.csv", header=False)
+
+
+def run_end_to_end(args):
+    """``sksiam end-to-end``: evaluate, print the report, write the tables.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments of the subcommand.
+
+    Returns
+    -------
+    code : int
+        0 on success.
+    """
+    from ..datasets import (
+        MissingKinematicsWarning,
+        load_jigsaws,
+        make_surgical_kinematics,
+    )
+    from ..model_selection import LeaveOneSupertrialOut, LeaveOneUserOut
+    from ._end_to_end import evaluate_end_to_end, format_end_to_end
+
+    cvs = {"loso": LeaveOneSupertrialOut, "louo": LeaveOneUserOut}
+    options = dict(
+        profile=args.profile, device=args.device, random_state=args.random_state
+    )
+    detector = _make_detector(args.detector, epochs=args.epochs, **options)
+    gesture_classifier = _make_gesture_classifier(
+        args.gesture_network, epochs=args.gesture_epochs, **options
+    )
+    if args.synthetic:
+        data = make_surgical_kinematics(
+            tasks=args.tasks, random_state=args.random_state
+        )
+    else:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", MissingKinematicsWarning)
+            data = load_jigsaws(args.data_home, tasks=args.tasks)
+        for w in caught:
+            print(f"sksiam end-to-end: note: {w.message}", file=sys.stderr)
+    result = evaluate_end_to_end(
+        data,
+        detector=detector,
+        gesture_classifier=gesture_classifier,
+        setup=args.setup,
+        cv=cvs[args.cv](),
+        threshold=args.threshold,
+        alarm_recall=args.alarm_recall,
+        gestures=args.gestures,
+        verbose=1,
+    )
+    print(format_end_to_end(result))
+    if args.out is not None:
+        _write_tables(result, args.out)
+        print(f"Tables written to {args.out}.", file=sys.stderr)
+    return 0

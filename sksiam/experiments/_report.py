@@ -568,7 +568,7 @@ def run_demo(
             profile="demo",
             random_state=random_state,
             n_jobs=n_jobs,
-            progress=progress,
+            progress="demo" if progress else False,
         )
         if out_dir is not None:
             write_report(

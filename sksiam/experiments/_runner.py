@@ -658,8 +658,9 @@ def run_experiments(
         Skip units already stored under `out_dir` with the same
         configuration (others run again). Without it, an `out_dir` holding
         units is an error.
-    progress : bool, default=True
-        Show a progress bar with ETA on stderr (tqdm when installed).
+    progress : bool or str, default=True
+        Show a progress bar with ETA on stderr (tqdm when installed); a str
+        labels it (True: ``"reproduce"``).
 
     Returns
     -------
@@ -766,7 +767,8 @@ def run_experiments(
             * (len(data.folds) if u.protocol == "carry-over" else 1)
         )
     )
-    bar = _Progress(len(units), len(units) - len(todo), progress)
+    label = progress if isinstance(progress, str) else "reproduce"
+    bar = _Progress(len(units), len(units) - len(todo), bool(progress), name=label)
     try:
         tasks = (delayed(_run_unit)(u, data, plans[u][0], plans[u][1]) for u in todo)
         results = _parallel_results(tasks, n_jobs, backend, scheduler, shared=[data])

@@ -308,7 +308,7 @@ def test_models_run_in_a_monitor_like_the_evaluation():
 
 
 def test_bad_arguments():
-    with pytest.raises(ValueError, match="setup must be one of"):
+    with pytest.raises(ValueError, match="'setup' parameter"):
         evaluate_toy(setup="GSTX")
     with pytest.raises(ValueError, match="threshold"):
         evaluate_toy(threshold=2)
@@ -318,8 +318,8 @@ def test_bad_arguments():
 
 
 def test_command_on_synthetic_data(tmp_path, capsys):
-    args = ["end-to-end", "--synthetic", "--quick", "--tasks", "Suturing"]
-    args += ["--detector", "logreg", "--gesture-epochs", "1", "--output", str(tmp_path)]
+    args = ["end-to-end", "--synthetic", "--profile", "quick", "--tasks", "Suturing"]
+    args += ["--detector", "logreg", "--gesture-epochs", "1", "--out", str(tmp_path)]
     assert cli.main(args) == 0
     out = capsys.readouterr().out
     assert "End-to-end evaluation, setup GST*" in out
@@ -332,18 +332,19 @@ def test_command_on_synthetic_data(tmp_path, capsys):
 @pytest.mark.parametrize(
     "extra, message",
     [
-        (["--setup", "GSTX"], "--setup must be one of"),
-        (["--detector", "svm"], "--detector must be one of"),
-        (["--gesture-network", "tcn"], "--gesture-network must be one of"),
-        (["--cv", "kfold"], "--cv must be one of"),
-        (["--epochs", "0"], "--epochs must be >= 1"),
+        (["--setup", "GSTX"], "argument --setup: invalid choice: 'GSTX'"),
+        (["--detector", "svm"], "argument --detector: invalid choice: 'svm'"),
+        (["--gesture-network", "tcn"], "argument --gesture-network: invalid choice"),
+        (["--cv", "kfold"], "argument --cv: invalid choice: 'kfold'"),
+        (["--epochs", "0"], "argument --epochs: must be >= 1; got 0"),
     ],
 )
-def test_command_bad_options_are_one_line(extra, message, capsys):
+def test_command_bad_options_are_usage_errors(extra, message, capsys):
     assert cli.main(["end-to-end", "--synthetic", *extra]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("sksiam end-to-end: error: ")
-    assert message in err[0]
+    err = capsys.readouterr().err
+    assert err.startswith("usage: sksiam end-to-end ")
+    last = err.strip().splitlines()[-1]
+    assert last.startswith("sksiam end-to-end: error: ") and message in last
 
 
 # ---------------------------------------------------------------- real data

@@ -251,8 +251,8 @@ def test_profile_detector_in_monitor_mode():
 def test_command_with_a_side_feature_detector(tmp_path, capsys):
     args = ["end-to-end", "--synthetic", "--tasks", "Suturing", "--gestures"]
     args += [",".join(COMMON), "--detector", "context", "--profile", "demo"]
-    args += ["--quick", "--gesture-epochs", "1", "--threshold", "recall"]
-    args += ["--alarm-recall", "0.7", "--output", str(tmp_path)]
+    args += ["--gesture-epochs", "1", "--threshold", "recall"]
+    args += ["--alarm-recall", "0.7", "--out", str(tmp_path)]
     assert cli.main(args) == 0
     out = capsys.readouterr().out
     assert "monitor mode" in out and "for recall 0.7" in out
@@ -263,14 +263,17 @@ def test_command_with_a_side_feature_detector(tmp_path, capsys):
 @pytest.mark.parametrize(
     "extra, message",
     [
-        (["--threshold", "f1"], "--threshold must be a probability"),
-        (["--detector", "svm"], "--detector must be one of"),
+        (["--threshold", "f1"], "argument --threshold: must be a probability"),
+        (["--threshold", "1.5"], "argument --threshold: must be a probability"),
+        (["--alarm-recall", "0"], "argument --alarm-recall: must be in (0, 1]"),
+        (["--detector", "svm"], "argument --detector: invalid choice"),
     ],
 )
-def test_command_bad_threshold_is_one_line(extra, message, capsys):
+def test_command_bad_threshold_is_a_usage_error(extra, message, capsys):
     assert cli.main(["end-to-end", "--synthetic", *extra]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and message in err[0]
+    err = capsys.readouterr().err
+    assert err.startswith("usage: sksiam end-to-end ") and "Traceback" not in err
+    assert message in err.strip().splitlines()[-1]
 
 
 def test_command_help_documents_every_option(capsys):
