@@ -24,7 +24,6 @@ TINY_CNN = dict(conv_channels=(4,), kernel_size=3, head_hidden=(8,), max_epochs=
 TINY_LSTM = dict(hidden_sizes=(4,), head_hidden=(8,), max_epochs=1)
 TINY_SIAMESE = dict(head_hidden=(8,), n_pairs=64, max_epochs=1)
 CNN_ENCODER = {"conv_channels": (4,), "kernel_size": 3}
-LSTM_ENCODER = {"hidden_sizes": (4,)}
 
 # --- Networks that must learn the tests' synthetic window signals.
 # Architectures of the neural window classifiers, by class, and their training.

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from _settings import TINY_CNN, TINY_LSTM
 from sklearn.base import clone
 from sklearn.exceptions import FitFailedWarning, InconsistentVersionWarning
 from sklearn.model_selection import cross_val_score
@@ -55,10 +56,8 @@ KINEMATICS_FILE = "Suturing/kinematics/AllGestures/Suturing_B002.txt"
 DETECTORS = {
     "window": WindowClassifier(),
     "trivial": TrivialWindowClassifier(),
-    "cnn": CNNClassifier(
-        conv_channels=(4,), kernel_size=3, head_hidden=(8,), max_epochs=1
-    ),
-    "lstm": LSTMClassifier(hidden_sizes=(4,), head_hidden=(8,), max_epochs=1),
+    "cnn": CNNClassifier(**TINY_CNN),
+    "lstm": LSTMClassifier(**TINY_LSTM),
     "siamese": SiameseVotingClassifier(
         conv_channels=(4,),
         kernel_size=3,

@@ -10,6 +10,7 @@ import joblib
 import numpy as np
 import pytest
 import torch
+from _settings import CNN_ENCODER, TINY_CNN, TINY_LSTM, TINY_SIAMESE
 from sklearn.base import clone
 from sklearn.dummy import DummyClassifier
 from sklearn.ensemble import HistGradientBoostingClassifier, RandomForestClassifier
@@ -37,11 +38,6 @@ from sksiam.transformations import (
     EulerFeatures,
     SlidingWindows,
 )
-
-TINY_CNN = dict(conv_channels=(4,), kernel_size=3, head_hidden=(8,), max_epochs=1)
-TINY_LSTM = dict(hidden_sizes=(4,), head_hidden=(8,), max_epochs=1)
-TINY_SIAMESE = dict(head_hidden=(8,), n_pairs=64, max_epochs=1)
-CNN_ENCODER = {"conv_channels": (4,), "kernel_size": 3}
 
 
 @pytest.fixture(scope="module")
