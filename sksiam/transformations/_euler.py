@@ -38,7 +38,7 @@ def _angle_names(convention):
     return [f"euler_{a}" for a in axes]
 
 
-# The angle code works on an entry-major view M of the (n, 3, 3) matrices,
+# The angle code works on the (n, 3, 3) matrices stored entry-major, (3, 3, n),
 # M[i, j] being entry (i, j) of every frame, in chunks of frames small enough
 # to stay in cache: elementwise arithmetic on vectors, no per-matrix linear
 # algebra (an SVD per matrix took most of the time of EulerFeatures).
@@ -72,9 +72,12 @@ def _rotation_errors(M):
     n = M.shape[-1]
     det, err = np.empty(n), np.zeros(n)
     for sl in _chunks(n):
-        Y = np.ascontiguousarray(M[..., sl])
-        # Triple product of the rows: first row of the cofactors times the first.
-        det[sl] = np.einsum("in,in->n", Y[0], _cofactors(Y)[0])
+        Y = M[..., sl]
+        # Triple product of the rows.
+        c0 = Y[1, 1] * Y[2, 2] - Y[1, 2] * Y[2, 1]
+        c1 = Y[1, 2] * Y[2, 0] - Y[1, 0] * Y[2, 2]
+        c2 = Y[1, 0] * Y[2, 1] - Y[1, 1] * Y[2, 0]
+        det[sl] = Y[0, 0] * c0 + Y[0, 1] * c1 + Y[0, 2] * c2
         e = err[sl]
         for i in range(3):
             for j in range(i, 3):
@@ -96,7 +99,7 @@ def _nearest_rotation(M):
     n = M.shape[-1]
     Q = np.empty(M.shape)
     for sl in _chunks(n):
-        X = np.ascontiguousarray(M[..., sl], dtype=float)
+        X = M[..., sl]
         far = None
         for _ in range(_POLAR_MAX_ITER):
             Z = _cofactors(X)
@@ -124,22 +127,18 @@ def _nearest_rotation(M):
 def _unwrap_rows(angles, offsets):
     """:func:`numpy.unwrap` along axis 0 of each row ``offsets[i]:offsets[i + 1]``.
 
-    The same arithmetic as numpy's, on all frames at once; only the rows with
-    a correction (a jump of more than pi) take a cumulative sum of their own.
+    Only the rows with a step of at least pi between two frames, the only ones
+    numpy's unwrap changes, are unwrapped (JIGSAWS: about a third of them).
     """
-    d = np.diff(angles, axis=0)
-    corr = np.mod(d + np.pi, 2 * np.pi) - np.pi
-    corr[(corr == -np.pi) & (d > 0)] = np.pi
-    corr -= d
-    corr[np.abs(d) < np.pi] = 0
-    corr[offsets[1:-1] - 1] = 0  # no correction from one row to the next
-    jumps = np.flatnonzero(corr.any(axis=1)) + 1
-    if not len(jumps):
+    jump = (np.abs(np.diff(angles, axis=0)) >= np.pi).any(axis=1)
+    jump[offsets[1:-1] - 1] = False  # from one row to the next
+    rows = np.unique(np.searchsorted(offsets, np.flatnonzero(jump) + 1, "right") - 1)
+    if not len(rows):
         return angles
     out = angles.copy()
-    for i in np.unique(np.searchsorted(offsets, jumps, side="right") - 1):
-        start, stop = offsets[i], offsets[i + 1]
-        out[start + 1 : stop] += np.cumsum(corr[start : stop - 1], axis=0)
+    for i in rows:
+        sl = slice(offsets[i], offsets[i + 1])
+        out[sl] = np.unwrap(angles[sl], axis=0)
     return out
 
 
@@ -418,9 +417,10 @@ class EulerFeatures(_RowTransformer):
         taken = used[:, np.r_[_BEFORE, _ROT[:3], _AFTER]].ravel()
         outputs = [np.take(a, taken, axis=1) for a in arrays]
         for k, m in enumerate(manips):
-            rot = used[k, _ROT]
-            R = np.concatenate([a[:, rot] for a in arrays], axis=0)
-            angles = self._angles(R.reshape(-1, 3, 3), m, locate)
+            rot = slice(used[k, _ROT[0]], used[k, _ROT[-1]] + 1)
+            # Gathered entry-major, (9, n), the layout of the angle code.
+            R = np.concatenate([a[:, rot].T for a in arrays], axis=1)
+            angles = self._angles(R.T.reshape(-1, 3, 3), m, locate)
             if self.unwrap:
                 angles = _unwrap_rows(angles, offsets)
             if self.degrees:
@@ -432,7 +432,7 @@ class EulerFeatures(_RowTransformer):
 
     def _angles(self, R, manipulator, locate):
         """Check the rotation matrices of one block and return their angles."""
-        M = R.transpose(1, 2, 0)
+        M = np.ascontiguousarray(R.transpose(1, 2, 0))
         self._check_rotations(M, manipulator, locate)
         angles, dist = _euler_from_rotation(_nearest_rotation(M), self.convention)
         locked = np.flatnonzero(dist < _GIMBAL_EPS)
