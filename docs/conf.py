@@ -19,6 +19,18 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import sksiam  # noqa: E402
 
+# The gallery runs each example from its own folder, so a relative
+# SKSIAM_DATA_HOME (the README's ../shared/jigsaws) is made absolute first:
+# against the current directory, or, when it names no folder there, against
+# the repository root (`make -C docs html` runs Sphinx from docs/).
+_home = os.environ.get("SKSIAM_DATA_HOME")
+if _home and not Path(_home).expanduser().is_absolute():
+    _here = Path(_home).expanduser().resolve()
+    _root = (Path(__file__).resolve().parents[1] / Path(_home).expanduser()).resolve()
+    os.environ["SKSIAM_DATA_HOME"] = str(
+        _root if not _here.is_dir() and _root.is_dir() else _here
+    )
+
 # -- Project -----------------------------------------------------------------
 project = "sksiam"
 author = "sksiam developers"

@@ -11,6 +11,19 @@ SKIP_REASON = (
 )
 
 
+def pytest_configure(config):
+    """Make a relative ``SKSIAM_DATA_HOME`` absolute, against where pytest started.
+
+    The README's ``SKSIAM_DATA_HOME=../shared/jigsaws`` is relative to the
+    directory the command runs in; tests that change directory, and the
+    Sphinx build of test_docs (whose gallery runs the examples from docs/),
+    inherit the absolute path instead.
+    """
+    home = os.environ.get("SKSIAM_DATA_HOME")
+    if home and not Path(home).expanduser().is_absolute():
+        os.environ["SKSIAM_DATA_HOME"] = str(Path(home).expanduser().resolve())
+
+
 @pytest.fixture(scope="session")
 def data_home():
     """Path of the real JIGSAWS copy named by ``SKSIAM_DATA_HOME``, else skip."""

@@ -89,6 +89,39 @@ def test_api_reference_lists_every_public_name():
     assert not stale, f"docs/api.rst lists names that are not public: {stale}"
 
 
+def test_relative_data_home_is_made_absolute_for_the_session():
+    # tests/conftest.py resolves the README's relative form where pytest started,
+    # so that tests that change directory, and the docs build, still find it.
+    home = os.environ.get("SKSIAM_DATA_HOME")
+    if not home:
+        pytest.skip("SKSIAM_DATA_HOME is not set")
+    assert Path(home).is_absolute(), home
+
+
+@pytest.mark.parametrize(
+    "relative, expected",
+    [("_templates", DOCS / "_templates"), ("examples", ROOT / "examples")],
+)
+def test_conf_makes_a_relative_data_home_absolute(relative, expected):
+    # Sphinx from docs/ (make -C docs html): a folder there wins, else the
+    # repository root's, where the README's commands run.
+    pytest.importorskip("matplotlib")
+    code = (
+        "import os, runpy; runpy.run_path('conf.py'); "
+        "print(os.environ['SKSIAM_DATA_HOME'])"
+    )
+    env = {**os.environ, "SKSIAM_DATA_HOME": relative, "MPLBACKEND": "Agg"}
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=DOCS,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert out.stdout.strip() == str(expected)
+
+
 @pytest.mark.skipif(
     os.environ.get("SKSIAM_TEST_DOCS") != "1",
     reason="the docs build runs the example gallery (about a minute); set "
