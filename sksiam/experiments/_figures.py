@@ -7,14 +7,14 @@ without pyplot, so it neither needs a display nor changes the user's backend,
 and never shows anything.
 """
 
-import importlib.resources
-import io
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from ..compose import SETUPS
+from ..utils import natural_sort_key
+from ._table import MICRO, PAPER_NAMES, _paper_long, load_paper_table
 
 __all__ = [
     "plot_f1_vs_error_rate",
@@ -24,7 +24,7 @@ __all__ = [
 ]
 
 #: The paper's four networks, in its Table I order; other networks are baselines.
-PAPER_NETWORKS = ("cnn", "siamese-cnn", "lstm", "siamese-lstm")
+PAPER_NETWORKS = tuple(PAPER_NAMES)
 _TASK_SHORT = {"Suturing": "S", "Needle_Passing": "N"}
 _TASK_MARKERS = {"Suturing": "o", "Needle_Passing": "^"}
 _PAPER_COLUMNS = ("setup", "task", "network", "micro_f1")
@@ -79,7 +79,7 @@ def _order(values, preferred):
     """`preferred` values present first, in order, then the others sorted."""
     present = list(dict.fromkeys(values))
     head = [v for v in preferred if v in present]
-    return head + sorted((v for v in present if v not in head), key=str)
+    return head + sorted((v for v in present if v not in head), key=natural_sort_key)
 
 
 def _setup_label(setup, task):
@@ -318,46 +318,34 @@ def plot_kl_matrix(kl, ax=None, *, cmap="viridis", fmt=".2f"):
     return ax
 
 
-def _load_paper():
-    """The paper's Table I as shipped in the package (data/paper_table1.csv)."""
-    try:
-        resource = importlib.resources.files(__package__) / "data" / "paper_table1.csv"
-        text = resource.read_text(encoding="utf-8")
-    except (FileNotFoundError, ModuleNotFoundError, NotADirectoryError) as exc:
-        raise FileNotFoundError(
-            "the paper's Table I (sksiam/experiments/data/paper_table1.csv) is not "
-            "installed with this copy of sksiam; pass paper=<DataFrame read from "
-            "paper_table1.csv> or paper=False to draw without the paper's values."
-        ) from exc
-    return pd.read_csv(io.StringIO(text))
-
-
 def _paper_micro(paper):
     """{(setup, task, network): micro F1} from a Table I-shaped DataFrame."""
     if paper is False:
         return {}
     if paper is None:
-        paper = _load_paper()
-    if not isinstance(paper, pd.DataFrame):
+        long = load_paper_table()
+    elif not isinstance(paper, pd.DataFrame):
         raise TypeError(
             f"paper must be a DataFrame, None (the shipped table) or False; got "
             f"{type(paper).__name__}."
         )
-    absent = [c for c in _PAPER_COLUMNS if c not in paper.columns]
-    if absent:
-        raise ValueError(
-            f"paper lacks column(s) {absent} (expected the layout of "
-            f"paper_table1.csv: {list(_PAPER_COLUMNS)}); got {list(paper.columns)}."
-        )
-    paper = paper.dropna(subset=["micro_f1"])
-    # The paper writes CNN, Siamese-CNN, ...; results use cnn, siamese-cnn, ...
+    else:
+        absent = [c for c in _PAPER_COLUMNS if c not in paper.columns]
+        if absent:
+            raise ValueError(
+                f"paper lacks column(s) {absent} (expected the layout of "
+                f"paper_table1.csv: {list(_PAPER_COLUMNS)}); got "
+                f"{list(paper.columns)}."
+            )
+        long = _paper_long(paper)
+    micro = long[long["gesture"] == MICRO]
     return {
-        (s, t, str(n).lower()): float(v)
+        (s, t, n): float(v)
         for s, t, n, v in zip(
-            paper["setup"],
-            paper["task"],
-            paper["network"],
-            paper["micro_f1"],
+            micro["setup"],
+            micro["task"],
+            micro["network"],
+            micro["paper_f1"],
             strict=True,
         )
     }

@@ -28,6 +28,7 @@ from ._table import (
     TABLE1_BLOCKS,
     _display,
     _md_table,
+    _pooled_f1,
     _task_label,
     format_summary,
     overview_table,
@@ -584,7 +585,6 @@ def run_demo(
     ]
     table = {}
     for (setup, network), group in pooled.groupby(["setup", "network"], sort=False):
-        tp, fp, fn = (group[f"window_{k}"].sum() for k in ("tp", "fp", "fn"))
-        table.setdefault(setup, {})[_display(network)] = 2 * tp / (2 * tp + fp + fn)
+        table.setdefault(setup, {})[_display(network)] = _pooled_f1(group)
     order = [_display(n) for n in detectors]
     return pd.DataFrame(table)[list(setups)].reindex(order)

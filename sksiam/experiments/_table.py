@@ -5,7 +5,9 @@ import io
 
 import numpy as np
 import pandas as pd
+from sklearn.utils._param_validation import StrOptions, validate_params
 
+from ..utils import natural_sort_key
 from ._constants import (
     ALL_GESTURES,
     ALL_TASKS,
@@ -59,14 +61,40 @@ SUMMARY_COLUMNS = (
 
 
 def _read_data_csv(name):
-    text = (
-        importlib.resources.files("sksiam.experiments")
-        .joinpath("data", name)
-        .read_text(encoding="utf-8")
-    )
+    """A table shipped in sksiam/experiments/data/."""
+    try:
+        text = (
+            importlib.resources.files("sksiam.experiments")
+            .joinpath("data", name)
+            .read_text(encoding="utf-8")
+        )
+    except (FileNotFoundError, ModuleNotFoundError, NotADirectoryError) as exc:
+        raise FileNotFoundError(
+            f"the paper's Table I (sksiam/experiments/data/{name}) is not "
+            "installed with this copy of sksiam; pass paper=False to go without "
+            "the paper's values (or paper=<DataFrame> where a function takes one)."
+        ) from exc
     return pd.read_csv(io.StringIO(text))
 
 
+def _paper_network(name):
+    """Our name of a network as the paper writes it (CNN -> cnn), any case."""
+    ours = {paper.lower(): network for network, paper in PAPER_NAMES.items()}
+    return ours.get(str(name).lower(), str(name).lower())
+
+
+def _paper_long(wide):
+    """Table I's F1 cells in the layout of paper_table1.csv, in long form."""
+    wide = wide.assign(network=wide["network"].map(_paper_network))
+    long = wide.rename(columns={"micro_f1": MICRO}).melt(
+        id_vars=["setup", "task", "network"], var_name="gesture", value_name="paper_f1"
+    )
+    return long.dropna(subset=["paper_f1"]).reset_index(drop=True)
+
+
+@validate_params(
+    {"kind": [StrOptions({"f1", "data"})]}, prefer_skip_nested_validation=True
+)
 def load_paper_table(kind="f1"):
     """The paper's Table I, shipped with sksiam, in long form.
 
@@ -102,23 +130,10 @@ def load_paper_table(kind="f1"):
     """
     if kind == "data":
         return _read_data_csv("paper_table1_data.csv")
-    if kind != "f1":
-        raise ValueError(f"kind must be 'f1' or 'data'; got {kind!r}.")
-    wide = _read_data_csv("paper_table1.csv")
-    ours = {v: k for k, v in PAPER_NAMES.items()}
-    wide["network"] = wide["network"].map(ours)
-    long = wide.rename(columns={"micro_f1": MICRO}).melt(
-        id_vars=["setup", "task", "network"], var_name="gesture", value_name="paper_f1"
-    )
-    return long.dropna(subset=["paper_f1"]).reset_index(drop=True)
+    return _paper_long(_read_data_csv("paper_table1.csv"))
 
 
 def _check_results(results):
-    if not isinstance(results, pd.DataFrame):
-        raise TypeError(
-            "results must be the DataFrame of results.csv; got "
-            f"{type(results).__name__}."
-        )
     missing = [c for c in RESULT_COLUMNS if c not in results.columns]
     if missing:
         raise ValueError(
@@ -132,6 +147,14 @@ def _pooled_f1(group):
     return 2 * tp / (2 * tp + fp + fn) if tp + fp + fn else 0.0
 
 
+@validate_params(
+    {
+        "results": [pd.DataFrame],
+        "blocks": ["array-like"],
+        "paper": ["boolean"],
+    },
+    prefer_skip_nested_validation=True,
+)
 def summarize_results(results, *, blocks=TABLE1_BLOCKS, paper=True):
     """Summarise per-fold results as the cells of Table I, with the paper's.
 
@@ -179,9 +202,14 @@ def summarize_results(results, *, blocks=TABLE1_BLOCKS, paper=True):
     5  GST*  both   micro      2       NaN
     """
     _check_results(results)
-    table = load_paper_table().set_index(["setup", "task", "network", "gesture"])
-    if not paper:
-        table = table.iloc[:0]
+    # Without the paper, the shipped table is not even read.
+    paper_f1 = (
+        load_paper_table().set_index(["setup", "task", "network", "gesture"])[
+            "paper_f1"
+        ]
+        if paper
+        else pd.Series(dtype=float)
+    )
     lines = []
     for protocol in [p for p in PROTOCOLS if p in set(results["protocol"])]:
         by_protocol = results[results["protocol"] == protocol]
@@ -192,7 +220,7 @@ def summarize_results(results, *, blocks=TABLE1_BLOCKS, paper=True):
             if block.empty:
                 continue
             gestures = sorted(
-                set(block["gesture"]) - {ALL_GESTURES}, key=lambda g: (len(g), g)
+                set(block["gesture"]) - {ALL_GESTURES}, key=natural_sort_key
             )
             for network in _network_order(block["network"]):
                 rows = block[block["network"] == network]
@@ -217,11 +245,7 @@ def summarize_results(results, *, blocks=TABLE1_BLOCKS, paper=True):
                             "f1_mean": cell["window_f1"].mean(),
                             "f1_std": cell["window_f1"].std(ddof=1),
                             "f1_pooled": _pooled_f1(cell),
-                            "paper_f1": (
-                                table.loc[key, "paper_f1"]
-                                if key in table.index
-                                else np.nan
-                            ),
+                            "paper_f1": paper_f1.get(key, np.nan),
                             "n_instances": n_inst,
                             "n_erroneous_instances": n_err,
                             "instance_error_pct": 100.0 * n_err / n_inst,
@@ -303,6 +327,14 @@ def _data_rows(block, paper_data, task, gestures):
     return [inst, err, win]
 
 
+@validate_params(
+    {
+        "summary": [pd.DataFrame],
+        "blocks": ["array-like"],
+        "paper": ["boolean"],
+    },
+    prefer_skip_nested_validation=True,
+)
 def format_summary(summary, *, blocks=TABLE1_BLOCKS, paper=True):
     """Render a :func:`summarize_results` table as Markdown, laid out like Table I.
 
@@ -343,9 +375,11 @@ def format_summary(summary, *, blocks=TABLE1_BLOCKS, paper=True):
     >>> print(format_summary(summary).splitlines()[-4])
     | LSTM | 0.62 | 0.61 ± 0.04 | 0.67 |
     """
-    paper_data = load_paper_table("data")
-    if not paper:
-        paper_data = paper_data.iloc[:0]
+    paper_data = (
+        load_paper_table("data")
+        if paper
+        else pd.DataFrame(columns=["task", "gesture", "instances", "erroneous"])
+    )
     parts = []
     for protocol in [p for p in PROTOCOLS if p in set(summary["protocol"])]:
         text = _PROTOCOL_TEXT[protocol]
@@ -362,7 +396,7 @@ def format_summary(summary, *, blocks=TABLE1_BLOCKS, paper=True):
             if block.empty:
                 continue
             gestures = (
-                sorted(set(block["gesture"]) - {MICRO}, key=lambda g: (len(g), g))
+                sorted(set(block["gesture"]) - {MICRO}, key=natural_sort_key)
                 if per_gesture
                 else []
             )

@@ -206,3 +206,47 @@ def test_overview_table():
     assert table.loc["CNN", "GST* both tasks"] == "0.61 [0.86]"
     # TP 16, FP 20 over both folds: 32 / 52.
     assert table.loc["all-erroneous", "GST* both tasks"] == "0.62"
+
+
+def test_the_paper_table_is_read_and_named_once():
+    from sksiam.experiments._figures import _paper_micro
+
+    long = load_paper_table()
+    micro = long[long["gesture"] == "micro"]
+    expected = {
+        (s, t, n): v
+        for s, t, n, v in micro[["setup", "task", "network", "paper_f1"]].to_numpy()
+    }
+    assert _paper_micro(None) == expected
+    # A table in the shipped layout, names in any case, maps the same way.
+    wide = pd.DataFrame(
+        {
+            "setup": ["GSTS"],
+            "task": ["Suturing"],
+            "network": ["SIAMESE-cnn"],
+            "G1": [0.5],
+            "micro_f1": [0.6],
+        }
+    )
+    assert _paper_micro(wide) == {("GSTS", "Suturing", "siamese-cnn"): 0.6}
+
+
+def test_without_the_paper_the_shipped_table_is_not_needed(monkeypatch):
+    from sksiam.experiments import _table
+
+    def missing(name):
+        raise FileNotFoundError(name)
+
+    monkeypatch.setattr(_table, "_read_data_csv", missing)
+    summary = summarize_results(_fake_results(), paper=False)
+    assert summary["paper_f1"].isna().all()
+    assert "paper" not in format_summary(summary, paper=False)
+    with pytest.raises(FileNotFoundError):
+        summarize_results(_fake_results())
+
+
+def test_table_arguments_are_validated():
+    with pytest.raises(ValueError, match="'kind' parameter of load_paper_table"):
+        load_paper_table("micro")
+    with pytest.raises(ValueError, match="'paper' parameter of summarize_results"):
+        summarize_results(_fake_results(), paper="no")
