@@ -23,9 +23,6 @@ import pandas as pd
 from joblib import delayed
 from sklearn.metrics import (
     average_precision_score,
-    balanced_accuracy_score,
-    f1_score,
-    matthews_corrcoef,
     precision_recall_curve,
     roc_auc_score,
     roc_curve,
@@ -33,7 +30,7 @@ from sklearn.metrics import (
 
 from .. import __version__
 from ..datasets import ERROR_MODES, MissingKinematicsWarning, load_jigsaws
-from ..metrics import predict_proba_windows
+from ..metrics import detection_scores, predict_proba_windows
 from ..model_selection import LeaveOneSupertrialOut, LeaveOneUserOut
 from ._constants import (
     ALL_TASKS,
@@ -559,13 +556,9 @@ def _counts_scores(tp, fp, fn, tn):
 def _point_scores(y, p, threshold):
     """Every metric of :data:`METRICS` on one set of predictions (sklearn)."""
     y = np.asarray(y).astype(int)
-    both = 0 < y.sum() < len(y)
     tuned = not np.isnan(threshold).any()
-    out = {
-        "roc_auc": roc_auc_score(y, p) if both else np.nan,
-        "average_precision": average_precision_score(y, p) if both else np.nan,
-    }
-    flag_all = f1_score(y, np.ones_like(y), zero_division=0.0)
+    ranking = detection_scores(y, (p > 0.5).astype(int), p)
+    out = {m: ranking[m] for m in ("roc_auc", "average_precision")}
     for suffix, pred in [("", p > 0.5), ("_tuned", p >= threshold if tuned else None)]:
         if pred is None:
             out.update(
@@ -573,15 +566,10 @@ def _point_scores(y, p, threshold):
             )
             out[f"f1{suffix}_gain"] = np.nan
             continue
-        pred = pred.astype(int)
-        out[f"f1{suffix}"] = f1_score(y, pred, zero_division=0.0)
-        out[f"f1{suffix}_gain"] = out[f"f1{suffix}"] - flag_all
-        with warnings.catch_warnings():
-            # One class in y (a task's windows of one fold, a constant
-            # detector): the mean recall of the classes present, MCC 0.
-            warnings.simplefilter("ignore", UserWarning)
-            out[f"balanced_accuracy{suffix}"] = balanced_accuracy_score(y, pred)
-            out[f"mcc{suffix}"] = matthews_corrcoef(y, pred)
+        scores = detection_scores(y, pred.astype(int))
+        for m in ("f1", "balanced_accuracy", "mcc"):
+            out[f"{m}{suffix}"] = scores[m]
+        out[f"f1{suffix}_gain"] = scores["f1"] - scores["f1_all_erroneous"]
     return {m: float(out[m]) for m in METRICS}
 
 
