@@ -15,6 +15,7 @@ import time
 import warnings
 from collections import Counter
 from dataclasses import dataclass
+from numbers import Integral
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +24,7 @@ from joblib import Parallel, delayed, effective_n_jobs, parallel_config
 from sklearn.base import clone
 from sklearn.model_selection import GridSearchCV
 from sklearn.pipeline import make_pipeline
+from sklearn.utils._param_validation import validate_params
 
 from .. import __version__
 from ..compose import SETUPS, GestureRouter
@@ -48,6 +50,7 @@ from ._constants import (
     setup_slug,
 )
 from ._profiles import (
+    Profile,
     clone_detector,
     get_profile,
     make_detector,
@@ -553,6 +556,31 @@ def _parallel_results(tasks, n_jobs, backend, scheduler, shared=()):
             client.close()
 
 
+@validate_params(
+    {
+        # X and y: checked by _prepare, with messages about their columns.
+        "X": "no_validation",
+        "y": "no_validation",
+        "out_dir": [str, os.PathLike],
+        "setups": ["array-like"],
+        "networks": ["array-like"],
+        "profile": [str, Profile],
+        "tune": ["boolean"],
+        "protocols": ["array-like"],
+        "gestures": ["array-like"],
+        "folds": ["array-like", None],
+        "detectors": [dict, None],
+        "param_grids": [dict, None],
+        "random_state": [Integral],
+        "device": "no_validation",
+        "n_jobs": [Integral, None],
+        "backend": [str, None],
+        "scheduler": [str, None],
+        "resume": ["boolean"],
+        "progress": ["boolean", str],
+    },
+    prefer_skip_nested_validation=False,
+)
 def run_experiments(
     X,
     y,
