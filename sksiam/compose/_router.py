@@ -245,13 +245,6 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
         keys[:] = list(zip(*(X[c].to_numpy(dtype=object) for c in cols), strict=True))
         return keys
 
-    # Private names of the old lookup, until experiments/_end_to_end.py uses
-    # key_columns and route_keys.
-    def _columns(self):
-        return self.key_columns
-
-    _keys = _column_keys
-
     def _routed_frame(self, X, gestures=None):
         """X with the ``gesture`` column the routed models see at predict time.
 

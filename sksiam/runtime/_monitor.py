@@ -1,5 +1,6 @@
 """RuntimeMonitor: a fitted sksiam pipeline run on a stream of kinematics frames."""
 
+import inspect
 import math
 import time
 import warnings
@@ -15,7 +16,6 @@ from ..classification import BaseWindowClassifier
 from ..classification._base import _unfrozen, window_proba_function
 from ..compose import GestureRouter, UnknownKeyWarning
 from ..transformations import EulerFeatures, SlidingWindows
-from ..transformations._side import _SideTransformer
 from ..utils import KINEMATICS, KINEMATICS_FEATURE_NAMES
 
 __all__ = [
@@ -144,8 +144,8 @@ class _TransformStage:
 class _SideStage:
     """A side-feature step in its own streaming form (``step.stream()``)."""
 
-    def __init__(self, step):
-        self.stream = step.stream()
+    def __init__(self, stream):
+        self.stream = stream
 
     def reset(self):
         self.stream.reset()
@@ -153,6 +153,23 @@ class _SideStage:
     def push(self, stack):
         # The stack passes unchanged; the features wait for the gesture.
         return stack
+
+
+def _is_side_stream(stream):
+    """Whether `stream` has the side-feature shape, ``push(stack, side, *, ...)``.
+
+    The side-feature steps (WindowContext, CrossFitScores, ...) add features
+    that depend on the gesture instance and routing context, which the
+    monitor gives them.
+    """
+    return "new_instance" in inspect.signature(stream.push).parameters
+
+
+def _window_stage(step):
+    if not hasattr(step, "stream"):
+        return _TransformStage(step)
+    stream = step.stream()
+    return _SideStage(stream) if _is_side_stream(stream) else stream
 
 
 # --------------------------------------------------------------- detectors
@@ -321,12 +338,14 @@ class RuntimeMonitor:
     ----------
     pipeline : sklearn.pipeline.Pipeline
         A fitted pipeline: before a :class:`~sksiam.transformations.SlidingWindows`
-        step, any of :class:`~sksiam.transformations.EulerFeatures`,
+        step, steps with a streaming form (a ``stream()`` method, as
+        :class:`~sksiam.transformations.EulerFeatures`,
         :class:`~sksiam.transformations.Downsample` and
-        :class:`~sksiam.transformations.ChannelStandardScaler`; after it, any
-        transformers of window stacks; last, a window-protocol classifier or
-        a :class:`~sksiam.compose.GestureRouter` of them (any of the four
-        setups), possibly with a gesture classifier.
+        :class:`~sksiam.transformations.ChannelStandardScaler` have); after
+        it, any transformers of window stacks (in their streaming form when
+        they have one, else called on each window); last, a window-protocol
+        classifier or a :class:`~sksiam.compose.GestureRouter` of them (any
+        of the four setups), possibly with a gesture classifier.
     threshold : float, default=0.5
         An event raises an alarm when its error probability is at least
         this.
@@ -338,6 +357,7 @@ class RuntimeMonitor:
         G*TS setups. :meth:`reset` may change them.
     nonfinite : {"hold", "raise"}, default="hold"
         A frame with NaN or infinity in a column the pipeline reads:
+        (NaN in a column it does not read passes silently);
         ``"hold"`` replaces the whole frame by the last finite frame (as if
         the tool held still), counts it in the event's ``held_frames`` and
         warns with :class:`NonFiniteFrameWarning`; the first frame after a
@@ -372,12 +392,14 @@ class RuntimeMonitor:
 
     Notes
     -----
-    Frames are checked when they arrive (their length, finiteness and, for
-    EulerFeatures, that each rotation block is a rotation, with the same
-    test as EulerFeatures), so that a call that raises consumes none of its
-    frames and leaves the monitor as it was. The work happens when a window
-    completes: the frames received since the previous window go through the
-    steps before SlidingWindows in one call (the per-frame cost of
+    Frames are checked when they arrive (their length, that they are
+    numbers, their finiteness and, for EulerFeatures, that each rotation
+    block is a rotation, with EulerFeatures' own test through its stream's
+    ``check``), so that a call that raises consumes none of its frames and
+    leaves the monitor as it was; a call with no frame returns no event. The
+    work happens when a window completes: the frames received since the
+    previous window go through the steps' streaming forms (``stream()``) in
+    one push each (the per-frame cost of
     :meth:`update` is a copy and those checks), then the new window through
     the steps after it and the final estimator, called directly on the
     window (no pandas, no scikit-learn input validation on this path). The
@@ -485,29 +507,29 @@ class RuntimeMonitor:
                 "RuntimeMonitor: the pipeline ends with SlidingWindows; it needs a "
                 "final window-protocol classifier."
             )
+
+        def refuse(name, step):
+            raise ValueError(
+                f"RuntimeMonitor: step {name!r} ({type(step).__name__}) comes "
+                "before SlidingWindows but has no streaming form of frames (a "
+                "stream() method, as EulerFeatures, Downsample and "
+                "ChannelStandardScaler have)."
+            )
+
         for name, step in steps[:w]:
-            if not hasattr(step, "stream") or isinstance(step, _SideTransformer):
-                raise ValueError(
-                    f"RuntimeMonitor: step {name!r} ({type(step).__name__}) comes "
-                    "before SlidingWindows but has no streaming form (a stream() "
-                    "method, as EulerFeatures, Downsample and ChannelStandardScaler "
-                    "have)."
-                )
+            if not hasattr(step, "stream"):
+                refuse(name, step)
         for _, step in steps[:-1]:
             check_is_fitted(step)
+        self._frame_stages = [step.stream() for _, step in steps[:w]]
+        for (name, step), stream in zip(steps[:w], self._frame_stages, strict=True):
+            if _is_side_stream(stream):
+                refuse(name, step)
         windows = steps[w][1]
         self.window, self.stride = int(windows.window), int(windows.stride)
-        self._frame_stages = [step.stream() for _, step in steps[:w]]
         self.factor = math.prod(stage.factor for stage in self._frame_stages)
         self._windows = windows.stream()
-        self._window_stages = [
-            _SideStage(step)
-            if isinstance(step, _SideTransformer)
-            else step.stream()
-            if hasattr(step, "stream")
-            else _TransformStage(step)
-            for _, step in steps[w + 1 : -1]
-        ]
+        self._window_stages = [_window_stage(step) for _, step in steps[w + 1 : -1]]
         first = steps[0][1]
         self.n_columns = int(first.n_channels_in_)
         # Only the columns the first step reads matter (finiteness included).
@@ -597,8 +619,13 @@ class RuntimeMonitor:
             return f"{j} ({KINEMATICS_FEATURE_NAMES[j]})"
         return str(j)
 
-    def _as_float(self, frames):
-        """`frames` as floats, or a ValueError naming the first non-number."""
+    def _as_float(self, frames, first=None):
+        """`frames` as floats, or a ValueError naming the first non-number.
+
+        `first` is the stream position of ``frames[0]`` (by default, the
+        frames consumed so far).
+        """
+        first = self.n_frames_seen if first is None else first
         try:
             return np.asarray(frames, dtype=float)
         except (TypeError, ValueError) as exc:
@@ -614,7 +641,7 @@ class RuntimeMonitor:
                     float(values[i, j])
                 except (TypeError, ValueError):
                     raise ValueError(
-                        f"RuntimeMonitor: frame {self.n_frames_seen + i} (counted "
+                        f"RuntimeMonitor: frame {first + i} (counted "
                         f"from 0 since reset; frame {i} of this call), column "
                         f"{self._column_name(j)} holds {values[i, j]!r}, not a "
                         "number; no frame of this call was consumed."
@@ -681,13 +708,15 @@ class RuntimeMonitor:
         -------
         events : list of MonitorEvent
             One per window completed by these frames, in order; usually
-            empty, since a window completes every ``stride * factor`` frames.
+            empty, since a window completes every ``stride * factor`` frames
+            (and empty for zero frames).
 
         Raises
         ------
         ValueError
-            If a frame does not have `n_columns` values, holds NaN or
-            infinity under ``nonfinite="raise"`` (or in the first frame of a
+            If a frame does not have `n_columns` values, holds a value that
+            is not a number, holds NaN or infinity in a column the pipeline
+            reads under ``nonfinite="raise"`` (or in the first frame of a
             stream), or is rejected by a step (e.g. a rotation block that is
             not a rotation); such a call consumes none of its frames.
         """
@@ -804,8 +833,9 @@ class RuntimeMonitor:
         ----------
         frames : array-like of shape (n_frames, n_columns)
             The recording, e.g. ``bunch.trials["Suturing_B001"]``.
-        gestures : sequence of length n_frames, default=None
-            The gesture of every frame, to route by known gestures; None lets
+        gestures : object or sequence of length n_frames, default=None
+            The gesture of every frame, or one label (a string such as
+            ``"G1"``) for all of them, to route by known gestures; None lets
             the pipeline predict them (or not route by gesture).
         context : dict, default=None
             Routing context for this recording (see :meth:`reset`).
@@ -818,7 +848,7 @@ class RuntimeMonitor:
         event : MonitorEvent
             The events, in order.
         """
-        frames = self._as_float(frames)
+        frames = self._as_float(frames, first=0)
         if frames.ndim != 2:
             raise ValueError(
                 f"RuntimeMonitor.replay: frames must be 2-D (n_frames, "

@@ -525,3 +525,57 @@ def test_a_failure_inside_a_window_asks_for_a_reset(synthetic):
         monitor.update(trial[150])
     monitor.reset()
     assert [e.end_frame for e in stream(monitor, trial)] == [58, 98, 138, 178]
+
+
+# --------------------------------------------------------------- edge cases
+
+
+def test_zero_frames_give_no_event_and_change_nothing(synthetic):
+    pipe = recorder_pipeline(synthetic, EulerFeatures(), Downsample(2))
+    monitor = RuntimeMonitor(pipe)
+    trial = spinning_trial(synthetic, n_frames=100)
+    stream(monitor, trial[:30])
+    assert monitor.update(np.empty((0, 76))) == []
+    assert monitor.update([]) == []
+    assert monitor.n_frames_seen == 30
+    assert list(monitor.replay(np.empty((0, 76)))) == []
+
+
+def test_replay_accepts_one_gesture_label(synthetic):
+    pipe = router_pipeline(synthetic)
+    trial = spinning_trial(synthetic, n_frames=200)
+    one = list(RuntimeMonitor(pipe).replay(trial, gestures="G1", batch=7))
+    per_frame = list(RuntimeMonitor(pipe).replay(trial, gestures=["G1"] * 200))
+    assert [e.gesture for e in one] == ["G1"] * 4
+    assert [e.probability for e in one] == [e.probability for e in per_frame]
+
+
+def test_only_columns_the_pipeline_reads_count_as_nonfinite(synthetic):
+    pipe = recorder_pipeline(synthetic, EulerFeatures(), Downsample(2))
+    trial = spinning_trial(synthetic, n_frames=100)
+    master, gripper = COLUMNS.index("MTML_pos_x"), COLUMNS.index("PSMR_gripper")
+    trial[40, [master, gripper]] = np.nan
+    monitor = RuntimeMonitor(pipe, nonfinite="raise")
+    stream(monitor, trial[:40])
+    # The message names the read column only: the master's NaN does not matter.
+    with pytest.raises(ValueError, match=rf"column\(s\) \[{gripper}\], read by"):
+        monitor.update(trial[40])
+    trial[40, gripper] = 0.5
+    assert len(stream(monitor, trial[40:])) == 2
+
+
+def test_non_numeric_values_are_named_by_frame_and_column(synthetic):
+    pipe = recorder_pipeline(synthetic, EulerFeatures(), Downsample(2))
+    monitor = RuntimeMonitor(pipe)
+    trial = spinning_trial(synthetic, n_frames=40)
+    stream(monitor, trial[:10])
+    chunk = trial[10:13].astype(object)
+    chunk[2, 5] = "n/a"
+    pattern = r"frame 12 .*frame 2 of this call\), column 5 \(MTML_rot_R13\) holds"
+    with pytest.raises(ValueError, match=pattern):
+        monitor.update(chunk)
+    with pytest.raises(ValueError, match="frame 2 .*column 5 .* holds 'n/a'"):
+        list(monitor.replay(chunk))  # a replay counts from its first frame
+    with pytest.raises(ValueError, match="frames must be numbers"):
+        monitor.update("frame")
+    assert monitor.n_frames_seen == 10

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.pipeline import make_pipeline
+from test_monitor import COLUMNS, spinning_trial
 
 from sksiam.datasets import load_jigsaws, make_surgical_kinematics
 from sksiam.runtime import RuntimeMonitor
@@ -15,9 +16,6 @@ from sksiam.transformations import (
     EulerFeatures,
     SlidingWindows,
 )
-from sksiam.utils import KINEMATICS_FEATURE_NAMES
-
-COLUMNS = list(KINEMATICS_FEATURE_NAMES)
 
 
 @pytest.fixture(scope="module")
@@ -25,15 +23,8 @@ def synthetic():
     return make_surgical_kinematics(n_surgeons=2, n_trials=2, random_state=0)
 
 
-def spinning(synthetic, n_frames=500, turns=3.0):
-    """A synthetic trial whose PSML rotation spins about z, crossing +-pi."""
-    trial = np.array(next(iter(synthetic.trials.values()))[:n_frames])
-    theta = np.linspace(0, 2 * np.pi * turns, n_frames)
-    c, s = np.cos(theta), np.sin(theta)
-    zero, one = np.zeros(n_frames), np.ones(n_frames)
-    cols = [COLUMNS.index(f"PSML_rot_R{i}{j}") for i in (1, 2, 3) for j in (1, 2, 3)]
-    trial[:, cols] = np.stack([c, -s, zero, s, c, zero, zero, zero, one], axis=1)
-    return trial
+def spinning(synthetic, n_frames=500):
+    return spinning_trial(synthetic, n_frames=n_frames)
 
 
 def chunks(a, seed, largest=40):
