@@ -146,6 +146,12 @@ def test_csv_file_with_gesture_column_routes_like_replay(
     monitor = RuntimeMonitor(router, context={"task": "Suturing"})
     assert_same_events(records, list(monitor.replay(trial, gestures=gestures)))
     assert {r["gesture"] for r in records} == {"G2", "G3"}
+    # On stdin, a comma in the first line says CSV.
+    argv = ["--model", model, "--task", "Suturing", "--batch", 5]
+    code, piped, _ = run(monkeypatch, capsys, argv, path.read_text())
+    assert code == 0 and [r["probability"] for r in piped] == [
+        r["probability"] for r in records
+    ]
     # A fixed --gesture routes JIGSAWS lines on stdin.
     argv = ["--model", model, "--task", "Suturing", "--gesture", "G3"]
     code, records, _ = run(monkeypatch, capsys, argv, text_lines(trial))
