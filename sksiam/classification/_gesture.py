@@ -157,7 +157,7 @@ class GestureClassifier(_NeuralWindowClassifier):
         pool=2,
         dropout=0.2,
         hidden_sizes=(512, 128, 64),
-        network_params="deprecated",
+        network_params=None,
         head_hidden=(256, 64),
         head_dropout=0.0,
         lr=1e-3,

@@ -371,7 +371,7 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         pool=2,
         dropout=0.2,
         hidden_sizes=(512, 128, 64),
-        encoder_params="deprecated",
+        encoder_params=None,
         head_hidden=(256, 32, 16),
         head_dropout=0.0,
         n_pairs=2000,

@@ -13,7 +13,7 @@ from numbers import Integral, Real
 
 import torch
 from sklearn.utils import check_random_state
-from sklearn.utils._param_validation import Hidden, Interval, StrOptions
+from sklearn.utils._param_validation import Interval
 
 from ._base import BaseWindowClassifier
 from ._torch_utils import check_device, seed_from_random_state, seeded_torch
@@ -50,7 +50,7 @@ ENCODER_CONSTRAINTS = {
 
 #: Constraint of the dict parameters replaced by flat ones (encoder_params of
 #: SiameseVotingClassifier, network_params of GestureClassifier).
-DEPRECATED_DICT = [dict, None, Hidden(StrOptions({"deprecated"}))]
+DEPRECATED_DICT = [dict, None]
 
 
 def check_sizes(name, sizes, *, allow_empty):
@@ -146,7 +146,7 @@ class _TorchWindowClassifier(BaseWindowClassifier):
         `allowed` (if given) lists the keys it may hold. ``fit`` warns once.
         """
         old = getattr(self, name)
-        if old is None or isinstance(old, str):  # None or "deprecated": unset
+        if old is None:
             return {}
         unknown = sorted(set(old) - set(allowed if allowed is not None else old))
         if unknown:

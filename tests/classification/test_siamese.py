@@ -486,5 +486,8 @@ def test_bad_encoders(data, encoder, error, match):
 def test_encoder_params_with_module_instance(data):
     X_train, y_train, _, _ = data
     enc = CNNEncoder(N_CHANNELS, WINDOW, **TINY_CNN)
-    with pytest.raises(ValueError, match="encoder_params only applies"):
+    with (
+        pytest.warns(FutureWarning, match="encoder_params is deprecated"),
+        pytest.raises(ValueError, match="encoder_params only applies"),
+    ):
         tiny(encoder=enc, encoder_params={"pool": 1}).fit(X_train, y_train)
