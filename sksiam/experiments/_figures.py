@@ -7,10 +7,12 @@ without pyplot, so it neither needs a display nor changes the user's backend,
 and never shows anything.
 """
 
+import os
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from sklearn.utils._param_validation import Options, validate_params
 
 from ..compose import SETUPS
 from ..utils import natural_sort_key
@@ -51,12 +53,10 @@ def _new_axes(ax, figsize):
     return plt.subplots(figsize=figsize)[1]
 
 
+_PAPER = [pd.DataFrame, None, Options(bool, {False})]
+
+
 def _check_results(results, columns, what):
-    if not isinstance(results, pd.DataFrame):
-        raise TypeError(
-            f"{what}: results must be a DataFrame (the runner's results.csv); got "
-            f"{type(results).__name__}."
-        )
     absent = [c for c in columns if c not in results.columns]
     if absent:
         raise ValueError(
@@ -88,6 +88,16 @@ def _setup_label(setup, task):
     return f"{setup}-{_TASK_SHORT.get(task, task)}"
 
 
+@validate_params(
+    {
+        "results": [pd.DataFrame],
+        "ax": "no_validation",
+        "protocol": [str],
+        "networks": ["array-like", str, None],
+        "metric": [str],
+    },
+    prefer_skip_nested_validation=True,
+)
 def plot_f1_vs_error_rate(
     results, ax=None, *, protocol="leak-free", networks=None, metric="window_f1"
 ):
@@ -225,6 +235,15 @@ def plot_f1_vs_error_rate(
     return ax
 
 
+@validate_params(
+    {
+        "kl": [pd.DataFrame],
+        "ax": "no_validation",
+        "cmap": "no_validation",
+        "fmt": [str],
+    },
+    prefer_skip_nested_validation=True,
+)
 def plot_kl_matrix(kl, ax=None, *, cmap="viridis", fmt=".2f"):
     """Heatmap of a gesture-by-gesture KL divergence matrix (Fig. 2b).
 
@@ -267,8 +286,6 @@ def plot_kl_matrix(kl, ax=None, *, cmap="viridis", fmt=".2f"):
     >>> len(ax.patches)  # the two diagonal outlines
     2
     """
-    if not isinstance(kl, pd.DataFrame):
-        raise TypeError(f"kl must be a DataFrame; got {type(kl).__name__}.")
     values = kl.to_numpy(dtype=float)
     if values.size == 0:
         raise ValueError("kl is empty; nothing to plot.")
@@ -324,11 +341,6 @@ def _paper_micro(paper):
         return {}
     if paper is None:
         long = load_paper_table()
-    elif not isinstance(paper, pd.DataFrame):
-        raise TypeError(
-            f"paper must be a DataFrame, None (the shipped table) or False; got "
-            f"{type(paper).__name__}."
-        )
     else:
         absent = [c for c in _PAPER_COLUMNS if c not in paper.columns]
         if absent:
@@ -351,6 +363,17 @@ def _paper_micro(paper):
     }
 
 
+@validate_params(
+    {
+        "results": [pd.DataFrame],
+        "paper": _PAPER,
+        "ax": "no_validation",
+        "protocol": [str],
+        "networks": ["array-like", str, None],
+        "metric": [str],
+    },
+    prefer_skip_nested_validation=True,
+)
 def plot_setup_comparison(
     results,
     paper=None,
@@ -531,6 +554,16 @@ def plot_setup_comparison(
     return ax
 
 
+@validate_params(
+    {
+        "results": [pd.DataFrame, str, os.PathLike],
+        "out_dir": [str, os.PathLike],
+        "paper": _PAPER,
+        "kl": [pd.DataFrame, None],
+        "protocol": [str],
+    },
+    prefer_skip_nested_validation=True,
+)
 def write_figures(results, out_dir, *, paper=None, kl=None, protocol="leak-free"):
     """Write the reproduction figures as PNG files.
 
@@ -579,7 +612,7 @@ def write_figures(results, out_dir, *, paper=None, kl=None, protocol="leak-free"
     _matplotlib()
     from matplotlib.figure import Figure
 
-    if isinstance(results, (str, Path)):
+    if not isinstance(results, pd.DataFrame):
         results = pd.read_csv(results)
     _check_results(
         results, ["setup", "task", "network", "gesture", "protocol"], "write_figures"

@@ -197,7 +197,7 @@ def test_kl_matrix_outlines_only_shared_gestures():
     assert len(ax.texts) == 6 and ax.texts[1].get_text() == "1.0"
     # G1 is row 0 and column 2; G2 is row 1 and column 0.
     assert sorted(p.get_xy() for p in ax.patches) == [(-0.5, 0.5), (1.5, -0.5)]
-    with pytest.raises(TypeError, match="kl must be a DataFrame"):
+    with pytest.raises(TypeError, match="'kl' parameter of plot_kl_matrix"):
         plot_kl_matrix(kl.to_numpy())
 
 
@@ -263,7 +263,7 @@ def test_setup_comparison_errors(results, paper):
         plot_setup_comparison(results[results.gesture != "all"], paper)
     with pytest.raises(ValueError, match="paper lacks column.*micro_f1"):
         plot_setup_comparison(results, paper.drop(columns="micro_f1"))
-    with pytest.raises(TypeError, match="paper must be a DataFrame"):
+    with pytest.raises(TypeError, match="'paper' parameter of plot_setup_comparison"):
         plot_setup_comparison(results, "paper_table1.csv")
 
 
