@@ -276,42 +276,31 @@ def _add_names(parser, option, *, choices=None, default=None, metavar, help, **k
     )
 
 
-def _int_at_least(low):
+def _number(kind, accept, requirement):
+    """An argparse ``type``: the text as `kind`, refused unless `accept(value)`."""
+
     def parse(text):
         try:
-            value = int(text)
+            value = kind(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-        if value < low:
-            raise argparse.ArgumentTypeError(f"must be >= {low}; got {value}")
+            raise argparse.ArgumentTypeError(
+                f"not {'an integer' if kind is int else 'a number'}: {text!r}"
+            ) from None
+        if not accept(value):
+            raise argparse.ArgumentTypeError(f"{requirement}; got {text}")
         return value
 
-    parse.__name__ = f"integer >= {low}"
     return parse
 
 
-def _n_jobs(text):
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value == 0:
-        raise argparse.ArgumentTypeError(
-            "0 runs nothing; give the number of parallel units, or -1 for every "
-            "core (-2: all but one)"
-        )
-    return value
-
-
-def _share(text):
-    """A share in (0, 1]."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not 0 < value <= 1:
-        raise argparse.ArgumentTypeError(f"must be in (0, 1]; got {value:g}")
-    return value
+_positive_int = _number(int, lambda v: v >= 1, "must be >= 1")
+_n_jobs = _number(
+    int,
+    lambda v: v != 0,
+    "0 runs nothing: give the number of parallel units, or -1 for every core "
+    "(-2: all but one)",
+)
+_share = _number(float, lambda v: 0 < v <= 1, "must be in (0, 1]")
 
 
 def _threshold(text):
@@ -414,6 +403,10 @@ def _add_execution(parser):
     parser.add_argument(
         "--no-figures", action="store_true", help="do not write the figures"
     )
+
+
+#: The names of sksiam.experiments.make_detector.
+_DETECTOR_NAMES = (*NETWORKS, *BASELINES, *DETECTORS)
 
 
 def _among(names):
@@ -614,14 +607,13 @@ def _add_benchmark_arguments(parser):
         default="sksiam_benchmark",
         help="output folder (default: ./sksiam_benchmark)",
     )
-    names = (*NETWORKS, *BASELINES, *DETECTORS)
     _add_names(
         parser,
         "--detectors",
-        choices=names,
+        choices=_DETECTOR_NAMES,
         default=LEADERBOARD_DETECTORS,
         metavar="NAME",
-        help=f"detectors, among {_among(names)} (sksiam.experiments.make_detector; "
+        help=f"detectors, among {_among(_DETECTOR_NAMES)} (make_detector's names; "
         f"default: {' '.join(LEADERBOARD_DETECTORS)})",
     )
     _add_names(
@@ -653,7 +645,7 @@ def _add_benchmark_arguments(parser):
     )
     parser.add_argument(
         "--n-bootstraps",
-        type=_int_at_least(1),
+        type=_positive_int,
         default=1000,
         metavar="B",
         help="bootstrap resamples of the trials for the intervals (default: 1000)",
@@ -705,9 +697,6 @@ register_command(
 
 # --------------------------------------------------------------- end-to-end
 
-#: Detector names of ``sksiam end-to-end``.
-_E2E_DETECTORS = (*NETWORKS, "logreg", *BASELINES, *DETECTORS)
-
 
 def _add_end_to_end_arguments(parser):
     _add_data_home(parser)
@@ -738,20 +727,20 @@ def _add_end_to_end_arguments(parser):
     )
     parser.add_argument(
         "--detector",
-        choices=_E2E_DETECTORS,
+        choices=_DETECTOR_NAMES,
         default="cnn",
         metavar="NAME",
-        help=f"error detector, one of {_among(_E2E_DETECTORS)}, sized by --profile; "
-        "the names after logreg are those of sksiam.experiments.make_detector; "
-        "detectors with side-feature steps (e.g. context, recommended) are "
-        "scored in monitor mode (default: cnn)",
+        help=f"error detector, one of {_among(_DETECTOR_NAMES)} (make_detector's "
+        "names), sized by --profile; detectors with side-feature steps (e.g. "
+        "context, recommended) are scored in monitor mode (default: cnn)",
     )
     _add_profile(
         parser,
         default="paper",
-        help="hyper-parameters of the detector and the gesture classifier: "
-        "'paper' (the defaults), 'quick' or 'demo' (smaller networks, for a "
-        "fast run; make_detector's profile of that name)",
+        help="hyper-parameters of the detector, make_detector's profile: 'paper' "
+        "(the paper's sizes and epochs), 'quick' (smaller LSTMs, fewer Siamese "
+        "pairs), 'demo' (tiny); 'quick' and 'demo' also shrink the gesture "
+        "classifier (convolutions of 16 and 32 channels, or one LSTM layer of 32)",
     )
     parser.add_argument(
         "--gesture-network",
@@ -761,14 +750,14 @@ def _add_end_to_end_arguments(parser):
     )
     parser.add_argument(
         "--epochs",
-        type=_int_at_least(1),
+        type=_positive_int,
         default=None,
         metavar="N",
         help="training epochs of a network detector (default: its own)",
     )
     parser.add_argument(
         "--gesture-epochs",
-        type=_int_at_least(1),
+        type=_positive_int,
         default=None,
         metavar="N",
         help="training epochs of the gesture classifier (default: its own)",

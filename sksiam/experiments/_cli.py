@@ -175,52 +175,11 @@ def run_demo(args):
 
 # --------------------------------------------------------------- end-to-end
 
-#: The detectors ``sksiam end-to-end`` builds itself; other names come from
-#: :func:`~sksiam.experiments.make_detector`.
-_OWN_DETECTORS = ("cnn", "lstm", "siamese-cnn", "siamese-lstm", "logreg")
-
-#: The sizes that shrink a CNN or LSTM encoder, unless the profile is "paper".
-_SMALL_ENCODER = {"cnn": {"conv_channels": (16, 32)}, "lstm": {"hidden_sizes": (32,)}}
-
-
-def _make_detector(name, *, profile, epochs, device, random_state):
-    """The ``--detector`` of ``sksiam end-to-end``, sized by ``--profile``.
-
-    The names of :data:`_OWN_DETECTORS` are built here, their networks shrunk
-    unless the profile is ``"paper"``; the other names come from
-    :func:`~sksiam.experiments.make_detector` with `profile`.
-    """
-    from sklearn.linear_model import LogisticRegression
-
-    from ..classification import (
-        CNNClassifier,
-        LSTMClassifier,
-        SiameseVotingClassifier,
-        WindowClassifier,
-    )
-
-    if name not in _OWN_DETECTORS:
-        from ._profiles import make_detector
-
-        est = make_detector(name, profile, random_state=random_state, device=device)
-        if epochs is not None and "max_epochs" in est.get_params():
-            est.set_params(max_epochs=epochs)
-        return est
-    if name == "logreg":
-        return WindowClassifier(LogisticRegression(max_iter=1000), features="summary")
-    quick = profile != "paper"
-    common = {"device": device, "random_state": random_state}
-    if epochs is not None:
-        common["max_epochs"] = epochs
-    if name in ("cnn", "lstm"):
-        small = {**_SMALL_ENCODER[name], "head_hidden": (32,)} if quick else {}
-        network = CNNClassifier if name == "cnn" else LSTMClassifier
-        return network(**small, **common)
-    encoder = name.split("-")[1]
-    small = {}
-    if quick:
-        small = {**_SMALL_ENCODER[encoder], "head_hidden": (32,), "n_pairs": 500}
-    return SiameseVotingClassifier(encoder, **small, **common)
+#: The sizes that shrink the gesture classifier, unless the profile is "paper".
+_SMALL_GESTURE_NETWORK = {
+    "cnn": {"conv_channels": (16, 32)},
+    "lstm": {"hidden_sizes": (32,)},
+}
 
 
 def _make_gesture_classifier(network, *, profile, epochs, device, random_state):
@@ -231,7 +190,7 @@ def _make_gesture_classifier(network, *, profile, epochs, device, random_state):
     if epochs is not None:
         params["max_epochs"] = epochs
     if profile != "paper":
-        params.update(_SMALL_ENCODER[network], head_hidden=(32,))
+        params.update(_SMALL_GESTURE_NETWORK[network], head_hidden=(32,))
     return GestureClassifier(network, **params)
 
 
@@ -270,12 +229,13 @@ def run_end_to_end(args):
     )
     from ..model_selection import LeaveOneSupertrialOut, LeaveOneUserOut
     from ._end_to_end import evaluate_end_to_end, format_end_to_end
+    from ._profiles import make_detector
 
     cvs = {"loso": LeaveOneSupertrialOut, "louo": LeaveOneUserOut}
     options = dict(
         profile=args.profile, device=args.device, random_state=args.random_state
     )
-    detector = _make_detector(args.detector, epochs=args.epochs, **options)
+    detector = make_detector(args.detector, max_epochs=args.epochs, **options)
     gesture_classifier = _make_gesture_classifier(
         args.gesture_network, epochs=args.gesture_epochs, **options
     )

@@ -6,13 +6,14 @@ Computed from the table of scored windows and the labelled instances that
 
 import numpy as np
 import pandas as pd
-from sklearn.metrics import f1_score
+
+from ..metrics import detection_scores
+from ..utils import natural_sort_key
 
 
 def _f1(y_true, alarm):
-    if len(y_true) == 0:
-        return np.nan
-    return float(f1_score(y_true, alarm, zero_division=0.0))
+    """Window F1 of some alarms: 0 when undefined, NaN for no window."""
+    return detection_scores(y_true, alarm)["f1"]
 
 
 def _overlapping_windows(windows, instances):
@@ -93,8 +94,10 @@ def _summarise(
     }
     s.update(_scores(table, labelled, error, routes_by_gesture))
     # The baseline any detector must beat: every labelled window alarms.
-    share = error[labelled].mean() if labelled.any() else np.nan
-    s["f1_all_erroneous"] = float(2 * share / (1 + share))
+    alarms = table["alarm_oracle"].to_numpy()[labelled]
+    s["f1_all_erroneous"] = detection_scores(error[labelled], alarms)[
+        "f1_all_erroneous"
+    ]
     if routes_by_gesture:
         right = (table["predicted_gesture"] == table["gesture"]).to_numpy()
         wrong = labelled & ~right
@@ -149,7 +152,7 @@ def _summarise(
 
 def _per_gesture(table, error, routes_by_gesture, other):
     rows = []
-    gestures = sorted(set(table["gesture"]) - {other}, key=_gesture_order) + [other]
+    gestures = sorted(set(table["gesture"]) - {other}, key=natural_sort_key) + [other]
     for g in gestures:
         mask = (table["gesture"] == g).to_numpy()
         if not mask.any():
@@ -170,8 +173,3 @@ def _per_gesture(table, error, routes_by_gesture, other):
         row["alarm_share"] = float(sub["alarm_predicted"].mean())
         rows.append(row)
     return pd.DataFrame(rows).set_index("gesture")
-
-
-def _gesture_order(g):
-    digits = "".join(ch for ch in str(g) if ch.isdigit())
-    return (str(g).rstrip("0123456789"), int(digits) if digits else -1, str(g))

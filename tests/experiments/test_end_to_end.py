@@ -319,7 +319,8 @@ def test_bad_arguments():
 
 def test_command_on_synthetic_data(tmp_path, capsys):
     args = ["end-to-end", "--synthetic", "--profile", "quick", "--tasks", "Suturing"]
-    args += ["--detector", "logreg", "--gesture-epochs", "1", "--out", str(tmp_path)]
+    args += ["--detector", "logreg-summary", "--gesture-epochs", "1"]
+    args += ["--out", str(tmp_path)]
     assert cli.main(args) == 0
     out = capsys.readouterr().out
     assert "End-to-end evaluation, setup GST*" in out
@@ -327,6 +328,26 @@ def test_command_on_synthetic_data(tmp_path, capsys):
     table = pd.read_csv(tmp_path / "end_to_end_windows.csv")
     assert {"proba_oracle", "predicted_gesture", "fold"} <= set(table.columns)
     assert (tmp_path / "end_to_end_instances.csv").is_file()
+
+
+def test_command_builds_make_detectors_detector(monkeypatch):
+    from sksiam.experiments import _end_to_end, make_detector
+
+    seen = {}
+
+    def fake_evaluate(data, **kwargs):
+        seen.update(kwargs)
+        raise KeyboardInterrupt  # stop before any fit
+
+    monkeypatch.setattr(_end_to_end, "evaluate_end_to_end", fake_evaluate)
+    args = ["end-to-end", "--synthetic", "--detector", "lstm", "--profile", "demo"]
+    args += ["--epochs", "2", "--random-state", "3", "--tasks", "Suturing"]
+    with pytest.raises(KeyboardInterrupt):
+        cli.main(args)
+    expected = make_detector("lstm", "demo", max_epochs=2, random_state=3)
+    assert seen["detector"].get_params() == expected.get_params()
+    assert seen["gesture_classifier"].conv_channels == (16, 32)  # shrunk by "demo"
+    assert seen["threshold"] == 0.5 and seen["setup"] == "GST*"
 
 
 @pytest.mark.parametrize(
