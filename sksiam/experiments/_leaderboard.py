@@ -438,7 +438,9 @@ def run_leaderboard(
         tasks = (
             delayed(_run_unit)(u, datas[u.cv], plans[u][0], plans[u][1]) for u in todo
         )
-        for unit, frame, info in _parallel_results(tasks, n_jobs, backend, scheduler):
+        shared = list({id(d): d for d in datas.values()}.values())
+        results = _parallel_results(tasks, n_jobs, backend, scheduler, shared=shared)
+        for unit, frame, info in results:
             _write_unit(units_dir, unit, frame, info, plans[unit][2], hashes[unit])
             bar.update(unit, info["seconds"])
     finally:
