@@ -12,10 +12,12 @@ every detector with reference detectors.
 """
 
 import json
+import os
 import time
 import warnings
 from collections import Counter
 from dataclasses import dataclass, replace
+from numbers import Integral, Real
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +28,11 @@ from sklearn.metrics import (
     precision_recall_curve,
     roc_auc_score,
     roc_curve,
+)
+from sklearn.utils._param_validation import (
+    Interval,
+    StrOptions,
+    validate_params,
 )
 
 from .. import __version__
@@ -41,7 +48,7 @@ from ._constants import (
     TABLE1_GESTURES,
     setup_slug,
 )
-from ._profiles import get_profile, make_detector
+from ._profiles import Profile, get_profile, make_detector
 from ._runner import (
     _COST,
     _READ_CSV,
@@ -239,6 +246,31 @@ def _tunes(profile, detector, tune_threshold):
     return choice == "inner"
 
 
+@validate_params(
+    {
+        # X and y: checked by the runner's _prepare, naming their columns.
+        "X": "no_validation",
+        "y": "no_validation",
+        "out_dir": [str, os.PathLike],
+        "setups": ["array-like"],
+        "detectors": ["array-like"],
+        "cv": ["array-like"],
+        "profile": [str, Profile],
+        "tune_threshold": [StrOptions({"inner", "none"}), None],
+        "gestures": ["array-like"],
+        "n_bootstraps": [Interval(Integral, 1, None, closed="left")],
+        "random_state": [Integral],
+        "device": "no_validation",
+        "n_jobs": [Integral, None],
+        "backend": [str, None],
+        "scheduler": [str, None],
+        "resume": ["boolean"],
+        "progress": ["boolean", str],
+        "figures": ["boolean"],
+        "command": [str, None],
+    },
+    prefer_skip_nested_validation=False,
+)
 def run_leaderboard(
     X,
     y,
@@ -353,10 +385,6 @@ def run_leaderboard(
     detectors = list(dict.fromkeys(detectors))
     if not detectors:
         raise ValueError("No detector chosen (detectors=[]).")
-    if tune_threshold not in (None, "inner", "none"):
-        raise ValueError(
-            f"tune_threshold must be 'inner', 'none' or None; got {tune_threshold!r}."
-        )
     from ..classification._torch_utils import check_device
 
     check_device(device)
@@ -679,6 +707,16 @@ def _check_predictions(predictions):
         raise ValueError("predictions is empty; nothing to summarize.")
 
 
+@validate_params(
+    {
+        "predictions": [pd.DataFrame],
+        "n_bootstraps": [Interval(Integral, 1, None, closed="left")],
+        "confidence": [Interval(Real, 0, 1, closed="neither")],
+        "references": ["array-like"],
+        "random_state": [Integral],
+    },
+    prefer_skip_nested_validation=True,
+)
 def summarize_leaderboard(
     predictions,
     *,
@@ -755,11 +793,6 @@ def summarize_leaderboard(
     1            0.75        0.8              0.5
     """
     _check_predictions(predictions)
-    if not 0 < confidence < 1:
-        raise ValueError(f"confidence must be in (0, 1); got {confidence!r}.")
-    n_bootstraps = int(n_bootstraps)
-    if n_bootstraps < 1:
-        raise ValueError(f"n_bootstraps must be at least 1; got {n_bootstraps}.")
     alpha = (1 - confidence) / 2
     pred = predictions.copy()
     pred["fold"] = pred["fold"].astype(str)
@@ -919,6 +952,10 @@ def _check_mode_frame(predictions, frame, modes):
                 )
 
 
+@validate_params(
+    {"predictions": [pd.DataFrame], "frame": [pd.DataFrame], "modes": ["array-like"]},
+    prefer_skip_nested_validation=True,
+)
 def error_mode_scores(predictions, frame, *, modes=ERROR_MODES):
     """Window ROC AUC of every detector per error mode.
 
@@ -1053,6 +1090,15 @@ _MD_COLUMNS = (
 )
 
 
+@validate_params(
+    {
+        "board": [pd.DataFrame],
+        "paired": [pd.DataFrame, None],
+        "command": [str, None],
+        "footer": [str, None],
+    },
+    prefer_skip_nested_validation=True,
+)
 def format_leaderboard(board, paired=None, *, command=None, footer=None):
     """Render the leaderboard as Markdown: one table per cv, setup and task.
 
@@ -1129,6 +1175,10 @@ def format_leaderboard(board, paired=None, *, command=None, footer=None):
     return "\n".join(out)
 
 
+@validate_params(
+    {"predictions": [pd.DataFrame], "out_dir": [str, os.PathLike]},
+    prefer_skip_nested_validation=True,
+)
 def write_leaderboard_figures(predictions, out_dir):
     """ROC and precision-recall curves of every detector, per cv and setup.
 

@@ -387,6 +387,10 @@ def test_bad_arguments(Xy, tmp_path):
         _run(Xy, tmp_path, detectors=["oracle"])
     with pytest.raises(ValueError, match="lack column"):
         summarize_leaderboard(pd.DataFrame({"cv": ["loso"]}))
+    with pytest.raises(ValueError, match="'confidence' parameter"):
+        summarize_leaderboard(_hand_predictions(), confidence=1.0)
+    with pytest.raises(ValueError, match="'n_bootstraps' parameter"):
+        summarize_leaderboard(_hand_predictions(), n_bootstraps=0)
 
 
 def test_figures(tmp_path):
