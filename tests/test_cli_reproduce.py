@@ -74,11 +74,15 @@ def test_scheduler_needs_the_dask_backend(capsys):
     assert "--backend dask" in err
 
 
-@pytest.mark.skipif(
-    importlib.util.find_spec("distributed") is not None,
-    reason="dask.distributed is installed",
-)
-def test_dask_backend_without_dask_is_a_clear_error(capsys):
+def test_dask_backend_without_dask_is_a_clear_error(monkeypatch, capsys):
+    from sksiam.experiments import _cli
+
+    find_spec = importlib.util.find_spec
+    monkeypatch.setattr(
+        _cli.importlib.util,
+        "find_spec",
+        lambda name, *a: None if name == "distributed" else find_spec(name, *a),
+    )
     err = _usage_error(capsys, ["reproduce", "--backend", "dask"])
     assert "sksiam[dask]" in err
 
