@@ -550,8 +550,10 @@ def benchmark(data_home, out_dir, **kwargs):
 
     Examples
     --------
-    >>> from sksiam.experiments import benchmark
-    >>> benchmark("/path/to/JIGSAWS", "leaderboard")  # doctest: +SKIP
+    On a JIGSAWS copy (not run here: it needs the data)::
+
+        from sksiam.experiments import benchmark
+        board = benchmark("/path/to/JIGSAWS", "leaderboard")
     """
     from ..classification._torch_utils import check_device
 

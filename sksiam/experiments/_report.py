@@ -6,10 +6,12 @@ import tempfile
 import time
 import warnings
 from collections import Counter
+from numbers import Integral
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from sklearn.utils._param_validation import StrOptions, validate_params
 
 from .. import __version__
 from ..compose import SETUPS
@@ -22,7 +24,7 @@ from ._constants import (
     SETUP_NAMES,
     TABLE1_GESTURES,
 )
-from ._profiles import get_profile, make_detector
+from ._profiles import Profile, get_profile, make_detector
 from ._runner import _atomic_write, read_unit_info, run_experiments
 from ._table import (
     TABLE1_BLOCKS,
@@ -369,6 +371,29 @@ def _write_figures(results, out_dir, frame):
     return "\n".join(f"- `{Path(p).name}`" for p in paths) or "No figure applied."
 
 
+@validate_params(
+    {
+        "data_home": [str, os.PathLike, None],
+        "out_dir": [str, os.PathLike],
+        "setups": ["array-like"],
+        "networks": ["array-like"],
+        "baselines": ["array-like"],
+        "profile": [str, Profile],
+        "tune": ["boolean"],
+        "audit": [StrOptions({"carry-over"}), None],
+        "folds": ["array-like", None],
+        "random_state": [Integral],
+        "device": "no_validation",
+        "n_jobs": [Integral, None],
+        "backend": [str, None],
+        "scheduler": [str, None],
+        "resume": ["boolean"],
+        "progress": ["boolean"],
+        "figures": ["boolean"],
+        "command": [str, None],
+    },
+    prefer_skip_nested_validation=False,
+)
 def reproduce(
     data_home=None,
     out_dir="sksiam_results",
@@ -438,12 +463,14 @@ def reproduce(
 
     Examples
     --------
-    >>> from sksiam.experiments import reproduce
-    >>> reproduce("/path/to/JIGSAWS", "results", profile="quick")  # doctest: +SKIP
+    On a JIGSAWS copy (not run here: it needs the data, and minutes)::
+
+        from sksiam.experiments import reproduce
+        results = reproduce("/path/to/JIGSAWS", "results", profile="quick")
+
+    :func:`run_demo` runs the same pipeline on synthetic data.
     """
     started = time.perf_counter()
-    if audit not in (None, "carry-over"):
-        raise ValueError(f"audit must be None or 'carry-over'; got {audit!r}.")
     protocols = ("leak-free",) if audit is None else ("leak-free", "carry-over")
     from ..classification._torch_utils import check_device
 
@@ -506,6 +533,18 @@ def reproduce(
     return results
 
 
+@validate_params(
+    {
+        "out_dir": [str, os.PathLike, None],
+        "setups": ["array-like"],
+        "networks": ["array-like"],
+        "baselines": ["array-like"],
+        "n_jobs": [Integral, None],
+        "random_state": [Integral],
+        "progress": ["boolean"],
+    },
+    prefer_skip_nested_validation=False,
+)
 def run_demo(
     out_dir=None,
     *,

@@ -101,9 +101,14 @@ def unit_seed(random_state, setup, network, fold):
 
     Examples
     --------
+    The seed of a unit is fixed by its base seed, setup, network and fold;
+    another fold or base seed gives another:
+
     >>> from sksiam.experiments._runner import unit_seed
-    >>> unit_seed(0, "GST*", "cnn", 1) == unit_seed(0, "GST*", "cnn", 1)
-    True
+    >>> unit_seed(0, "GST*", "cnn", 1), unit_seed(0, "GST*", "cnn", 2)
+    (874111932, 298352430)
+    >>> unit_seed(1, "GST*", "cnn", 1)
+    663711986
     """
     text = f"{random_state}|{setup}|{network}|{fold}".encode()
     return int.from_bytes(hashlib.sha256(text).digest()[:4], "little") % (2**31 - 1)
