@@ -11,6 +11,11 @@ Per-gesture scores come from ``window_scoring(gestures=[...])`` in
 ``cross_validate``, or from :func:`window_report` per fold averaged by
 :func:`mean_fold_report`. Instance-level scores (one prediction per row) are
 scikit-learn's own scorers, e.g. ``scoring="f1"`` or ``"roc_auc"``.
+
+Every table of the package scores a group of windows or instances with
+:func:`detection_scores` (scikit-learn's metrics, one convention for the
+undefined cases), and the window and instance scores of one model's window
+probabilities with :func:`window_instance_scores`.
 """
 
 from ..utils._predict import predict_proba_windows, predict_windows
