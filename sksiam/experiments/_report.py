@@ -25,7 +25,12 @@ from ._constants import (
     TABLE1_GESTURES,
 )
 from ._profiles import Profile, get_profile, make_detector
-from ._runner import _atomic_write, read_unit_info, run_experiments
+from ._runner import (
+    _RUN_CONSTRAINTS,
+    _atomic_write,
+    read_unit_info,
+    run_experiments,
+)
 from ._table import (
     TABLE1_BLOCKS,
     _display,
@@ -382,13 +387,7 @@ def _write_figures(results, out_dir, frame):
         "tune": ["boolean"],
         "audit": [StrOptions({"carry-over"}), None],
         "folds": ["array-like", None],
-        "random_state": [Integral],
-        "device": "no_validation",
-        "n_jobs": [Integral, None],
-        "backend": [str, None],
-        "scheduler": [str, None],
-        "resume": ["boolean"],
-        "progress": ["boolean"],
+        **_RUN_CONSTRAINTS,
         "figures": ["boolean"],
         "command": [str, None],
     },

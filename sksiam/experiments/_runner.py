@@ -561,6 +561,18 @@ def _parallel_results(tasks, n_jobs, backend, scheduler, shared=()):
             client.close()
 
 
+#: validate_params constraints of the arguments every experiment runner takes.
+_RUN_CONSTRAINTS = {
+    "random_state": [Integral],
+    "device": "no_validation",
+    "n_jobs": [Integral, None],
+    "backend": [str, None],
+    "scheduler": [str, None],
+    "resume": ["boolean"],
+    "progress": ["boolean", str],
+}
+
+
 @validate_params(
     {
         # X and y: checked by _prepare, with messages about their columns.
@@ -576,13 +588,7 @@ def _parallel_results(tasks, n_jobs, backend, scheduler, shared=()):
         "folds": ["array-like", None],
         "detectors": [dict, None],
         "param_grids": [dict, None],
-        "random_state": [Integral],
-        "device": "no_validation",
-        "n_jobs": [Integral, None],
-        "backend": [str, None],
-        "scheduler": [str, None],
-        "resume": ["boolean"],
-        "progress": ["boolean", str],
+        **_RUN_CONSTRAINTS,
     },
     prefer_skip_nested_validation=False,
 )
