@@ -32,9 +32,13 @@ _TORCH_ATTRIBUTES = ("module_", "reference_embeddings_")
 _ENCODE_BATCH = 512
 
 
-def _votes(logits):
-    """Erroneous votes: a pair votes 1 when ``sigmoid(logit) > 0.5``."""
-    return (torch.sigmoid(logits) > 0.5).sum(dim=-1)
+def _votes(logits, weights=None):
+    """Erroneous votes: a pair votes 1 (or its reference's weight) when
+    ``sigmoid(logit) > 0.5``."""
+    different = torch.sigmoid(logits) > 0.5
+    if weights is None:
+        return different.sum(dim=-1)
+    return (different * weights).sum(dim=-1)
 
 
 def _sample_pairs(y, n_pairs, pair_balance, generator):
@@ -112,7 +116,7 @@ def _encode(net, windows, batch_size):
 
 
 @torch.no_grad()
-def _cached_votes(net, windows, reference_embeddings, batch_size):
+def _cached_votes(net, windows, reference_embeddings, batch_size, weights=None):
     """Erroneous votes of each window against pre-encoded references.
 
     Each window is encoded once (in batches of ``_ENCODE_BATCH``); then chunks
@@ -130,21 +134,100 @@ def _cached_votes(net, windows, reference_embeddings, batch_size):
         ``net.encode(references)``.
     batch_size : int
         Pairs per head pass (at least one window per pass).
+    weights : int64 tensor of shape (n_refs,), default=None
+        What each reference's vote counts for (one when None).
 
     Returns
     -------
     votes : int64 tensor of shape (n_windows,)
-        Number of references each window was judged different from.
+        Number (total weight) of references each window was judged different
+        from.
     """
     embeddings = _encode(net, windows, _ENCODE_BATCH)
     step = max(1, batch_size // len(reference_embeddings))
     refs = reference_embeddings[None, :, :]
     return torch.cat(
         [
-            _votes(net.compare(embeddings[start : start + step, None, :], refs))
+            _votes(
+                net.compare(embeddings[start : start + step, None, :], refs), weights
+            )
             for start in range(0, len(embeddings), step)
         ]
     )
+
+
+def _select_prototypes(embeddings, method, n_prototypes, random_state):
+    """Prototypes among reference embeddings, and how many references each is.
+
+    Every prototype is one of the rows of `embeddings` (an actual reference
+    window's embedding, never a centre), so the head compares inputs with
+    embeddings like those it was trained on. Each row then counts for its
+    nearest prototype (Euclidean distance in embedding space): the weights.
+
+    Parameters
+    ----------
+    embeddings : ndarray of shape (n_refs, d)
+        Embeddings of the candidate references (normal training windows).
+    method : {"all", "kmeans", "kmedoids", "farthest"}
+        ``"kmeans"``: :class:`~sklearn.cluster.KMeans` (one k-means++ start),
+        then the member of each cluster nearest its centre; ``"kmedoids"``:
+        those, refined by alternating k-medoids (each cluster's member of
+        least total distance to the others, then reassignment, until stable);
+        ``"farthest"``: greedy farthest-point traversal from the row nearest
+        the mean (deterministic). ``"all"`` keeps every row.
+    n_prototypes : int
+        Number of prototypes; at least ``n_refs`` keeps every row.
+    random_state : int
+        Seeds KMeans.
+
+    Returns
+    -------
+    index : int64 ndarray of shape (k,)
+        Sorted positions of the prototypes among the rows, ``k <= n_prototypes``
+        (fewer only where rows coincide).
+    weights : int64 ndarray of shape (k,)
+        Rows nearest each prototype (positive, summing to ``n_refs``).
+    """
+    from sklearn.metrics import euclidean_distances, pairwise_distances_argmin
+
+    n = len(embeddings)
+    if method == "all" or n_prototypes >= n:
+        return np.arange(n), np.ones(n, dtype=np.int64)
+    E = np.asarray(embeddings, dtype=np.float64)
+    if method == "farthest":
+        start = pairwise_distances_argmin(E.mean(axis=0, keepdims=True), E)[0]
+        index = [start]
+        gap = euclidean_distances(E, E[[start]]).ravel()
+        while len(index) < n_prototypes and gap.max() > 0:
+            index.append(int(gap.argmax()))
+            gap = np.minimum(gap, euclidean_distances(E, E[index[-1:]]).ravel())
+        index = np.asarray(index)
+    else:
+        from sklearn.cluster import KMeans
+
+        km = KMeans(n_prototypes, n_init=1, random_state=random_state).fit(E)
+        members = [np.flatnonzero(km.labels_ == c) for c in range(n_prototypes)]
+        index = np.array(
+            [
+                m[euclidean_distances(E[m], km.cluster_centers_[[c]]).argmin()]
+                for c, m in enumerate(members)
+                if len(m)
+            ]
+        )
+        for _ in range(100 if method == "kmedoids" else 0):
+            labels = pairwise_distances_argmin(E, E[index])
+            new = index.copy()
+            for c in range(len(index)):
+                m = np.flatnonzero(labels == c)
+                if len(m):
+                    new[c] = m[euclidean_distances(E[m]).sum(axis=1).argmin()]
+            if np.array_equal(new, index):
+                break
+            index = new
+    weights = np.bincount(pairwise_distances_argmin(E, E[index]), minlength=len(index))
+    order = np.argsort(index)
+    keep = order[weights[order] > 0]
+    return index[keep].astype(np.int64), weights[keep].astype(np.int64)
 
 
 @torch.no_grad()
@@ -243,6 +326,24 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         Cap on the number of normal training windows used as references; when
         there are more, this many are drawn without replacement (seeded by
         `random_state`). ``None`` uses them all.
+    references : {"all", "kmeans", "kmedoids", "farthest"}, default="all"
+        Which of those normal training windows each input is compared with.
+        ``"all"``: every one, so the cost of a window grows with the training
+        data. The others keep `n_prototypes` *prototypes*, chosen at the end
+        of ``fit`` from the embeddings of the training normal windows only
+        (never from prediction data), so the cost stays bounded:
+        ``"kmeans"``, the window nearest the centre of each k-means cluster
+        (:class:`~sklearn.cluster.KMeans`, seeded by `random_state`);
+        ``"kmedoids"``, those refined into k-medoids; ``"farthest"``, greedy
+        farthest-point sampling (deterministic). Prototypes are actual
+        windows, not centres: the head only ever saw differences of real
+        windows' embeddings. Each prototype's vote counts for the normal
+        windows nearest it in embedding space (``reference_weights_``), so
+        the vote fraction approximates the vote of all of them.
+    n_prototypes : int, default=64
+        Number of prototypes when `references` is not ``"all"``; with at
+        least as many as there are normal windows, all of them are kept and
+        the vote is exactly that of ``references="all"``.
     lr : float, default=1e-3
         Adam learning rate.
     batch_size : int, default=64
@@ -260,9 +361,9 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         the CPU, with a warning, where CUDA is not available (e.g. after
         loading it on a CPU-only machine).
     random_state : int, RandomState instance or None, default=None
-        Seeds the initial weights, dropout, the pair sampling and the
-        reference subsampling. With an int, fits on the CPU are repeatable to
-        the bit.
+        Seeds the initial weights, dropout, the pair sampling, the
+        reference subsampling and k-means. With an int, fits on the CPU are
+        repeatable to the bit.
     verbose : int, default=0
         Print the mean training loss of every epoch when positive.
     aggregate : {"mean", "majority", "any"}, default="mean"
@@ -295,6 +396,11 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         Their positions among the training windows (row after row).
     reference_embeddings_ : torch.Tensor of shape (n_references, d)
         ``module_.encode(references_)``, computed once at the end of ``fit``.
+    reference_weights_ : ndarray of shape (n_references,)
+        How many normal training windows each reference's vote counts for
+        (int64): all ones with ``references="all"``, the prototypes' cluster
+        sizes otherwise; their sum is the number of candidate windows. The
+        window probability is the weighted fraction of erroneous votes.
     loss_curve_ : list of float
         Mean training loss of each epoch.
     n_pairs_ : int
@@ -356,6 +462,8 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         ],
         "pair_balance": [Interval(Real, 0, 1, closed="both")],
         "max_references": [Interval(Integral, 1, None, closed="left"), None],
+        "references": [StrOptions({"all", "kmeans", "kmedoids", "farthest"})],
+        "n_prototypes": [Interval(Integral, 1, None, closed="left")],
         "predict_batch_size": [Interval(Integral, 1, None, closed="left")],
     }
 
@@ -377,6 +485,8 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         n_pairs=2000,
         pair_balance=0.5,
         max_references=None,
+        references="all",
+        n_prototypes=64,
         lr=1e-3,
         batch_size=64,
         max_epochs=10,
@@ -400,6 +510,8 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         self.n_pairs = n_pairs
         self.pair_balance = pair_balance
         self.max_references = max_references
+        self.references = references
+        self.n_prototypes = n_prototypes
         self.lr = lr
         self.batch_size = batch_size
         self.max_epochs = max_epochs
@@ -552,12 +664,19 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         ref_idx = np.flatnonzero(erroneous == 0)
         if self.max_references is not None and self.max_references < len(ref_idx):
             ref_idx = np.sort(rng.choice(ref_idx, self.max_references, replace=False))
+        embeddings = _encode(
+            net, X[torch.as_tensor(ref_idx, device=device)], _ENCODE_BATCH
+        )
+        kmeans_seed = None if self.references == "all" else rng.randint(2**31 - 1)
+        keep, weights = _select_prototypes(
+            embeddings.cpu().numpy(), self.references, self.n_prototypes, kmeans_seed
+        )
+        ref_idx = ref_idx[keep]
         self.module_ = net
         self.references_ = windows[ref_idx].copy()
         self.reference_indices_ = ref_idx
-        self.reference_embeddings_ = _encode(
-            net, X[torch.as_tensor(ref_idx, device=device)], _ENCODE_BATCH
-        )
+        self.reference_embeddings_ = embeddings[torch.as_tensor(keep, device=device)]
+        self.reference_weights_ = weights
         self.loss_curve_ = losses
         self.n_pairs_ = n_pairs
         self._erroneous = pos
@@ -572,13 +691,30 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
             self.reference_embeddings_ = self.reference_embeddings_.to(device)
         self.module_.eval()
         X = torch.tensor(windows, device=device)
+        weights = self._vote_weights()
+        if weights is not None:
+            weights = torch.as_tensor(weights, device=device)
         votes = _cached_votes(
-            self.module_, X, self.reference_embeddings_, self.predict_batch_size
+            self.module_,
+            X,
+            self.reference_embeddings_,
+            self.predict_batch_size,
+            weights,
         )
         return votes.cpu().numpy()
 
+    def _vote_weights(self):
+        """``reference_weights_``, or None where every vote counts once."""
+        # A model saved before prototypes has no weights: all ones.
+        weights = getattr(self, "reference_weights_", None)
+        if weights is None or len(weights) == weights.sum():
+            return None
+        return weights
+
     def _predict_proba_windows(self, windows):
-        f = self._vote_counts(windows) / len(self.reference_embeddings_)
+        weights = self._vote_weights()
+        total = len(self.reference_embeddings_) if weights is None else weights.sum()
+        f = self._vote_counts(windows) / total
         # A model saved before pos_label had its erroneous class at 1.
         pos = getattr(self, "_erroneous", 1)
         proba = np.empty((len(f), 2))
