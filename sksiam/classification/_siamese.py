@@ -104,6 +104,55 @@ def _sample_pairs(y, n_pairs, pair_balance, generator):
     return first[perm], second[perm], target[perm]
 
 
+def _encodes_per_window(encoder):
+    """Whether `encoder` in training mode maps each window on its own, exactly.
+
+    True when every module is one of torch's own (or :class:`LSTMEncoder`,
+    whose forward is known) and none draws random numbers or batch statistics
+    in training mode: no batch norm, no dropout, no RReLU. Such an encoder
+    gives a window the same embedding wherever it sits in a batch, so encoding
+    each distinct window of a batch once and reusing its embedding for every
+    pair it is in is the same computation as encoding it per pair; the
+    gradient sums over the uses either way. Any other module (a user's own
+    forward may call functional dropout) keeps the per-pair encoding.
+    """
+    for module in encoder.modules():
+        known = type(module) is LSTMEncoder or type(module).__module__.startswith(
+            "torch.nn.modules."
+        )
+        if isinstance(module, nn.modules.dropout._DropoutNd):
+            p = module.p
+        else:
+            p = getattr(module, "dropout", 0)
+        if (
+            not known
+            or isinstance(module, (nn.modules.batchnorm._BatchNorm, nn.RReLU))
+            or not isinstance(p, Real)
+            or p > 0
+        ):
+            return False
+    return True
+
+
+def _pair_logits(net, X, first, second, *, unique):
+    """Training logits of the pairs ``(X[first[k]], X[second[k]])``.
+
+    One encoder pass per batch. With `unique`, it encodes each distinct window
+    once and gathers its embedding for every pair it is in (for encoders where
+    :func:`_encodes_per_window` holds: the same loss and gradients, up to
+    float rounding, for fewer windows encoded). Otherwise both sides of every
+    pair go through the encoder together, so batch-norm statistics and dropout
+    masks are per use, as they always were.
+    """
+    index = torch.cat([first, second])
+    if unique:
+        index, inverse = torch.unique(index, return_inverse=True)
+        embeddings = net.encode(X[index])[inverse]
+    else:
+        embeddings = net.encode(X[index])
+    return net.compare(embeddings[: len(first)], embeddings[len(first) :])
+
+
 @torch.no_grad()
 def _encode(net, windows, batch_size):
     """Encode windows in batches of `batch_size`."""
@@ -635,6 +684,7 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
             ).to(device)
         optimizer = torch.optim.Adam(net.parameters(), lr=self.lr)
         loss_fn = nn.BCEWithLogitsLoss()
+        unique = _encodes_per_window(net.encoder)
         for epoch in range(self.max_epochs):
             net.train()
             first, second, target = _sample_pairs(
@@ -645,15 +695,14 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
             total = 0.0
             for start in range(0, n_pairs, self.batch_size):
                 stop = start + self.batch_size
-                xa, xb = X[first[start:stop]], X[second[start:stop]]
-                # Both sides in one pass: batch-norm statistics cover both.
-                e = net.encode(torch.cat([xa, xb]))
-                logits = net.compare(e[: len(xa)], e[len(xa) :])
+                logits = _pair_logits(
+                    net, X, first[start:stop], second[start:stop], unique=unique
+                )
                 loss = loss_fn(logits, target[start:stop])
                 optimizer.zero_grad()
                 loss.backward()
                 optimizer.step()
-                total += loss.item() * len(xa)
+                total += loss.item() * len(logits)
             losses.append(total / n_pairs)
             if self.verbose:
                 print(
