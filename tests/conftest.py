@@ -11,6 +11,49 @@ SKIP_REASON = (
 )
 
 
+# The slowest tests (each above ~5 s on a 2-core CPU, from --durations=30), marked
+# `slow` here in one list, by file and function (all parameters), so that
+# `pytest -m "not slow"` is a fast local run; CI runs everything.
+SLOW_TESTS = {
+    "experiments/test_runner.py": [
+        "test_parallel_backends_give_the_sequential_results",
+        "test_resume_after_a_partial_run_gives_the_full_run",
+        "test_same_seed_same_results",
+        "test_carry_over_of_baselines_equals_leak_free",
+        "test_a_fold_alone_scores_as_within_all_folds",
+        "test_carry_over_network_differs_from_leak_free",
+        "test_results_layout",
+        "test_train_error_pct_is_that_of_the_scoring_model",
+        "test_resume_reruns_units_whose_configuration_changed",
+    ],
+    "experiments/test_end_to_end_monitor.py": [
+        "test_command_with_a_side_feature_detector",
+        "test_monitor_mode_with_history_and_scores_runs_every_setup",
+        "test_recall_threshold_comes_from_training_trials_only",
+        "test_profile_detector_in_monitor_mode",
+    ],
+    "experiments/test_end_to_end.py": [
+        "test_models_run_in_a_monitor_like_the_evaluation",
+    ],
+    "experiments/test_leaderboard.py": ["test_real_threshold_tuner"],
+    "classification/test_gesture.py": ["test_fit_predict_multiclass"],
+    "classification/test_networks_modern.py": ["test_random_state_repeatable"],
+    "transformations/test_side.py": ["test_monitor_with_side_steps_equals_batch"],
+}
+
+
+def pytest_collection_modifyitems(config, items):
+    tests_dir = Path(__file__).parent
+    slow = {(file, name) for file, names in SLOW_TESTS.items() for name in names}
+    for item in items:
+        path = Path(str(item.path))
+        if tests_dir not in path.parents:
+            continue
+        key = (path.relative_to(tests_dir).as_posix(), item.originalname)
+        if key in slow:
+            item.add_marker(pytest.mark.slow)
+
+
 def pytest_configure(config):
     """Make a relative ``SKSIAM_DATA_HOME`` absolute, against where pytest started.
 

@@ -76,7 +76,7 @@ _OUTPUTS = ("default", "pandas")
 
 
 def _output_container(estimator):
-    """ "default" or "pandas": set_output's choice, else sklearn's global one."""
+    """The output container: set_output's choice, else sklearn's global one."""
     dense = _get_output_config("transform", estimator)["dense"]
     if dense not in _OUTPUTS:
         raise ValueError(
