@@ -31,7 +31,7 @@ from sklearn.utils.validation import (
 )
 
 from ..classification import TrivialWindowClassifier
-from ..utils import SIDE_FEATURES
+from ..utils import SIDE_FEATURES, natural_sort_key
 from ..utils._predict import predict_proba_windows as _predict_proba_windows
 
 __all__ = ["GestureRouter", "UnknownKeyWarning", "SETUPS"]
@@ -437,7 +437,7 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
         if self.warm_start and hasattr(self, "estimators_"):
             single = set(getattr(self, "single_class_keys_", ()))
             previous = {k: e for k, e in self.estimators_.items() if k not in single}
-        self.keys_ = sorted(set(keys), key=_sort_key)
+        self.keys_ = sorted(set(keys), key=natural_sort_key)
         jobs, self.single_class_keys_ = [], []
         for key in self.keys_:
             if self.by is None:
@@ -521,7 +521,7 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
             yield self.estimators_[None], slice(None), X
             return
         keys = self._column_keys(X)
-        unknown = sorted(set(keys) - set(self.estimators_), key=_sort_key)
+        unknown = sorted(set(keys) - set(self.estimators_), key=natural_sort_key)
         if unknown and self.unknown_key == "error":
             raise ValueError(
                 f"GestureRouter: key(s) {unknown} were not seen in fit (known keys: "
@@ -669,7 +669,3 @@ def _n_rows(X):
 def _rows(X, idx):
     """The rows `idx` of X (X itself for ``slice(None)``, the by=None shortcut)."""
     return X if isinstance(idx, slice) else _safe_indexing(X, idx)
-
-
-def _sort_key(key):
-    return (str(type(key)), str(key))

@@ -706,7 +706,7 @@ def _check_predictions(predictions):
 
 @validate_params(
     {
-        "predictions": [pd.DataFrame],
+        "predictions": "no_validation",  # _check_predictions names its columns
         "n_bootstraps": [Interval(Integral, 1, None, closed="left")],
         "confidence": [Interval(Real, 0, 1, closed="neither")],
         "references": ["array-like"],
@@ -950,7 +950,8 @@ def _check_mode_frame(predictions, frame, modes):
 
 
 @validate_params(
-    {"predictions": [pd.DataFrame], "frame": [pd.DataFrame], "modes": ["array-like"]},
+    # predictions and frame: checked with messages naming their columns.
+    {"predictions": "no_validation", "frame": "no_validation", "modes": ["array-like"]},
     prefer_skip_nested_validation=True,
 )
 def error_mode_scores(predictions, frame, *, modes=ERROR_MODES):
@@ -1173,7 +1174,7 @@ def format_leaderboard(board, paired=None, *, command=None, footer=None):
 
 
 @validate_params(
-    {"predictions": [pd.DataFrame], "out_dir": [str, os.PathLike]},
+    {"predictions": "no_validation", "out_dir": [str, os.PathLike]},
     prefer_skip_nested_validation=True,
 )
 def write_leaderboard_figures(predictions, out_dir):
