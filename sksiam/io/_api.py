@@ -84,8 +84,9 @@ def save(estimator, path):
     Fitted tree models are stored through scikit-learn's private classes
     (``Tree``, ``_BinMapper``, ``TreePredictor``, the losses and links),
     whose layout may change in any scikit-learn release: the format supports
-    them for scikit-learn 1.6 to 1.9, the versions it is tested with, and
-    refuses them elsewhere (other models are not affected).
+    them for the scikit-learn versions it is tested with (1.9 today; see
+    :ref:`model_files`), and refuses them elsewhere (other models are not
+    affected).
 
     Examples
     --------
@@ -204,7 +205,7 @@ def load(path, *, max_bytes=None):
         another sksiam major.minor version, names a class outside the
         allow-list, holds pickled data, lacks an entry it refers to, does not
         fit the rebuilt estimator, holds scikit-learn's private tree classes
-        and this scikit-learn is outside 1.6 to 1.9 (see :func:`save`), or is
+        and this scikit-learn is not a supported one (see :func:`save`), or is
         larger than `max_bytes` or an entry would inflate more than 100x. The
         message names the file. Nothing from the file runs.
 

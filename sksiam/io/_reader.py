@@ -79,6 +79,13 @@ class Reader:
     def items(self, values, where):
         return [self.decode(v, f"{where}[{i}]") for i, v in enumerate(values)]
 
+    def check(self, check, obj, where):
+        """Run a consistency check of a rebuilt object (it raises ValueError)."""
+        try:
+            check(obj)
+        except ValueError as exc:
+            self.fail(where, f"inconsistent {type(obj).__name__}: {exc}")
+
     def register(self, node, obj, where):
         n = node.get("id")
         if not isinstance(n, int) or isinstance(n, bool) or n in self.memo:
@@ -376,10 +383,7 @@ def _decode_estimator(reader, node, where):
         if k not in builders:
             reader.fail(f"{where}.{k}", f"{cls.__name__} has no network {k!r}")
         est.__dict__[k] = reader.build_module(est, builders[k], v, f"{where}.{k}")
-    try:
-        check_estimator(est)
-    except ValueError as exc:
-        reader.fail(where, f"inconsistent {cls.__name__}: {exc}")
+    reader.check(check_estimator, est, where)
     return est
 
 
@@ -475,10 +479,7 @@ def _decode_object(reader, node, where):
     reader.register(node, obj, where)
     if node.get("state") is not None:
         _restore_state(reader, obj, reader.decode(node["state"], where), where)
-    try:
-        check_object(obj)
-    except ValueError as exc:
-        reader.fail(where, f"inconsistent {cls.__name__}: {exc}")
+    reader.check(check_object, obj, where)
     return obj
 
 

@@ -24,12 +24,16 @@ from ._allowlist import class_path, refuse
 from ._versions import major_minor
 
 # The first and last scikit-learn major.minor, inclusive, whose private
-# classes sksiam.io writes and reads: tests/io passes with each of them.
-SKLEARN_VERSIONS = ((1, 6), (1, 9))
+# classes sksiam.io writes and reads: tests/io passes with each of them. (The
+# rest of sksiam needs scikit-learn 1.9: compose imports its metadata-routing
+# helpers, so 1.6 to 1.8 cannot be tested.)
+SKLEARN_VERSIONS = ((1, 9), (1, 9))
 
 
-def _version_text(version):
-    return ".".join(map(str, version))
+def supported_sklearn():
+    """The supported scikit-learn versions in words: ``"1.9"``, ``"1.9 to 1.10"``."""
+    low, high = (".".join(map(str, v)) for v in SKLEARN_VERSIONS)
+    return low if low == high else f"{low} to {high}"
 
 
 def sklearn_unsupported():
@@ -43,8 +47,8 @@ def sklearn_unsupported():
     return (
         "it holds scikit-learn's private classes (the trees of tree models, the "
         "binning, predictors and losses of HistGradientBoostingClassifier), whose "
-        f"layout sksiam.io supports for scikit-learn {_version_text(low)} to "
-        f"{_version_text(high)} only; this is scikit-learn {sklearn.__version__}. "
+        f"layout sksiam.io supports for scikit-learn {supported_sklearn()} only; "
+        f"this is scikit-learn {sklearn.__version__}. "
         "Install a supported scikit-learn, or use joblib (and load such files only "
         "from sources you trust)"
     )

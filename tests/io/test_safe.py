@@ -769,17 +769,18 @@ def test_private_class_table_names_the_classes_it_imports():
     }
 
 
-@pytest.mark.parametrize("version", ["1.5.2", "1.10.0", "2.0.1"])
+@pytest.mark.parametrize("version", ["1.8.2", "1.10.0", "2.0.1"])
 def test_tree_internals_refused_outside_supported_sklearn(version, windows, tmp_path):
     """Tree models rely on scikit-learn's private classes: outside the tested
     versions saving and loading them says which versions are supported."""
     import sklearn
 
-    from sksiam.io._sklearn_private import SKLEARN_VERSIONS
+    from sksiam.io._sklearn_private import supported_sklearn
 
     Xw, y = windows
-    low, high = (".".join(map(str, v)) for v in SKLEARN_VERSIONS)
-    supported = rf"scikit-learn {low} to {high} only; this is scikit-learn {version}"
+    supported = (
+        rf"scikit-learn {supported_sklearn()} only; this is scikit-learn {version}"
+    )
     hgb = WindowClassifier(
         HistGradientBoostingClassifier(max_iter=2, random_state=0), features="summary"
     ).fit(Xw, y)
