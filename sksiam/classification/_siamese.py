@@ -104,6 +104,48 @@ def _sample_pairs(y, n_pairs, pair_balance, generator):
     return first[perm], second[perm], target[perm]
 
 
+def _sample_pooled_pairs(y, n_pairs, batch_size, pool, pair_balance, generator):
+    """One epoch of training pairs, each batch's pairs among `pool` windows.
+
+    For every batch of `batch_size` pairs (the last may be shorter), `pool`
+    distinct windows are drawn without replacement: erroneous ones in the
+    share they take of the pairs' windows, ``pair_balance / (2 -
+    pair_balance)`` (at least one, and at least two normal windows, where
+    both kinds of pair are asked for, as far as the data hold them); then the
+    batch's pairs among them as :func:`_sample_pairs` draws them.
+
+    Returns
+    -------
+    first, second : int64 tensors of shape (n_pairs,)
+        Window indices of the two sides of each pair.
+    target : float32 tensor of shape (n_pairs,)
+        0.0 for normal-normal, 1.0 for erroneous-normal.
+    """
+    y = torch.as_tensor(y)
+    normal = torch.nonzero(y == 0).flatten()
+    erroneous = torch.nonzero(y == 1).flatten()
+    n_err = round(pool * pair_balance / (2 - pair_balance))
+    if pair_balance > 0:
+        n_err = max(n_err, 1)
+    # Room for the normal windows a pair needs: two, or one with no
+    # normal-normal pairs.
+    n_err = min(n_err, pool - (2 if pair_balance < 1 else 1), len(erroneous))
+    n_normal = min(pool - n_err, len(normal))
+    parts = []
+    for start in range(0, n_pairs, batch_size):
+        chosen = torch.cat(
+            [
+                normal[torch.randperm(len(normal), generator=generator)[:n_normal]],
+                erroneous[torch.randperm(len(erroneous), generator=generator)[:n_err]],
+            ]
+        )
+        first, second, target = _sample_pairs(
+            y[chosen], min(batch_size, n_pairs - start), pair_balance, generator
+        )
+        parts.append((chosen[first], chosen[second], target))
+    return tuple(torch.cat(part) for part in zip(*parts, strict=True))
+
+
 def _encodes_per_window(encoder):
     """Whether `encoder` in training mode maps each window on its own, exactly.
 
@@ -371,6 +413,17 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         training windows (rounded up).
     pair_balance : float, default=0.5
         Fraction of erroneous-normal pairs among the `n_pairs`.
+    pair_pool : int, default=None
+        Windows each training batch draws its pairs among. ``None``: the two
+        windows of every pair come from all the training windows. An int:
+        every batch first draws this many distinct training windows (the
+        erroneous ones in the share they take of the pairs' windows), then
+        its `batch_size` pairs among them, so the pairs of a batch share
+        windows and an encoder that maps each window on its own (the LSTM
+        encoder; see Notes) encodes at most `pair_pool` windows per batch
+        instead of up to ``2 * batch_size``. A faster fit, but a different
+        one: see the performance page of the documentation for its measured
+        cost and accuracy.
     max_references : int, default=None
         Cap on the number of normal training windows used as references; when
         there are more, this many are drawn without replacement (seeded by
@@ -473,6 +526,13 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
     prediction; here pairs are sampled, and prediction reuses the cached
     reference embeddings, which gives the same votes.
 
+    In training, an encoder built only of torch's own modules (or the LSTM
+    encoder) with no batch norm and no dropout encodes each distinct window
+    of a batch once, and its embedding serves every pair it is in: the loss
+    and gradients are those of encoding it per pair, up to float rounding.
+    The CNN encoder (batch norm, dropout) and encoders of your own encode
+    both windows of every pair.
+
     Examples
     --------
     >>> import numpy as np
@@ -510,6 +570,7 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
             Interval(Real, 0, None, closed="neither"),
         ],
         "pair_balance": [Interval(Real, 0, 1, closed="both")],
+        "pair_pool": [Interval(Integral, 3, None, closed="left"), None],
         "max_references": [Interval(Integral, 1, None, closed="left"), None],
         "references": [StrOptions({"all", "kmeans", "kmedoids", "farthest"})],
         "n_prototypes": [Interval(Integral, 1, None, closed="left")],
@@ -533,6 +594,7 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         head_dropout=0.0,
         n_pairs=2000,
         pair_balance=0.5,
+        pair_pool=None,
         max_references=None,
         references="all",
         n_prototypes=64,
@@ -558,6 +620,7 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         self.head_dropout = head_dropout
         self.n_pairs = n_pairs
         self.pair_balance = pair_balance
+        self.pair_pool = pair_pool
         self.max_references = max_references
         self.references = references
         self.n_prototypes = n_prototypes
@@ -687,9 +750,19 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         unique = _encodes_per_window(net.encoder)
         for epoch in range(self.max_epochs):
             net.train()
-            first, second, target = _sample_pairs(
-                y_t, n_pairs, self.pair_balance, generator
-            )
+            if self.pair_pool is None:
+                first, second, target = _sample_pairs(
+                    y_t, n_pairs, self.pair_balance, generator
+                )
+            else:
+                first, second, target = _sample_pooled_pairs(
+                    y_t,
+                    n_pairs,
+                    self.batch_size,
+                    self.pair_pool,
+                    self.pair_balance,
+                    generator,
+                )
             first, second = first.to(device), second.to(device)
             target = target.to(device)
             total = 0.0

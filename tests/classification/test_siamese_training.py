@@ -160,3 +160,58 @@ def test_fits_are_bit_repeatable(params):
     for p, q in zip(_params(a), _params(b), strict=True):
         assert torch.equal(p, q)
     assert torch.equal(a.reference_embeddings_, b.reference_embeddings_)
+
+
+@pytest.mark.parametrize("pair_balance", [0.0, 0.3, 0.5, 1.0])
+def test_pooled_pairs_share_a_pool_per_batch(pair_balance):
+    y = torch.tensor([0] * 30 + [1] * 20)
+    generator = torch.Generator().manual_seed(0)
+    first, second, target = _siamese._sample_pooled_pairs(
+        y, 70, 16, 6, pair_balance, generator
+    )
+    assert len(first) == len(second) == len(target) == 70
+    for start in range(0, 70, 16):
+        a, b, t = (
+            first[start : start + 16],
+            second[start : start + 16],
+            target[start : start + 16],
+        )
+        assert len(torch.unique(torch.cat([a, b]))) <= 6
+        assert torch.equal(y[a], t.long()) and not y[b].any()
+        assert not (a[t == 0] == b[t == 0]).any()  # no window with itself
+        assert t.sum() == np.floor(pair_balance * len(t) + 0.5)
+
+
+def test_pair_pool_encodes_at_most_the_pool(monkeypatch):
+    X, y = _data(n_rows=20)
+    clf = SiameseVotingClassifier(
+        "lstm",
+        hidden_sizes=(8, 4),
+        head_hidden=(8,),
+        n_pairs=48,
+        batch_size=16,
+        max_epochs=2,
+        pair_pool=5,
+        random_state=0,
+    )
+    sizes = []
+    encode = SiameseNet.encode
+
+    def counting(net, x):
+        if net.training:
+            sizes.append(len(x))
+        return encode(net, x)
+
+    monkeypatch.setattr(SiameseNet, "encode", counting)
+    a = clf.fit(X, y)
+    assert len(sizes) == 6 and max(sizes) <= 5
+    b = SiameseVotingClassifier(**clf.get_params()).fit(X, y)
+    assert a.loss_curve_ == b.loss_curve_
+    for p, q in zip(_params(a), _params(b), strict=True):
+        assert torch.equal(p, q)
+
+
+def test_pair_pool_is_validated():
+    X, y = _data()
+    with pytest.raises(ValueError, match="pair_pool"):
+        SiameseVotingClassifier(pair_pool=2).fit(X, y)
