@@ -18,6 +18,7 @@ from ._torch_base import (
     ENCODER_PARAMS,
     _TorchWindowClassifier,
 )
+from ._torch_utils import eval_mode
 
 __all__ = ["SiameseVotingClassifier"]
 
@@ -786,22 +787,35 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         ref_idx = np.flatnonzero(erroneous == 0)
         if self.max_references is not None and self.max_references < len(ref_idx):
             ref_idx = np.sort(rng.choice(ref_idx, self.max_references, replace=False))
-        embeddings = _encode(
-            net, X[torch.as_tensor(ref_idx, device=device)], _ENCODE_BATCH
-        )
-        kmeans_seed = None if self.references == "all" else rng.randint(2**31 - 1)
-        keep, weights = _select_prototypes(
-            embeddings.cpu().numpy(), self.references, self.n_prototypes, kmeans_seed
-        )
-        ref_idx = ref_idx[keep]
         self.module_ = net
-        self.references_ = windows[ref_idx].copy()
-        self.reference_indices_ = ref_idx
-        self.reference_embeddings_ = embeddings[torch.as_tensor(keep, device=device)]
-        self.reference_weights_ = weights
+        self._set_references(
+            windows,
+            ref_idx,
+            _encode(net, X[torch.as_tensor(ref_idx, device=device)], _ENCODE_BATCH),
+            rng,
+        )
         self.loss_curve_ = losses
         self.n_pairs_ = n_pairs
         self._erroneous = pos
+
+    def _set_references(self, windows, candidates, embeddings, rng):
+        """Keep the references among the normal training windows `candidates`.
+
+        `candidates` are positions in `windows`, `embeddings` their encodings;
+        `references` and `n_prototypes` say which to keep, `rng` seeds k-means
+        (drawn from only when `references` is not ``"all"``, so the default
+        fit draws as it always did).
+        """
+        seed = None if self.references == "all" else rng.randint(2**31 - 1)
+        keep, weights = _select_prototypes(
+            embeddings.cpu().numpy(), self.references, self.n_prototypes, seed
+        )
+        self.reference_indices_ = candidates[keep]
+        self.references_ = windows[self.reference_indices_].copy()
+        self.reference_embeddings_ = embeddings[
+            torch.as_tensor(keep, device=embeddings.device)
+        ]
+        self.reference_weights_ = weights
 
     def _vote_counts(self, windows):
         """Erroneous votes of every window (an int64 ndarray)."""
@@ -811,18 +825,21 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         if self.reference_embeddings_.device != device:
             self.module_.to(device)
             self.reference_embeddings_ = self.reference_embeddings_.to(device)
-        self.module_.eval()
-        X = torch.tensor(windows, device=device)
+        # No copy on the CPU (the windows are only read); eval_mode switches
+        # only the submodules in training mode, cheaper than Module.eval() on
+        # one window.
+        X = torch.as_tensor(windows, device=device)
         weights = self._vote_weights()
         if weights is not None:
             weights = torch.as_tensor(weights, device=device)
-        votes = _cached_votes(
-            self.module_,
-            X,
-            self.reference_embeddings_,
-            self.predict_batch_size,
-            weights,
-        )
+        with eval_mode(self.module_):
+            votes = _cached_votes(
+                self.module_,
+                X,
+                self.reference_embeddings_,
+                self.predict_batch_size,
+                weights,
+            )
         return votes.cpu().numpy()
 
     def _vote_weights(self):

@@ -244,3 +244,15 @@ def test_farthest_point_reaches_the_extremes():
     index, weights = _select_prototypes(E, "farthest", 3, None)
     np.testing.assert_array_equal(index, [0, 20, 21])
     np.testing.assert_array_equal(weights, [20, 1, 1])
+
+
+def test_votes_in_eval_mode_whatever_the_module_mode(proto, data):
+    """A module switched to training mode (dropout, batch norm) still votes in eval."""
+    _, _, X_b, _ = data
+    expected = proto.predict_proba_windows(X_b)
+    proto.module_.train()
+    try:
+        np.testing.assert_array_equal(proto.predict_proba_windows(X_b), expected)
+        assert proto.module_.training  # its mode is left as it was
+    finally:
+        proto.module_.eval()
