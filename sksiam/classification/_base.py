@@ -35,8 +35,13 @@ def window_proba_function(estimator, *, owner):
     ``predict_proba_windows`` (a Pipeline, a GestureRouter) gets a one-row
     DataFrame holding the stack, its side features and the `context` columns
     (task, gesture, ...) it may route by. `owner` names the caller in errors.
+    A classifier with a ``_window_proba_function(owner=)`` method (the
+    network classifiers) supplies its own, faster function.
     """
     est = _unfrozen(estimator)
+    fast = getattr(est, "_window_proba_function", None)
+    if fast is not None:
+        return fast(owner=owner)
     if isinstance(est, BaseWindowClassifier):
         n_channels, length = est.n_channels_, est.window_length_
         n_fit = getattr(est, "n_side_features_", 0)

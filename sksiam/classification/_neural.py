@@ -11,6 +11,7 @@ from sklearn.utils.validation import check_is_fitted
 from skorch import NeuralNetBinaryClassifier, NeuralNetClassifier
 
 from ..networks import CNNNet, InceptionNet, LSTMNet, ResNetNet
+from ._fast import INFERENCE_OPTIONS, FastWindowProba, inference_backend, run_backend
 from ._torch_base import (
     ARCHITECTURE_CONSTRAINTS,
     ENCODER_PARAMS,
@@ -56,6 +57,7 @@ class _NeuralWindowClassifier(_TorchWindowClassifier):
             Interval(Real, 0, None, closed="neither"),
             None,
         ],
+        "inference": [StrOptions(set(INFERENCE_OPTIONS))],
     }
 
     def _module_kwargs(self):
@@ -251,9 +253,19 @@ class _NeuralWindowClassifier(_TorchWindowClassifier):
         if side is not None:
             side = self._scale_side(side)
         module = self.net_.module_
-        with eval_mode(module):
-            logits = run_batched(module, windows, self.net_.device, side=side)
-        logits = logits.double()
+        inference = getattr(self, "inference", "float32")  # models saved before it
+        if inference == "float32":
+            with eval_mode(module):
+                logits = run_batched(module, windows, self.net_.device, side=side)
+        else:
+            backend = inference_backend(
+                module, inference, shape=(self.n_channels_, self.window_length_)
+            )
+            logits = run_backend(backend, windows, side)
+        return self._logits_to_proba(logits.double())
+
+    def _logits_to_proba(self, logits):
+        """Window probabilities from the network's float64 logits (a tensor)."""
         if logits.ndim == 1:
             p = torch.sigmoid(logits).numpy()
             proba = np.empty((len(p), 2))
@@ -262,6 +274,11 @@ class _NeuralWindowClassifier(_TorchWindowClassifier):
             proba[:, logit], proba[:, 1 - logit] = p, 1.0 - p
             return proba
         return torch.softmax(logits, dim=1).numpy()
+
+    def _window_proba_function(self, *, owner):
+        """The streaming callers' per-window function (see window_proba_function)."""
+        check_is_fitted(self)
+        return FastWindowProba(self, owner=owner)
 
     def to_device(self, device):
         """Move the fitted network to `device` for prediction.
@@ -317,6 +334,21 @@ _COMMON_PARAMS_DOC = """\
     device : str or torch.device, default="cpu"
         Where the network trains (``"cuda"`` needs a GPU). Prediction runs
         where the fitted network is; see :meth:`to_device`.
+    inference : {"float32", "int8", "onnx", "onnx-int8"}, default="float32"
+        How prediction runs the fitted network; read when predicting, so it
+        can be changed on a fitted model with ``set_params`` (``fit`` always
+        trains in float32). ``"float32"`` runs the torch module. The others
+        run on the CPU, from a copy built from the float32 weights when first
+        needed (and rebuilt if they change): ``"int8"``, torch's dynamic
+        quantization of the LSTM and linear layers (int8 weights, activations
+        quantized per call); ``"onnx"``, the network exported to ONNX and run
+        by ONNX Runtime in float32 (the same outputs to float32 rounding);
+        ``"onnx-int8"``, the same with the weights of the LSTM and linear
+        layers quantized to int8. The ONNX options need the ``onnx`` extra
+        (``pip install 'sksiam[onnx]'``). Reduced precision changes the
+        probabilities slightly; the measured effect on the window ROC AUC and
+        the speed of each are in the performance page of the documentation.
+        Saved models keep the option and their float32 weights.
     random_state : int, RandomState instance or None, default=None
         Seeds module initialisation, dropout and the shuffling of training
         windows; an int makes a fit on the CPU repeatable to the bit (CUDA
@@ -449,6 +481,7 @@ class CNNClassifier(_NeuralWindowClassifier):
         pos_weight="auto",
         pos_label=1,
         device="cpu",
+        inference="float32",
         random_state=None,
         verbose=0,
         aggregate="mean",
@@ -467,6 +500,7 @@ class CNNClassifier(_NeuralWindowClassifier):
         self.pos_weight = pos_weight
         self.pos_label = pos_label
         self.device = device
+        self.inference = inference
         self.random_state = random_state
         self.verbose = verbose
         self.aggregate = aggregate
@@ -547,6 +581,7 @@ class LSTMClassifier(_NeuralWindowClassifier):
         pos_weight="auto",
         pos_label=1,
         device="cpu",
+        inference="float32",
         random_state=None,
         verbose=0,
         aggregate="mean",
@@ -562,6 +597,7 @@ class LSTMClassifier(_NeuralWindowClassifier):
         self.pos_weight = pos_weight
         self.pos_label = pos_label
         self.device = device
+        self.inference = inference
         self.random_state = random_state
         self.verbose = verbose
         self.aggregate = aggregate
@@ -652,6 +688,7 @@ class ResNetClassifier(_NeuralWindowClassifier):
         pos_weight="auto",
         pos_label=1,
         device="cpu",
+        inference="float32",
         random_state=None,
         verbose=0,
         aggregate="mean",
@@ -668,6 +705,7 @@ class ResNetClassifier(_NeuralWindowClassifier):
         self.pos_weight = pos_weight
         self.pos_label = pos_label
         self.device = device
+        self.inference = inference
         self.random_state = random_state
         self.verbose = verbose
         self.aggregate = aggregate
@@ -775,6 +813,7 @@ class InceptionTimeClassifier(_NeuralWindowClassifier):
         pos_weight="auto",
         pos_label=1,
         device="cpu",
+        inference="float32",
         random_state=None,
         verbose=0,
         aggregate="mean",
@@ -793,6 +832,7 @@ class InceptionTimeClassifier(_NeuralWindowClassifier):
         self.pos_weight = pos_weight
         self.pos_label = pos_label
         self.device = device
+        self.inference = inference
         self.random_state = random_state
         self.verbose = verbose
         self.aggregate = aggregate
