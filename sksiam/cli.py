@@ -38,6 +38,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from . import __version__
+from ._cli_types import number_type, positive_int
 from .datasets import MissingKinematicsWarning, load_jigsaws, summarize
 from .datasets._common import gesture_key
 from .experiments._constants import (
@@ -276,31 +277,13 @@ def _add_names(parser, option, *, choices=None, default=None, metavar, help, **k
     )
 
 
-def _number(kind, accept, requirement):
-    """An argparse ``type``: the text as `kind`, refused unless `accept(value)`."""
-
-    def parse(text):
-        try:
-            value = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(
-                f"not {'an integer' if kind is int else 'a number'}: {text!r}"
-            ) from None
-        if not accept(value):
-            raise argparse.ArgumentTypeError(f"{requirement}; got {text}")
-        return value
-
-    return parse
-
-
-_positive_int = _number(int, lambda v: v >= 1, "must be >= 1")
-_n_jobs = _number(
+_n_jobs = number_type(
     int,
     lambda v: v != 0,
     "0 runs nothing: give the number of parallel units, or -1 for every core "
     "(-2: all but one)",
 )
-_share = _number(float, lambda v: 0 < v <= 1, "must be in (0, 1]")
+_share = number_type(float, lambda v: 0 < v <= 1, "must be in (0, 1]")
 
 
 def _threshold(text):
@@ -645,7 +628,7 @@ def _add_benchmark_arguments(parser):
     )
     parser.add_argument(
         "--n-bootstraps",
-        type=_positive_int,
+        type=positive_int,
         default=1000,
         metavar="B",
         help="bootstrap resamples of the trials for the intervals (default: 1000)",
@@ -750,14 +733,14 @@ def _add_end_to_end_arguments(parser):
     )
     parser.add_argument(
         "--epochs",
-        type=_positive_int,
+        type=positive_int,
         default=None,
         metavar="N",
         help="training epochs of a network detector (default: its own)",
     )
     parser.add_argument(
         "--gesture-epochs",
-        type=_positive_int,
+        type=positive_int,
         default=None,
         metavar="N",
         help="training epochs of the gesture classifier (default: its own)",

@@ -20,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .._cli_types import number_type, positive_int
+
 __all__ = ["HELP", "add_monitor_arguments", "add_monitor_parser", "run_monitor"]
 
 #: One-line description of the command, for ``sksiam --help``.
@@ -36,23 +38,9 @@ _DESCRIPTION = (
 )
 
 
-def _number(kind, low, low_open=False, high=None):
-    """An argparse ``type`` that converts and range-checks a number."""
-
-    def convert(text):
-        try:
-            value = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-        too_low = value <= low if low_open else value < low
-        if too_low or (high is not None and value > high) or not math.isfinite(value):
-            bound = f"> {low}" if low_open else f">= {low}"
-            if high is not None:
-                bound = f"in [{low}, {high}]"
-            raise argparse.ArgumentTypeError(f"must be {bound}; got {text}")
-        return value
-
-    return convert
+_non_negative = number_type(float, lambda v: v >= 0, "must be >= 0")
+_positive = number_type(float, lambda v: v > 0, "must be > 0")
+_probability = number_type(float, lambda v: 0 <= v <= 1, "must be in [0, 1]")
 
 
 def _context_item(text):
@@ -108,7 +96,7 @@ def add_monitor_arguments(parser):
     )
     parser.add_argument(
         "--pace",
-        type=_number(float, 0),
+        type=_non_negative,
         default=0.0,
         metavar="HZ",
         help="feed frames no faster than HZ frames per second, e.g. 30 to replay "
@@ -116,14 +104,14 @@ def add_monitor_arguments(parser):
     )
     parser.add_argument(
         "--frame-rate",
-        type=_number(float, 0, low_open=True),
+        type=_positive,
         default=30.0,
         metavar="HZ",
         help="frames per second of the recording, for the events' time (default: 30)",
     )
     parser.add_argument(
         "--threshold",
-        type=_number(float, 0, high=1),
+        type=_probability,
         default=None,
         metavar="P",
         help="alarm when the error probability is at least P (default: the "
@@ -158,7 +146,7 @@ def add_monitor_arguments(parser):
     )
     parser.add_argument(
         "--batch",
-        type=_number(int, 1),
+        type=positive_int,
         default=1,
         metavar="N",
         help="frames per monitor update; the events do not depend on it, their "
