@@ -22,12 +22,32 @@ over the LOSO folds, counted from the JIGSAWS labels after downsampling by
 ``--downsample`` and windowing (needs ``sksiam.datasets`` and
 ``sksiam.transformations``).
 
-Example::
+``--prototypes K ...`` adds a table of bounded reference sets: for each model
+above, the same fitted network with ``references=--method`` and
+``n_prototypes=K`` (the selection of the end of ``fit``, run on the fitted
+reference embeddings), its one-window latency measured in alternation with
+the full vote's (wall and thread CPU time), the ratio, and the seconds the
+selection took.
 
-    OMP_NUM_THREADS=2 python benchmarks/bench_siamese.py --references 409 2500
+``--auc --data-home DIR`` measures accuracy instead, on one LOSO fold of the
+real data (supertrial ``--held-out`` left out; all gestures and tasks, the
+G*T* setup, or the rows of ``--gesture``): a quick-profile Siamese network
+(:func:`sksiam.experiments.make_detector`, every normal training window a
+reference), then the window ROC AUC of voting against all references and
+against the prototypes of ``--methods`` for each ``--prototypes`` count,
+weighted (cluster sizes) and unweighted, with the mean gap between the
+prototype and full vote fractions and how often they agree on the label.
+
+Examples::
+
+    OMP_NUM_THREADS=1 python benchmarks/bench_siamese.py --threads 1 \\
+        --references 409 1410 2500 --prototypes 64 --naive-windows 1
+    OMP_NUM_THREADS=1 python benchmarks/bench_siamese.py --threads 1 --auc \\
+        --data-home /work/shared/jigsaws --prototypes 16 32 64 128 256
 """
 
 import argparse
+import copy
 import math
 import os
 import time
@@ -148,6 +168,7 @@ def bench_one(encoder, n_refs, args, rng):
         "speedup": naive_s / cached_s,
         "equal": bool(torch.equal(naive, cached)),
         "paper_ms": PAPER_GPU_MS[encoder],
+        "fitted": (clf, X),
     }
 
 
@@ -210,6 +231,198 @@ def print_table(results):
         print(f"{r['model']} with {r['refs']} references: " + "; ".join(verdict))
 
 
+def with_prototypes(clf, windows, method, k):
+    """`clf` voting against `k` prototypes chosen by `method`, and the seconds
+    the selection took (the end of ``fit``, on its reference embeddings)."""
+    proto = copy.deepcopy(clf).set_params(references=method, n_prototypes=k)
+    start = time.perf_counter()
+    proto._set_references(
+        windows,
+        clf.reference_indices_,
+        clf.reference_embeddings_,
+        np.random.RandomState(0),
+    )
+    return proto, time.perf_counter() - start
+
+
+def one_window_latency(models, inputs, warmup=3):
+    """Wall and thread CPU seconds of one-window calls, the models in turn.
+
+    Alternating the models call by call exposes them to the same load.
+    """
+    wall = {name: [] for name in models}
+    cpu = {name: [] for name in models}
+    for i, x in enumerate(inputs):
+        for name, clf in models.items():
+            w, c = time.perf_counter(), time.thread_time()
+            clf.predict_proba_windows(x)
+            c, w = time.thread_time() - c, time.perf_counter() - w
+            if i >= warmup:
+                wall[name].append(w)
+                cpu[name].append(c)
+    return wall, cpu
+
+
+def bench_prototypes(result, args, rng):
+    """Full vote against prototypes on one of `bench_one`'s fitted models."""
+    clf, X = result["fitted"]
+    rows = []
+    for k in args.prototypes:
+        proto, select_s = with_prototypes(clf, X, args.method, k)
+        inputs = rng.normal(size=(args.single_calls + 3, 1, *X.shape[1:]))
+        wall, cpu = one_window_latency(
+            {"full": clf, "proto": proto}, inputs.astype(np.float32)
+        )
+        rows.append(
+            {
+                "model": result["model"],
+                "refs": result["refs"],
+                "method": args.method,
+                "k": len(proto.references_),
+                "full_med": percentile_ms(wall["full"], 50),
+                "full_p99": percentile_ms(wall["full"], 99),
+                "full_cpu": percentile_ms(cpu["full"], 50),
+                "proto_med": percentile_ms(wall["proto"], 50),
+                "proto_p99": percentile_ms(wall["proto"], 99),
+                "proto_cpu": percentile_ms(cpu["proto"], 50),
+                "ratio": np.median(wall["full"]) / np.median(wall["proto"]),
+                "select_s": select_s,
+            }
+        )
+    return rows
+
+
+PROTOTYPE_COLUMNS = [
+    ("model", "{:<12}", "model"),
+    ("refs", "{:>5}", "refs"),
+    ("method", "{:<8}", "method"),
+    ("k", "{:>4}", "k"),
+    ("full_med", "{:>8.2f}", "full med"),
+    ("full_p99", "{:>8.2f}", "full p99"),
+    ("full_cpu", "{:>8.2f}", "full cpu"),
+    ("proto_med", "{:>9.2f}", "proto med"),
+    ("proto_p99", "{:>9.2f}", "proto p99"),
+    ("proto_cpu", "{:>9.2f}", "proto cpu"),
+    ("ratio", "{:>6.1f}x", "ratio"),
+    ("select_s", "{:>8.2f}", "select s"),
+]
+
+
+def print_columns(rows, columns):
+    widths = [max(len(h), len(f.format(rows[0][k]))) for k, f, h in columns]
+    print("  ".join(h.rjust(w) for (_, _, h), w in zip(columns, widths, strict=True)))
+    for r in rows:
+        cells = zip(columns, widths, strict=True)
+        print("  ".join(f.format(r[k]).rjust(w) for (k, f, _), w in cells))
+
+
+def print_prototypes(rows):
+    print()
+    print_columns(rows, PROTOTYPE_COLUMNS)
+    print(
+        "\nOne-window predict_proba_windows calls, full vote and prototypes in "
+        "alternation: median / p99 wall ms, median thread CPU ms (cpu); ratio: "
+        "full / prototypes (wall medians); select s: the selection at the end "
+        "of fit."
+    )
+    for k in sorted({r["k"] for r in rows}):
+        for model in dict.fromkeys(r["model"] for r in rows):
+            mine = [r for r in rows if r["model"] == model and r["k"] == k]
+            if len(mine) > 1:
+                small, large = mine[0], mine[-1]
+                wall = large["proto_med"] / small["proto_med"]
+                cpu = large["proto_cpu"] / small["proto_cpu"]
+                full = large["full_med"] / small["full_med"]
+                print(
+                    f"{model}, {k} prototypes: {large['refs']} references cost "
+                    f"{wall:.2f}x the median of {small['refs']} ({cpu:.2f}x in CPU "
+                    f"time); the full vote {full:.2f}x"
+                )
+
+
+def bench_auc(args):
+    """Window ROC AUC of the full vote against prototypes, on one LOSO fold."""
+    from sklearn.pipeline import make_pipeline
+
+    from sksiam.datasets import load_jigsaws
+    from sksiam.experiments import make_detector, preprocessing_steps
+    from sksiam.metrics import window_roc_auc_score
+    from sksiam.transformations import ChannelStandardScaler
+    from sksiam.utils import check_windows, window_rows
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the missing Suturing_G001 kinematics
+        frame = load_jigsaws(args.data_home).frame
+    if args.gesture:
+        frame = frame[frame["gesture"] == args.gesture]
+    test = (frame["supertrial"] == args.held_out).to_numpy()
+    pre = make_pipeline(*preprocessing_steps("quick"), ChannelStandardScaler())
+    X_train = pre.fit_transform(frame[~test])
+    X_test = pre.transform(frame[test])
+    y_train, y_test = frame["error"][~test], frame["error"][test]
+    windows, _, _ = check_windows(X_train)
+    rows_test = window_rows(X_test)
+    results = []
+    for encoder in args.encoders:
+        clf = make_detector(f"siamese-{encoder}", "quick", max_epochs=args.auc_epochs)
+        clf.set_params(max_references=None)
+        start = time.perf_counter()
+        clf.fit(X_train, y_train)
+        fit_s = time.perf_counter() - start
+        full = clf.predict_proba_windows(X_test)[:, 1]
+        auc_full = window_roc_auc_score(y_test, full, rows_test)
+        print(
+            f"{NAMES[encoder]} (quick profile, {args.auc_epochs} epochs, fit "
+            f"{fit_s:.0f} s): {len(clf.references_)} references, "
+            f"{len(full)} test windows, AUC with all references {auc_full:.4f}"
+        )
+        for method in args.methods:
+            for k in args.prototypes:
+                proto, select_s = with_prototypes(clf, windows, method, k)
+                weighted = proto.predict_proba_windows(X_test)[:, 1]
+                weights = proto.reference_weights_
+                proto.reference_weights_ = np.ones_like(weights)
+                flat = proto.predict_proba_windows(X_test)[:, 1]
+                results.append(
+                    {
+                        "model": NAMES[encoder],
+                        "refs": len(clf.references_),
+                        "method": method,
+                        "k": len(weights),
+                        "auc_full": auc_full,
+                        "auc": window_roc_auc_score(y_test, weighted, rows_test),
+                        "auc_flat": window_roc_auc_score(y_test, flat, rows_test),
+                        "gap": float(np.mean(np.abs(weighted - full))),
+                        "gap_flat": float(np.mean(np.abs(flat - full))),
+                        "agree": float(np.mean((weighted > 0.5) == (full > 0.5))),
+                        "select_s": select_s,
+                    }
+                )
+    print()
+    print_columns(results, AUC_COLUMNS)
+    print(
+        "\nauc: weighted prototype vote (the estimator's); flat: every prototype "
+        "counts once; gap: mean |f_prototypes - f_all| over the test windows; "
+        "agree: fraction of test windows given the same label as by all "
+        "references."
+    )
+
+
+AUC_COLUMNS = [
+    ("model", "{:<12}", "model"),
+    ("refs", "{:>5}", "refs"),
+    ("method", "{:<8}", "method"),
+    ("k", "{:>4}", "k"),
+    ("auc_full", "{:>8.4f}", "AUC all"),
+    ("auc", "{:>8.4f}", "AUC"),
+    ("auc_flat", "{:>8.4f}", "AUC flat"),
+    ("gap", "{:>6.3f}", "gap"),
+    ("gap_flat", "{:>8.3f}", "gap flat"),
+    ("agree", "{:>6.3f}", "agree"),
+    ("select_s", "{:>8.2f}", "select s"),
+]
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument(
@@ -230,10 +443,30 @@ def main(argv=None):
     parser.add_argument("--batch-calls", type=int, default=5)
     parser.add_argument("--naive-windows", type=int, default=4)
     parser.add_argument("--threads", type=int, default=None)
+    parser.add_argument(
+        "--prototypes", nargs="+", type=int, default=[], help="n_prototypes to try"
+    )
+    parser.add_argument(
+        "--method", default="kmeans", choices=["kmeans", "kmedoids", "farthest"]
+    )
+    parser.add_argument(
+        "--auc", action="store_true", help="accuracy on one real LOSO fold"
+    )
+    parser.add_argument(
+        "--methods", nargs="+", default=["kmeans", "kmedoids", "farthest"]
+    )
+    parser.add_argument("--held-out", type=int, default=1)
+    parser.add_argument("--gesture", help="only this gesture's rows (--auc)")
+    parser.add_argument("--auc-epochs", type=int, default=4)
     args = parser.parse_args(argv)
 
     if args.threads:
         torch.set_num_threads(args.threads)
+    if args.auc:
+        if not args.data_home:
+            parser.error("--auc needs --data-home")
+        bench_auc(args)
+        return
     refs = args.references
     if args.data_home:
         n, gesture, held_out = gst_reference_size(
@@ -253,6 +486,10 @@ def main(argv=None):
     load_before = os.getloadavg()[0]
     results = [bench_one(enc, n, args, rng) for n in refs for enc in args.encoders]
     print_table(results)
+    if args.prototypes:
+        print_prototypes(
+            [row for r in results for row in bench_prototypes(r, args, rng)]
+        )
     # A shared machine skews every figure: say how busy it was.
     print(
         f"\n1-minute load average: {load_before:.2f} before, "
