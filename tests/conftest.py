@@ -39,6 +39,11 @@ SLOW_TESTS = {
     "classification/test_gesture.py": ["test_fit_predict_multiclass"],
     "classification/test_networks_modern.py": ["test_random_state_repeatable"],
     "transformations/test_side.py": ["test_monitor_with_side_steps_equals_batch"],
+    "test_cli_reproduce.py": [
+        "test_demo_prints_its_table",
+        "test_reproduce_writes_the_outputs_and_resumes",
+        "test_reproduce_audit_is_labelled",
+    ],
 }
 
 
