@@ -10,13 +10,8 @@ import warnings
 from numbers import Real
 
 import numpy as np
-from sklearn.metrics import (
-    average_precision_score,
-    balanced_accuracy_score,
-    matthews_corrcoef,
-    precision_recall_fscore_support,
-    roc_auc_score,
-)
+from sklearn.exceptions import UndefinedMetricWarning
+from sklearn.metrics import average_precision_score, roc_auc_score
 from sklearn.utils._param_validation import Options, StrOptions, validate_params
 
 from ._window import _binarize, _check_rows
@@ -130,24 +125,20 @@ def detection_scores(y_true, y_pred, y_score=None, *, pos_label=1, zero_division
     names = DETECTION_SCORES[4:] if y_score is not None else DETECTION_SCORES[4:-2]
     if len(y_true) == 0:
         return {**out, **dict.fromkeys(names, np.nan)}
-    precision, recall, f1, _ = precision_recall_fscore_support(
-        y_true,
-        y_pred,
-        average="binary",
-        pos_label=pos_label,
-        zero_division=zero_division,
-    )
-    with warnings.catch_warnings():
-        # A single class: scikit-learn's values, without its warnings.
-        warnings.simplefilter("ignore", UserWarning)
-        balanced = balanced_accuracy_score(y_true, y_pred)
-        mcc = matthews_corrcoef(y_true, y_pred)
+    tp, fp, fn, tn = out["tp"], out["fp"], out["fn"], out["tn"]
+    # From the counts, with scikit-learn's definitions and conventions (the
+    # tests compare every value with its function): calling five metric
+    # functions, each re-validating its input, cost 100x the arithmetic in
+    # the runner's many small groups.
     out.update(
-        f1=f1,
-        precision=precision,
-        recall=recall,
-        balanced_accuracy=balanced,
-        mcc=mcc,
+        precision=_ratio(tp, tp + fp, zero_division, "precision"),
+        recall=_ratio(tp, tp + fn, zero_division, "recall"),
+        f1=_ratio(2 * tp, 2 * tp + fp + fn, zero_division, "f1"),
+        # Mean recall of the classes present in y_true.
+        balanced_accuracy=float(
+            np.mean([c / (c + m) for c, m in ((tp, fn), (tn, fp)) if c + m])
+        ),
+        mcc=_mcc(tp, fp, fn, tn),
         # F1 of flagging everything: tp = the positives, fp = the negatives.
         f1_all_erroneous=2 * positive.sum() / (len(positive) + positive.sum()),
     )
@@ -158,6 +149,27 @@ def detection_scores(y_true, y_pred, y_score=None, *, pos_label=1, zero_division
             average_precision_score(positive, y_score) if both else np.nan
         )
     return {k: out[k] if k in ("tp", "fp", "fn", "tn") else float(out[k]) for k in out}
+
+
+def _ratio(num, den, zero_division, name):
+    """num / den, or `zero_division` when den is 0 (as scikit-learn's F1)."""
+    if den:
+        return num / den
+    if isinstance(zero_division, str) and zero_division == "warn":
+        warnings.warn(
+            f"{name.capitalize()} is ill-defined and being set to 0.0 (no "
+            "samples to divide by); use zero_division to control this.",
+            UndefinedMetricWarning,
+            stacklevel=3,
+        )
+        return 0.0
+    return float(zero_division)
+
+
+def _mcc(tp, fp, fn, tn):
+    """Matthews correlation; 0 where a margin is empty (scikit-learn's value)."""
+    den = float(tp + fp) * (tp + fn) * (tn + fp) * (tn + fn)
+    return float((tp * tn - fp * fn) / np.sqrt(den)) if den else 0.0
 
 
 def _window_instance_predictions(

@@ -38,7 +38,7 @@ def _sklearn_scores(y_true, y_pred, y_score):
     return out
 
 
-@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("seed", range(30))
 def test_detection_scores_equal_scikit_learn(seed):
     rng = np.random.RandomState(seed)
     n = rng.randint(2, 60)
