@@ -4,18 +4,24 @@ from numbers import Integral
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
-from sklearn.utils._param_validation import Interval, StrOptions
+from sklearn.utils._param_validation import Interval, StrOptions, validate_params
 from sklearn.utils.validation import check_is_fitted
 
-from ..utils._validation import check_int
 from ._base import _RowTransformer
 from ._streaming import check_chunk
 
 __all__ = ["Downsample", "SlidingWindows", "count_windows", "window_starts"]
 
 _TAILS = ("drop", "end")
+_WINDOW_PARAMS = {
+    "n_frames": [Interval(Integral, 1, None, closed="left")],
+    "window": [Interval(Integral, 1, None, closed="left")],
+    "stride": [Interval(Integral, 1, None, closed="left")],
+    "tail": [StrOptions(set(_TAILS))],
+}
 
 
+@validate_params(_WINDOW_PARAMS, prefer_skip_nested_validation=True)
 def window_starts(n_frames, window=30, stride=20, *, tail="drop"):
     """Start frames of the sliding windows over a sequence of `n_frames` frames.
 
@@ -65,11 +71,6 @@ def window_starts(n_frames, window=30, stride=20, *, tail="drop"):
     >>> window_starts(12, 30, 20).tolist()
     [0]
     """
-    n_frames = check_int(n_frames, "n_frames")
-    window = check_int(window, "window")
-    stride = check_int(stride, "stride")
-    if tail not in _TAILS:
-        raise ValueError(f"tail must be one of {list(_TAILS)}; got {tail!r}.")
     if n_frames <= window:
         return np.zeros(1, dtype=int)
     starts = np.arange(0, n_frames - window + 1, stride)
@@ -78,6 +79,7 @@ def window_starts(n_frames, window=30, stride=20, *, tail="drop"):
     return starts
 
 
+@validate_params(_WINDOW_PARAMS, prefer_skip_nested_validation=True)
 def count_windows(n_frames, window=30, stride=20, *, tail="drop"):
     """Number of sliding windows over a sequence of `n_frames` frames.
 

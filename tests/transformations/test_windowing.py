@@ -46,17 +46,19 @@ def test_window_starts_paper_defaults(n, tail, expected):
 @pytest.mark.parametrize(
     "args, match",
     [
-        ((0, 30, 20), "n_frames must be an int >= 1"),
-        ((10, 0, 20), "window must be"),
-        ((10, 30, 2.5), "stride must be"),
-        ((10, 30, True), "stride must be"),
+        ((0, 30, 20), "'n_frames' parameter of window_starts must be an int"),
+        ((10, 0, 20), "'window' parameter"),
+        ((10, 30, 2.5), "'stride' parameter"),
+        ((10, 30, "2"), "'stride' parameter"),
     ],
 )
 def test_window_starts_rejects_bad_arguments(args, match):
     with pytest.raises(ValueError, match=match):
         window_starts(*args)
-    with pytest.raises(ValueError, match="tail must be one of"):
+    with pytest.raises(ValueError, match="'tail' parameter"):
         window_starts(10, 3, 2, tail="pad")
+    with pytest.raises(ValueError, match="'window' parameter of count_windows"):
+        count_windows(10, -1)
 
 
 @settings(max_examples=200, deadline=None)
