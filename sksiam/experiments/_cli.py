@@ -13,24 +13,27 @@ import warnings
 __all__ = ["run_benchmark", "run_demo", "run_end_to_end", "run_reproduce"]
 
 
-def _command_line(args):
-    """The command that reproduces this run, every option spelt out."""
-    parts = ["sksiam", "reproduce"]
+def _command_line(command, args, options, flags=(), optional=()):
+    """The command that reproduces this run of `command`, every option spelt out.
+
+    `options` (a list of words) stand between ``--out`` and the options of
+    the units (``--random-state``, ``--device``, ``--n-jobs``); the flags and
+    the optional options (attribute names of `args`) given come before the
+    shared ones.
+    """
+    parts = ["sksiam", command]
     if args.data_home is not None:
         parts += ["--data-home", str(args.data_home)]
-    parts += ["--out", str(args.out), "--setups", *args.setups]
-    parts += ["--networks", *args.networks, "--baselines", *args.baselines]
-    parts += ["--profile", args.profile, "--random-state", str(args.random_state)]
-    parts += ["--device", args.device, "--n-jobs", str(args.n_jobs)]
-    for flag in ("tune", "resume", "quiet", "no_figures"):
+    parts += ["--out", str(args.out), *options]
+    parts += ["--random-state", str(args.random_state), "--device", args.device]
+    parts += ["--n-jobs", str(args.n_jobs)]
+    for flag in (*flags, "resume", "quiet", "no_figures"):
         if getattr(args, flag):
             parts.append("--" + flag.replace("_", "-"))
-    for option in ("audit", "backend", "scheduler"):
+    for option in (*optional, "backend", "scheduler"):
         if getattr(args, option) is not None:
             parts += ["--" + option, str(getattr(args, option))]
-    if args.folds is not None:
-        parts += ["--folds", *map(str, args.folds)]
-    return shlex.join(parts)
+    return parts
 
 
 def _check_backend(args):
@@ -44,22 +47,18 @@ def _check_backend(args):
         )
 
 
-def run_reproduce(args):
-    _check_backend(args)
-    from ._report import reproduce
-    from ._table import overview_table, summarize_results
+def _run_units(run, report, args, command_line, **params):
+    """Run ``run(data_home, out, **params)`` with the options of the units.
 
+    Ctrl-C says how to resume (exit code 130); ``--quiet`` prints only the
+    output folder, otherwise ``report(result)`` prints the summary.
+    """
+    command = command_line[1]
     try:
-        results = reproduce(
+        result = run(
             args.data_home,
             args.out,
-            setups=args.setups,
-            networks=args.networks,
-            baselines=args.baselines,
-            profile=args.profile,
-            tune=args.tune,
-            audit=args.audit,
-            folds=args.folds,
+            **params,
             random_state=args.random_state,
             device=args.device,
             n_jobs=args.n_jobs,
@@ -68,84 +67,83 @@ def run_reproduce(args):
             resume=args.resume,
             progress=not args.quiet,
             figures=not args.no_figures,
-            command=_command_line(args),
+            command=shlex.join(command_line),
         )
     except KeyboardInterrupt:
         print(
-            f"sksiam reproduce: interrupted; the finished units are in "
+            f"sksiam {command}: interrupted; the finished units are in "
             f"{args.out}/units: run the same command with --resume to continue.",
             file=sys.stderr,
         )
         return 130
     if args.quiet:
         print(args.out)
-        return 0
-    table = overview_table(summarize_results(results))
-    print("Pooled micro window F1 [paper] (leak-free):")
-    print(table.to_string())
-    print(f"\nWrote results.csv, summary.md, summary.csv and report.md to {args.out}")
+    else:
+        report(result)
     return 0
 
 
-def _benchmark_command_line(args):
-    """The command that reproduces this run, every option spelt out."""
-    parts = ["sksiam", "benchmark"]
-    if args.data_home is not None:
-        parts += ["--data-home", str(args.data_home)]
-    parts += ["--out", str(args.out), "--detectors", *args.detectors]
-    parts += ["--setups", *args.setups, "--cv", *args.cv, "--profile", args.profile]
-    if args.tune_threshold is not None:
-        parts += ["--tune-threshold", args.tune_threshold]
-    parts += ["--n-bootstraps", str(args.n_bootstraps)]
-    parts += ["--random-state", str(args.random_state), "--device", args.device]
-    parts += ["--n-jobs", str(args.n_jobs)]
-    for flag in ("resume", "quiet", "no_figures"):
-        if getattr(args, flag):
-            parts.append("--" + flag.replace("_", "-"))
-    for option in ("backend", "scheduler"):
-        if getattr(args, option) is not None:
-            parts += ["--" + option, str(getattr(args, option))]
-    return shlex.join(parts)
+def run_reproduce(args):
+    _check_backend(args)
+    from ._report import reproduce
+    from ._table import overview_table, summarize_results
+
+    def report(results):
+        table = overview_table(summarize_results(results))
+        print("Pooled micro window F1 [paper] (leak-free):")
+        print(table.to_string())
+        print(
+            f"\nWrote results.csv, summary.md, summary.csv and report.md to {args.out}"
+        )
+
+    options = ["--setups", *args.setups, "--networks", *args.networks]
+    options += ["--baselines", *args.baselines, "--profile", args.profile]
+    command_line = _command_line(
+        "reproduce", args, options, flags=("tune",), optional=("audit",)
+    )
+    if args.folds is not None:
+        command_line += ["--folds", *map(str, args.folds)]
+    return _run_units(
+        reproduce,
+        report,
+        args,
+        command_line,
+        setups=args.setups,
+        networks=args.networks,
+        baselines=args.baselines,
+        profile=args.profile,
+        tune=args.tune,
+        audit=args.audit,
+        folds=args.folds,
+    )
 
 
 def run_benchmark(args):
     _check_backend(args)
     from ._leaderboard import benchmark, format_leaderboard
 
-    try:
-        board = benchmark(
-            args.data_home,
-            args.out,
-            detectors=args.detectors,
-            setups=args.setups,
-            cv=args.cv,
-            profile=args.profile,
-            tune_threshold=args.tune_threshold,
-            n_bootstraps=args.n_bootstraps,
-            random_state=args.random_state,
-            device=args.device,
-            n_jobs=args.n_jobs,
-            backend=args.backend,
-            scheduler=args.scheduler,
-            resume=args.resume,
-            progress=not args.quiet,
-            figures=not args.no_figures,
-            command=_benchmark_command_line(args),
-        )
-    except KeyboardInterrupt:
-        print(
-            f"sksiam benchmark: interrupted; the finished units are in "
-            f"{args.out}/units: run the same command with --resume to continue.",
-            file=sys.stderr,
-        )
-        return 130
-    if args.quiet:
-        print(args.out)
-        return 0
-    both = board[board["task"] == "both"]
-    print(format_leaderboard(both, board.attrs["paired"]))
-    print(f"Wrote leaderboard.csv, leaderboard.md and paired.csv to {args.out}")
-    return 0
+    def report(board):
+        both = board[board["task"] == "both"]
+        print(format_leaderboard(both, board.attrs["paired"]))
+        print(f"Wrote leaderboard.csv, leaderboard.md and paired.csv to {args.out}")
+
+    options = ["--detectors", *args.detectors, "--setups", *args.setups]
+    options += ["--cv", *args.cv, "--profile", args.profile]
+    if args.tune_threshold is not None:
+        options += ["--tune-threshold", args.tune_threshold]
+    options += ["--n-bootstraps", str(args.n_bootstraps)]
+    return _run_units(
+        benchmark,
+        report,
+        args,
+        _command_line("benchmark", args, options),
+        detectors=args.detectors,
+        setups=args.setups,
+        cv=args.cv,
+        profile=args.profile,
+        tune_threshold=args.tune_threshold,
+        n_bootstraps=args.n_bootstraps,
+    )
 
 
 def run_demo(args):
