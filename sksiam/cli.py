@@ -40,7 +40,6 @@ from dataclasses import dataclass
 from . import __version__
 from ._cli_types import number_type, positive_int
 from .datasets import MissingKinematicsWarning, load_jigsaws, summarize
-from .datasets._common import gesture_key
 from .experiments._constants import (
     BASELINES,
     CV_NAMES,
@@ -52,6 +51,7 @@ from .experiments._constants import (
     SETUP_NAMES,
 )
 from .runtime._cli import add_monitor_parser
+from .utils import natural_sort_key
 
 __all__ = ["main", "register_command", "register_parser"]
 
@@ -426,7 +426,9 @@ def _counts(table):
 def _format_info(bunch):
     table = summarize(bunch)
     tasks = sorted(set(table.index.get_level_values("task")))
-    gestures = sorted(set(table.index.get_level_values("gesture")), key=gesture_key)
+    gestures = sorted(
+        set(table.index.get_level_values("gesture")), key=natural_sort_key
+    )
     paper = [g for g in _TABLE1_GESTURES if g in gestures]
     missing = bunch.missing
     lines = ["Trials per task:"]

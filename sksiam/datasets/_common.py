@@ -1,13 +1,11 @@
 """What load_jigsaws and make_surgical_kinematics share: columns, Bunch, summaries."""
 
-import re
-
 import numpy as np
 import pandas as pd
 from sklearn.utils import Bunch
 from sklearn.utils._param_validation import validate_params
 
-from ..utils import KINEMATICS, KINEMATICS_FEATURE_NAMES
+from ..utils import KINEMATICS, KINEMATICS_FEATURE_NAMES, natural_sort_key
 
 __all__ = [
     "ERROR_MODES",
@@ -50,12 +48,6 @@ class MissingKinematicsWarning(UserWarning):
     ``UserWarning``: silence it with ``warnings.filterwarnings("ignore",
     category=MissingKinematicsWarning)``.
     """
-
-
-def gesture_key(gesture):
-    """Sort key putting "G2" before "G10"."""
-    m = re.fullmatch(r"([A-Za-z]*)(\d+)", str(gesture))
-    return (m[1], int(m[2]), "") if m else (str(gesture), -1, str(gesture))
 
 
 def sort_rows(frame):
@@ -190,5 +182,5 @@ def _sort_key(col):
     if col.name != "gesture":
         return col
     # Rank gestures in natural order; pandas sorts the ranks.
-    ranks = {g: i for i, g in enumerate(sorted(set(col), key=gesture_key))}
+    ranks = {g: i for i, g in enumerate(sorted(set(col), key=natural_sort_key))}
     return col.map(ranks)

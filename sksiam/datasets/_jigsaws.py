@@ -16,12 +16,11 @@ import numpy as np
 import pandas as pd
 from sklearn.utils._param_validation import validate_params
 
-from ..utils import KINEMATICS, KINEMATICS_FEATURE_NAMES
+from ..utils import KINEMATICS, KINEMATICS_FEATURE_NAMES, natural_sort_key
 from ._common import (
     ERROR_MODES,
     FRAME_COLUMNS,
     MissingKinematicsWarning,
-    gesture_key,
     make_bunch,
 )
 from ._text import parse_fixed_decimal
@@ -664,7 +663,7 @@ def load_jigsaws(
     labels = pd.DataFrame(labels, columns=[*FRAME_COLUMNS[:-1], "where"])
 
     if gesture_filter is not None:
-        available = sorted(set(labels["gesture"]), key=gesture_key)
+        available = sorted(set(labels["gesture"]), key=natural_sort_key)
         absent = [g for g in gesture_filter if g not in available]
         if absent:
             raise ValueError(
