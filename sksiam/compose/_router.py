@@ -395,7 +395,7 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
               to the gesture classifier.
             - If ``enable_metadata_routing=True``: routed to `estimator` and
               `gesture_classifier` as they request it (see the
-              :ref:`metadata routing user guide <metadata_routing>`).
+              scikit-learn's metadata routing user guide).
 
             Keys with one class only get a constant model, fitted without
             them.
@@ -489,8 +489,8 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
     def get_metadata_routing(self):
         """Get metadata routing of this object.
 
-        Please check the :ref:`metadata routing user guide <metadata_routing>`
-        on how the routing mechanism works.
+        See scikit-learn's metadata routing user guide for how the routing
+        mechanism works.
 
         Returns
         -------
