@@ -1,4 +1,5 @@
-"""Writers of tiny hand-made JIGSAWS trees for the dataset and CLI tests."""
+"""Writers of tiny hand-made JIGSAWS trees for the dataset and CLI tests, and
+the frame layout the tests of both loaders expect."""
 
 import csv
 import gzip
@@ -6,9 +7,33 @@ from pathlib import Path
 
 import numpy as np
 
+from sksiam.datasets import ERROR_MODES
 from sksiam.utils import KINEMATICS_FEATURE_NAMES
 
 N_COLS = len(KINEMATICS_FEATURE_NAMES)
+#: The columns of ``bunch.frame``, spelt out as documented.
+FRAME_COLUMNS = [
+    "trial",
+    "task",
+    "surgeon",
+    "supertrial",
+    "skill",
+    "gesture",
+    "start",
+    "end",
+    "error",
+    *ERROR_MODES,
+    "kinematics",
+]
+
+
+def assert_frame_layout(frame):
+    """``bunch.frame`` has the documented columns, in order, and dtypes."""
+    assert list(frame.columns) == FRAME_COLUMNS
+    for col in ("supertrial", "start", "end", "error"):
+        assert frame[col].dtype == np.int64
+    for col in ERROR_MODES:
+        assert frame[col].dtype == "Int8"
 
 
 def _jigsaws_text(values):

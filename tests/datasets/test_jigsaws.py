@@ -10,32 +10,22 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from _jigsaws_tree import _write_csv, _write_kinematics
+from _jigsaws_tree import (
+    FRAME_COLUMNS,
+    N_COLS,
+    _write_csv,
+    _write_kinematics,
+    assert_frame_layout,
+)
 from sklearn.utils._param_validation import InvalidParameterError
 
 from sksiam.datasets import (
-    ERROR_MODES,
     MissingKinematicsWarning,
     get_data_home,
     load_jigsaws,
     summarize,
 )
 from sksiam.utils import KINEMATICS_FEATURE_NAMES
-
-N_COLS = len(KINEMATICS_FEATURE_NAMES)
-FRAME_COLUMNS = [
-    "trial",
-    "task",
-    "surgeon",
-    "supertrial",
-    "skill",
-    "gesture",
-    "start",
-    "end",
-    "error",
-    *ERROR_MODES,
-    "kinematics",
-]
 
 
 def _load(root, **kwargs):
@@ -491,11 +481,7 @@ def test_real_missing_trial_warning(real):
 def test_real_columns_dtypes_and_shapes(real, data_home):
     bunch, _ = real
     frame = bunch.frame
-    assert list(frame.columns) == FRAME_COLUMNS
-    for col in ("supertrial", "start", "end", "error"):
-        assert frame[col].dtype == np.int64
-    for col in ERROR_MODES:
-        assert frame[col].dtype == "Int8"
+    assert_frame_layout(frame)
     assert set(frame.supertrial) == {1, 2, 3, 4, 5}
     assert set(frame.error) == {0, 1}
     assert set(frame.skill) == {"N", "I", "E"}

@@ -5,6 +5,7 @@ import warnings
 import numpy as np
 import pandas as pd
 import pytest
+from _jigsaws_tree import FRAME_COLUMNS, N_COLS, assert_frame_layout
 from sklearn.metrics import roc_auc_score
 from sklearn.utils._param_validation import InvalidParameterError
 
@@ -22,20 +23,6 @@ from sksiam.utils import (
     block_slice,
 )
 
-N_COLS = len(KINEMATICS_FEATURE_NAMES)
-FRAME_COLUMNS = [
-    "trial",
-    "task",
-    "surgeon",
-    "supertrial",
-    "skill",
-    "gesture",
-    "start",
-    "end",
-    "error",
-    *ERROR_MODES,
-    "kinematics",
-]
 BUNCH_KEYS = {
     "frame",
     "data",
@@ -57,11 +44,7 @@ def bunch():
 def test_layout(bunch):
     assert set(bunch) == BUNCH_KEYS
     frame = bunch.frame
-    assert list(frame.columns) == FRAME_COLUMNS
-    for col in ("supertrial", "start", "end", "error"):
-        assert frame[col].dtype == np.int64
-    for col in ERROR_MODES:
-        assert frame[col].dtype == "Int8"
+    assert_frame_layout(frame)
     assert bunch.feature_names == list(KINEMATICS_FEATURE_NAMES)
     assert list(bunch.missing.columns) == FRAME_COLUMNS[:-1] and bunch.missing.empty
     assert "error" not in bunch.data.columns
