@@ -59,12 +59,8 @@ from sklearn.pipeline import make_pipeline
 
 from sksiam.classification import CNNClassifier, GestureClassifier
 from sksiam.compose import GestureRouter
-from sksiam.transformations import (
-    ChannelStandardScaler,
-    Downsample,
-    EulerFeatures,
-    SlidingWindows,
-)
+from sksiam.experiments import preprocessing_steps
+from sksiam.transformations import ChannelStandardScaler
 
 detector = CNNClassifier(
     conv_channels=(16, 32), head_hidden=(32,), lr=3e-3, max_epochs=5, random_state=0
@@ -76,10 +72,10 @@ gestures = GestureClassifier(
     max_epochs=5,
     random_state=0,
 )
+# The paper's steps before scaling: EulerFeatures(), Downsample(2),
+# SlidingWindows(30, 20).
 pipe = make_pipeline(
-    EulerFeatures(),
-    Downsample(2),
-    SlidingWindows(30, 20),
+    *preprocessing_steps(),
     ChannelStandardScaler(),
     GestureRouter(detector, by="gesture", gesture_classifier=gestures),
 )

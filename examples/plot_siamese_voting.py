@@ -40,12 +40,8 @@ print(
 from sklearn.pipeline import make_pipeline
 
 from sksiam.classification import SiameseVotingClassifier
-from sksiam.transformations import (
-    ChannelStandardScaler,
-    Downsample,
-    EulerFeatures,
-    SlidingWindows,
-)
+from sksiam.experiments import preprocessing_steps
+from sksiam.transformations import ChannelStandardScaler
 
 siamese = SiameseVotingClassifier(
     encoder="cnn",
@@ -58,10 +54,10 @@ siamese = SiameseVotingClassifier(
     max_references=200,
     random_state=0,
 )
+# The paper's steps before scaling: EulerFeatures(), Downsample(2),
+# SlidingWindows(30, 20).
 pipe = make_pipeline(
-    EulerFeatures(),
-    Downsample(2),
-    SlidingWindows(30, 20),
+    *preprocessing_steps(),
     ChannelStandardScaler(),
     siamese,
 )
