@@ -2,7 +2,9 @@
 
 A few units per layer and a few epochs: a fit takes well under a second on the
 tests' synthetic data. Each group says what its settings must still do. Also
-:func:`public_estimator_classes`, the estimators the tests must cover.
+:func:`short_windows`, the preprocessing of the tests that fit them on
+windows, and :func:`public_estimator_classes`, the estimators the tests must
+cover.
 """
 
 import importlib
@@ -18,6 +20,7 @@ from sksiam.classification import (
     LSTMClassifier,
     ResNetClassifier,
 )
+from sksiam.transformations import Downsample, EulerFeatures, SlidingWindows
 
 # --- Networks that must run, not learn (persistence, bad input, reproducibility).
 TINY_CNN = dict(conv_channels=(4,), kernel_size=3, head_hidden=(8,), max_epochs=1)
@@ -95,6 +98,12 @@ CHECKS_INCEPTION = dict(
     batch_size=8,
     random_state=0,
 )
+
+
+# --- Preprocessing to windows short enough for the tiny networks above.
+def short_windows():
+    """EulerFeatures, Downsample(2) and SlidingWindows(10, 5), unfitted."""
+    return [EulerFeatures(), Downsample(2), SlidingWindows(10, 5)]
 
 
 # Base classes for subclassing, exported but not estimators one fits as they are.

@@ -3,6 +3,7 @@
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 SKIP_REASON = (
@@ -81,3 +82,32 @@ def data_home():
             pytest.fail("SKSIAM_REQUIRE_DATA is set but " + SKIP_REASON)
         pytest.skip(SKIP_REASON)
     return Path(home)
+
+
+# Module-scoped, as each module had them: a module that changes the data
+# cannot reach another's.
+@pytest.fixture(scope="module")
+def synthetic():
+    """A small synthetic dataset: 2 surgeons x 2 trials of both tasks."""
+    from sksiam.datasets import make_surgical_kinematics
+
+    return make_surgical_kinematics(n_surgeons=2, n_trials=2, random_state=0)
+
+
+@pytest.fixture(scope="module")
+def synthetic_Xy(synthetic):
+    """``synthetic`` as ``(X, y)``: its rows (no label column) and labels."""
+    return synthetic.data, np.asarray(synthetic.target)
+
+
+@pytest.fixture(scope="module")
+def synthetic_windows(synthetic_Xy):
+    """``synthetic_Xy`` with its rows as scaled stacks of short windows."""
+    from _settings import short_windows
+    from sklearn.pipeline import make_pipeline
+
+    from sksiam.transformations import ChannelStandardScaler
+
+    X, y = synthetic_Xy
+    pipe = make_pipeline(*short_windows(), ChannelStandardScaler())
+    return pipe.fit_transform(X), y

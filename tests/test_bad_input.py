@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from _settings import TINY_CNN, TINY_LSTM
+from _settings import TINY_CNN, TINY_LSTM, short_windows
 from sklearn.base import clone
 from sklearn.exceptions import FitFailedWarning, InconsistentVersionWarning
 from sklearn.model_selection import cross_val_score
@@ -29,10 +29,8 @@ from sksiam.classification import (
 )
 from sksiam.compose import GestureRouter, UnknownKeyWarning
 from sksiam.datasets import MissingKinematicsWarning, load_jigsaws
-from sksiam.datasets import make_surgical_kinematics as make_data
 from sksiam.model_selection import LeaveOneSupertrialOut
 from sksiam.transformations import (
-    ChannelStandardScaler,
     Downsample,
     EulerFeatures,
     SlidingWindows,
@@ -83,25 +81,9 @@ def tree(tmp_path):
 
 
 @pytest.fixture(scope="module")
-def data():
-    X, y = make_data(n_surgeons=2, n_trials=2, return_X_y=True, random_state=0)
-    return X, np.asarray(y)
-
-
-def _preprocessing():
-    return [EulerFeatures(), Downsample(2), SlidingWindows(10, 5)]
-
-
-@pytest.fixture(scope="module")
-def windows(data):
-    X, y = data
-    return make_pipeline(*_preprocessing(), ChannelStandardScaler()).fit_transform(X), y
-
-
-@pytest.fixture(scope="module")
-def fitted(windows):
+def fitted(synthetic_windows):
     """Every detector, fitted on the same window stacks."""
-    Xw, y = windows
+    Xw, y = synthetic_windows
     return {name: clone(est).fit(Xw, y) for name, est in DETECTORS.items()}
 
 
@@ -161,9 +143,9 @@ def test_load_keeps_every_labelled_instance(tree):
 
 
 @pytest.mark.parametrize("stage", ["fit", "predict"])
-def test_pipeline_empty_input(stage, data):
-    X, y = data
-    pipe = make_pipeline(*_preprocessing(), WindowClassifier())
+def test_pipeline_empty_input(stage, synthetic_Xy):
+    X, y = synthetic_Xy
+    pipe = make_pipeline(*short_windows(), WindowClassifier())
     if stage == "predict":
         pipe.fit(X, y)
         with pytest.raises(ValueError, match="EulerFeatures: X holds no rows"):
@@ -175,12 +157,12 @@ def test_pipeline_empty_input(stage, data):
 
 @pytest.mark.parametrize("stage", ["fit", "predict"])
 @pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])
-def test_pipeline_non_finite_kinematics_names_row_and_frame(stage, value, data):
-    X, y = data
+def test_pipeline_non_finite_kinematics_names_row_and_frame(stage, value, synthetic_Xy):
+    X, y = synthetic_Xy
     k = X["kinematics"].iloc[3].copy()
     k[5, 40] = value  # a PSML column, which EulerFeatures uses
     bad = _with_row(X, 3, k)
-    pipe = make_pipeline(*_preprocessing(), WindowClassifier())
+    pipe = make_pipeline(*short_windows(), WindowClassifier())
     match = r"EulerFeatures: X row 3 contains NaN or infinity \(first at frame 5\)"
     with pytest.raises(ValueError, match=match):
         if stage == "fit":
@@ -189,25 +171,25 @@ def test_pipeline_non_finite_kinematics_names_row_and_frame(stage, value, data):
             pipe.fit(X, y).predict(bad)
 
 
-def test_pipeline_non_numeric_row(data):
-    X, y = data
+def test_pipeline_non_numeric_row(synthetic_Xy):
+    X, y = synthetic_Xy
     bad = _with_row(X, 2, np.full((10, 76), "abc"))
-    pipe = make_pipeline(*_preprocessing(), WindowClassifier()).fit(X, y)
+    pipe = make_pipeline(*short_windows(), WindowClassifier()).fit(X, y)
     with pytest.raises(ValueError, match="X: row 2 does not hold a numeric array"):
         pipe.predict(bad)
 
 
-def test_pipeline_row_without_frames(data):
-    X, y = data
+def test_pipeline_row_without_frames(synthetic_Xy):
+    X, y = synthetic_Xy
     bad = _with_row(X, 1, np.zeros((0, 76)))
-    pipe = make_pipeline(*_preprocessing(), WindowClassifier()).fit(X, y)
+    pipe = make_pipeline(*short_windows(), WindowClassifier()).fit(X, y)
     with pytest.raises(ValueError, match=r"X row 1 holds no frame \(shape \(0, 76\)\)"):
         pipe.predict(bad)
 
 
-def test_pipeline_label_count_and_missing_labels(data):
-    X, y = data
-    pipe = make_pipeline(*_preprocessing(), WindowClassifier())
+def test_pipeline_label_count_and_missing_labels(synthetic_Xy):
+    X, y = synthetic_Xy
+    pipe = make_pipeline(*short_windows(), WindowClassifier())
     with pytest.raises(ValueError, match=f"X has {len(y)} rows but y has {len(y) - 1}"):
         pipe.fit(X, y[:-1])
     y_nan = y.astype(float)
@@ -223,8 +205,8 @@ def test_pipeline_label_count_and_missing_labels(data):
 
 
 @pytest.mark.parametrize("name", sorted(DETECTORS))
-def test_detector_empty_input(name, fitted, windows):
-    Xw, y = windows
+def test_detector_empty_input(name, fitted, synthetic_windows):
+    Xw, y = synthetic_windows
     with pytest.raises(ValueError, match="holds no rows|0 sample"):
         clone(DETECTORS[name]).fit(Xw.iloc[:0], y[:0])
     with pytest.raises(ValueError, match="holds no rows"):
@@ -233,8 +215,10 @@ def test_detector_empty_input(name, fitted, windows):
 
 @pytest.mark.parametrize("name", sorted(DETECTORS))
 @pytest.mark.parametrize("value", [np.nan, np.inf])
-def test_detector_non_finite_windows_name_the_row(name, value, fitted, windows):
-    Xw, y = windows
+def test_detector_non_finite_windows_name_the_row(
+    name, value, fitted, synthetic_windows
+):
+    Xw, y = synthetic_windows
     stack = Xw["kinematics"].iloc[4].copy()
     stack[0, 2, 3] = value
     bad = _with_row(Xw, 4, stack)
@@ -246,8 +230,8 @@ def test_detector_non_finite_windows_name_the_row(name, value, fitted, windows):
 
 
 @pytest.mark.parametrize("name", sorted(DETECTORS))
-def test_detector_windows_of_the_wrong_shape(name, fitted, data):
-    X, _ = data
+def test_detector_windows_of_the_wrong_shape(name, fitted, synthetic_Xy):
+    X, _ = synthetic_Xy
     model = fitted[name]
     longer = make_pipeline(
         EulerFeatures(), Downsample(2), SlidingWindows(12, 5)
@@ -275,15 +259,15 @@ def test_detector_rows_of_different_window_shapes():
 
 
 @pytest.mark.parametrize("name", ["window", "cnn", "lstm", "siamese"])
-def test_detector_one_class_is_a_clear_error(name, windows):
-    Xw, y = windows
+def test_detector_one_class_is_a_clear_error(name, synthetic_windows):
+    Xw, y = synthetic_windows
     with pytest.raises(ValueError, match=r"(2|two) classes|only one class"):
         clone(DETECTORS[name]).fit(Xw, np.zeros_like(y))
 
 
-def test_trivial_detector_and_router_fall_back_on_one_class(windows):
+def test_trivial_detector_and_router_fall_back_on_one_class(synthetic_windows):
     """The documented fallbacks: a constant model, with a warning in the router."""
-    Xw, y = windows
+    Xw, y = synthetic_windows
     zeros = np.zeros_like(y)
     trivial = clone(DETECTORS["trivial"]).fit(Xw, zeros)
     assert set(trivial.predict(Xw)) == {0}
@@ -294,11 +278,11 @@ def test_trivial_detector_and_router_fall_back_on_one_class(windows):
         GestureRouter(WindowClassifier(), single_class="error").fit(Xw, zeros)
 
 
-def test_cross_validation_fold_with_one_class(data):
+def test_cross_validation_fold_with_one_class(synthetic_Xy):
     """A training fold with one class: an error (or NaN with sklearn's warning)."""
-    X, y = data
+    X, y = synthetic_Xy
     y_fold = np.where(X["supertrial"].to_numpy() == 1, 0, y)  # fold 2 trains on 1
-    pipe = make_pipeline(*_preprocessing(), WindowClassifier())
+    pipe = make_pipeline(*short_windows(), WindowClassifier())
     with pytest.raises(ValueError, match="only one class"):
         cross_val_score(
             pipe, X, y_fold, cv=LeaveOneSupertrialOut(), error_score="raise"
@@ -307,18 +291,16 @@ def test_cross_validation_fold_with_one_class(data):
         scores = cross_val_score(pipe, X, y_fold, cv=LeaveOneSupertrialOut())
     assert np.isnan(scores).sum() == 1
     # The router's documented fallback trains a constant model for that fold.
-    routed = make_pipeline(
-        *_preprocessing(), GestureRouter(WindowClassifier(), by=None)
-    )
+    routed = make_pipeline(*short_windows(), GestureRouter(WindowClassifier(), by=None))
     with pytest.warns(UnknownKeyWarning, match="one class only"):
         scores = cross_val_score(routed, X, y_fold, cv=LeaveOneSupertrialOut())
     assert np.isfinite(scores).all()
 
 
-def test_unknown_gesture_at_predict_through_a_pipeline(data):
-    X, y = data
+def test_unknown_gesture_at_predict_through_a_pipeline(synthetic_Xy):
+    X, y = synthetic_Xy
     seen = (X["gesture"] != "G3").to_numpy()
-    pipe = make_pipeline(*_preprocessing(), GestureRouter(WindowClassifier()))
+    pipe = make_pipeline(*short_windows(), GestureRouter(WindowClassifier()))
     pipe.fit(X[seen], y[seen])
     with pytest.raises(ValueError, match=r"key\(s\) \['G3'\] were not seen in fit"):
         pipe.predict(X)
@@ -328,11 +310,11 @@ def test_unknown_gesture_at_predict_through_a_pipeline(data):
     assert len(y_pred) == len(X)
 
 
-def test_pickle_from_another_scikit_learn_version_warns(windows):
+def test_pickle_from_another_scikit_learn_version_warns(synthetic_windows):
     """joblib/pickle files: the scikit-learn estimators inside a sksiam model
     warn when unpickled by another scikit-learn version (nothing checks the
     sksiam version of a joblib file; sksiam.io files are checked)."""
-    Xw, y = windows
+    Xw, y = synthetic_windows
     inner = WindowClassifier().fit(Xw, y).estimator_
     state = inner.__getstate__()
     state["_sklearn_version"] = "0.1"
@@ -341,19 +323,19 @@ def test_pickle_from_another_scikit_learn_version_warns(windows):
         restored.__setstate__(state)
 
 
-def test_unfitted_models_say_so(data):
-    X, _ = data
+def test_unfitted_models_say_so(synthetic_Xy):
+    X, _ = synthetic_Xy
     from sklearn.exceptions import NotFittedError
 
-    for est in [*DETECTORS.values(), *_preprocessing()]:
+    for est in [*DETECTORS.values(), *short_windows()]:
         method = est.transform if hasattr(est, "transform") else est.predict
         with pytest.raises(NotFittedError):
             method(X)
 
 
-def test_dataframe_without_kinematics(data):
-    X, y = data
-    pipe = make_pipeline(*_preprocessing(), WindowClassifier()).fit(X, y)
+def test_dataframe_without_kinematics(synthetic_Xy):
+    X, y = synthetic_Xy
+    pipe = make_pipeline(*short_windows(), WindowClassifier()).fit(X, y)
     with pytest.raises(ValueError, match="without a 'kinematics' column"):
         pipe.predict(pd.DataFrame({"gesture": ["G1"], "kin": [np.zeros((5, 76))]}))
 

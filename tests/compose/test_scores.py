@@ -14,7 +14,6 @@ from sksiam.classification import (
     WindowClassifier,
 )
 from sksiam.compose import CrossFitScores, GestureRouter
-from sksiam.datasets import make_surgical_kinematics
 from sksiam.io import load, save
 from sksiam.metrics import predict_proba_windows, window_roc_auc_scorer
 from sksiam.model_selection import LeaveOneSupertrialOut
@@ -42,11 +41,6 @@ def pre_steps():
         SlidingWindows(30, 20),
         ChannelStandardScaler(),
     ]
-
-
-@pytest.fixture(scope="module")
-def synthetic():
-    return make_surgical_kinematics(n_surgeons=2, n_trials=2, random_state=0)
 
 
 @pytest.fixture(scope="module")

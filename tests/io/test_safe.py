@@ -10,7 +10,7 @@ import joblib
 import numpy as np
 import pytest
 import torch
-from _settings import CNN_ENCODER, TINY_CNN, TINY_LSTM, TINY_SIAMESE
+from _settings import CNN_ENCODER, TINY_CNN, TINY_LSTM, TINY_SIAMESE, short_windows
 from sklearn.base import clone
 from sklearn.dummy import DummyClassifier
 from sklearn.ensemble import HistGradientBoostingClassifier, RandomForestClassifier
@@ -29,44 +29,13 @@ from sksiam.classification import (
     WindowClassifier,
 )
 from sksiam.compose import GestureRouter, WindowVotingClassifier
-from sksiam.datasets import make_surgical_kinematics
 from sksiam.io import ModelFileError, ModelVersionWarning, load, read_manifest, save
 from sksiam.networks import CNNEncoder
 from sksiam.transformations import (
     ChannelStandardScaler,
-    Downsample,
     EulerFeatures,
     SlidingWindows,
 )
-
-
-@pytest.fixture(scope="module")
-def data():
-    """A small JIGSAWS-like frame and its labels (both tasks, G1-G6)."""
-    X, y = make_surgical_kinematics(
-        n_surgeons=2, n_trials=2, return_X_y=True, random_state=0
-    )
-    return X, np.asarray(y)
-
-
-@pytest.fixture(scope="module")
-def windows(data):
-    """The same rows as window stacks, ready for a window-protocol classifier."""
-    X, y = data
-    pre = make_pipeline(
-        EulerFeatures(), Downsample(2), SlidingWindows(10, 5), ChannelStandardScaler()
-    )
-    return pre.fit_transform(X), y
-
-
-def _preprocessing():
-    return [
-        EulerFeatures(),
-        Downsample(2),
-        SlidingWindows(10, 5),
-        ChannelStandardScaler(),
-    ]
-
 
 CLASSIFIERS = {
     "window-logistic": WindowClassifier(),
@@ -118,8 +87,8 @@ def _assert_same_predictions(a, b, X):
 
 @pytest.mark.filterwarnings("ignore:.*encoder_params is deprecated:FutureWarning")
 @pytest.mark.parametrize("name", sorted(CLASSIFIERS))
-def test_round_trip_classifier(name, windows, tmp_path):
-    Xw, y = windows
+def test_round_trip_classifier(name, synthetic_windows, tmp_path):
+    Xw, y = synthetic_windows
     clf = clone(CLASSIFIERS[name]).fit(Xw, y)
     loaded = load(save(clf, tmp_path / "model.skm"))
     assert type(loaded) is type(clf)
@@ -129,9 +98,9 @@ def test_round_trip_classifier(name, windows, tmp_path):
     np.testing.assert_array_equal(loaded.classes_, clf.classes_)
 
 
-def test_round_trip_multiclass_networks(windows, tmp_path):
+def test_round_trip_multiclass_networks(synthetic_windows, tmp_path):
     """Three classes: skorch's NeuralNetClassifier and balanced class weights."""
-    Xw, y = windows
+    Xw, y = synthetic_windows
     y3 = np.arange(len(y)) % 3
     for clf in (
         CNNClassifier(**TINY_CNN, random_state=0),
@@ -147,9 +116,9 @@ def test_round_trip_multiclass_networks(windows, tmp_path):
 
 
 @pytest.mark.filterwarnings("ignore:GestureRouter. the training rows")
-def test_round_trip_full_pipelines(data, tmp_path):
+def test_round_trip_full_pipelines(synthetic_Xy, tmp_path):
     """Raw kinematics in, through every transformer, to a router or a network."""
-    X, y = data
+    X, y = synthetic_Xy
     finals = [
         GestureRouter(
             WindowClassifier(), by=("task", "gesture"), unknown_key="fallback"
@@ -158,15 +127,15 @@ def test_round_trip_full_pipelines(data, tmp_path):
         SiameseVotingClassifier(**CNN_ENCODER, **TINY_SIAMESE, random_state=0),
     ]
     for final in finals:
-        pipe = make_pipeline(*_preprocessing(), final).fit(X, y)
+        pipe = make_pipeline(*short_windows(), ChannelStandardScaler(), final).fit(X, y)
         loaded = load(save(pipe, tmp_path / "pipe.skm"))
         _assert_same_predictions(pipe, loaded, X)
         assert [name for name, _ in loaded.steps] == [name for name, _ in pipe.steps]
 
 
-def test_round_trip_router_state(windows, tmp_path):
+def test_round_trip_router_state(synthetic_windows, tmp_path):
     """Single-class keys, the fallback model and a gesture classifier survive."""
-    Xw, y = windows
+    Xw, y = synthetic_windows
     y = y.copy()
     y[(Xw["gesture"] == "G1").to_numpy()] = 0  # G1 holds one class only
     router = GestureRouter(
@@ -185,13 +154,17 @@ def test_round_trip_router_state(windows, tmp_path):
     _assert_same_predictions(router, loaded, Xw)
 
 
-def test_round_trip_transformers(data, tmp_path):
-    X, _ = data
-    for step in [*_preprocessing(), EulerFeatures(convention="ZXZ", degrees=True)]:
+def test_round_trip_transformers(synthetic_Xy, tmp_path):
+    X, _ = synthetic_Xy
+    for step in [
+        *short_windows(),
+        ChannelStandardScaler(),
+        EulerFeatures(convention="ZXZ", degrees=True),
+    ]:
         fitted = clone(step).fit(X)
         loaded = load(save(fitted, tmp_path / "step.skm"))
         assert loaded.get_params() == fitted.get_params()
-    pre = make_pipeline(*_preprocessing()).fit(X)
+    pre = make_pipeline(*short_windows(), ChannelStandardScaler()).fit(X)
     loaded = load(save(pre, tmp_path / "pre.skm"))
     for a, b in zip(
         pre.transform(X).kinematics, loaded.transform(X).kinematics, strict=True
@@ -216,8 +189,8 @@ def test_round_trip_numeric_input_and_feature_names(tmp_path):
     np.testing.assert_array_equal(loaded.transform(frame), scaler.transform(frame))
 
 
-def test_random_state_instance_and_frozen_estimator(windows, tmp_path):
-    Xw, y = windows
+def test_random_state_instance_and_frozen_estimator(synthetic_windows, tmp_path):
+    Xw, y = synthetic_windows
     clf = WindowClassifier(
         FrozenEstimator(WindowClassifier().fit(Xw, y).estimator_), features="flatten"
     ).fit(Xw, y)
@@ -243,9 +216,11 @@ def test_random_state_instance_and_frozen_estimator(windows, tmp_path):
     ],
     ids=["cnn", "siamese"],
 )
-def test_warm_refit_after_load_continues_like_the_original(clf, windows, tmp_path):
+def test_warm_refit_after_load_continues_like_the_original(
+    clf, synthetic_windows, tmp_path
+):
     """Weights and optimizer state travel, so a warm refit continues the same."""
-    Xw, y = windows
+    Xw, y = synthetic_windows
     clf = clone(clf).fit(Xw, y)
     loaded = load(save(clf, tmp_path / "warm.skm"))
     clf.fit(Xw, y)
@@ -260,16 +235,16 @@ def test_unfitted_estimator_round_trip(tmp_path):
     assert not hasattr(loaded, "net_")
 
 
-def test_same_model_same_bytes(windows, tmp_path):
-    Xw, y = windows
+def test_same_model_same_bytes(synthetic_windows, tmp_path):
+    Xw, y = synthetic_windows
     clf = CNNClassifier(**TINY_CNN, random_state=0).fit(Xw, y)
     a = save(clf, tmp_path / "a.skm").read_bytes()
     b = save(clf, tmp_path / "b.skm").read_bytes()
     assert a == b
 
 
-def test_load_leaves_global_rng_alone(windows, tmp_path):
-    Xw, y = windows
+def test_load_leaves_global_rng_alone(synthetic_windows, tmp_path):
+    Xw, y = synthetic_windows
     path = save(
         SiameseVotingClassifier(**CNN_ENCODER, **TINY_SIAMESE).fit(Xw, y),
         tmp_path / "s.skm",
@@ -315,7 +290,7 @@ def test_save_refuses_what_it_cannot_rebuild(estimator, match, tmp_path):
     assert list(tmp_path.iterdir()) == []  # no temporary file left behind
 
 
-def test_save_refuses_custom_encoder_callable(windows, tmp_path):
+def test_save_refuses_custom_encoder_callable(synthetic_windows, tmp_path):
     def encoder(n_channels, window):
         return CNNEncoder(n_channels, window, conv_channels=(4,), kernel_size=3)
 
@@ -324,8 +299,8 @@ def test_save_refuses_custom_encoder_callable(windows, tmp_path):
         save(clf, tmp_path / "m.skm")
 
 
-def test_save_refuses_a_modified_network(windows, tmp_path):
-    Xw, y = windows
+def test_save_refuses_a_modified_network(synthetic_windows, tmp_path):
+    Xw, y = synthetic_windows
     clf = SiameseVotingClassifier(**CNN_ENCODER, **TINY_SIAMESE, random_state=0).fit(
         Xw, y
     )
@@ -389,8 +364,8 @@ def _weights_entry(path):
 
 
 @pytest.fixture(scope="module")
-def siamese_file(windows, tmp_path_factory):
-    Xw, y = windows
+def siamese_file(synthetic_windows, tmp_path_factory):
+    Xw, y = synthetic_windows
     clf = SiameseVotingClassifier(**CNN_ENCODER, **TINY_SIAMESE, random_state=0).fit(
         Xw, y
     )
@@ -464,7 +439,7 @@ def test_load_refuses_classes_off_the_allow_list(path_in_file, siamese_file, tmp
         load(path)
 
 
-def test_load_refuses_a_ref_off_the_allow_list(windows, tmp_path):
+def test_load_refuses_a_ref_off_the_allow_list(synthetic_windows, tmp_path):
     path = save(CNNClassifier(), tmp_path / "m.skm")
 
     def edit(manifest):
@@ -490,7 +465,9 @@ def test_load_refuses_another_minor_version(siamese_file, tmp_path):
         load(path)
 
 
-def test_load_warns_on_other_dependency_versions(siamese_file, windows, tmp_path):
+def test_load_warns_on_other_dependency_versions(
+    siamese_file, synthetic_windows, tmp_path
+):
     path = _copy(siamese_file, tmp_path)
 
     def edit(manifest):
@@ -503,7 +480,8 @@ def test_load_warns_on_other_dependency_versions(siamese_file, windows, tmp_path
         loaded = load(path)
     original = load(siamese_file)
     np.testing.assert_array_equal(
-        loaded.predict_proba(windows[0]), original.predict_proba(windows[0])
+        loaded.predict_proba(synthetic_windows[0]),
+        original.predict_proba(synthetic_windows[0]),
     )
 
 
@@ -573,8 +551,8 @@ def test_load_refuses_weights_that_do_not_fit(siamese_file, tmp_path):
         load(path)
 
 
-def test_load_refuses_joblib_and_other_files(windows, tmp_path):
-    Xw, y = windows
+def test_load_refuses_joblib_and_other_files(synthetic_windows, tmp_path):
+    Xw, y = synthetic_windows
     marker = tmp_path / "pwned"
     joblib.dump(_Payload(marker), tmp_path / "model.joblib")
     with pytest.raises(ModelFileError, match="not a zip archive.*joblib"):
@@ -639,11 +617,11 @@ def _tree_nodes_entry(manifest):
 
 
 @pytest.mark.parametrize("fault", ["child-loop", "child-out-of-range", "feature"])
-def test_load_refuses_inconsistent_tree_nodes(fault, windows, tmp_path):
+def test_load_refuses_inconsistent_tree_nodes(fault, synthetic_windows, tmp_path):
     """Compiled tree code trusts its node arrays: bad indices are refused."""
     import io
 
-    Xw, y = windows
+    Xw, y = synthetic_windows
     clf = WindowClassifier(
         DecisionTreeClassifier(random_state=0), features="summary"
     ).fit(Xw, y)
@@ -666,10 +644,12 @@ def test_load_refuses_inconsistent_tree_nodes(fault, windows, tmp_path):
         load(path)
 
 
-def test_load_refuses_gradient_boosting_split_on_a_missing_feature(windows, tmp_path):
+def test_load_refuses_gradient_boosting_split_on_a_missing_feature(
+    synthetic_windows, tmp_path
+):
     import io
 
-    Xw, y = windows
+    Xw, y = synthetic_windows
     clf = WindowClassifier(
         HistGradientBoostingClassifier(max_iter=2, random_state=0), features="summary"
     ).fit(Xw, y)
@@ -703,8 +683,8 @@ def _iter_nodes(node):
 
 
 @pytest.mark.skipif(torch.cuda.is_available(), reason="needs a CPU-only machine")
-def test_network_saved_on_cuda_loads_on_cpu(windows, tmp_path):
-    Xw, y = windows
+def test_network_saved_on_cuda_loads_on_cpu(synthetic_windows, tmp_path):
+    Xw, y = synthetic_windows
     clf = CNNClassifier(**TINY_CNN, random_state=0).fit(Xw, y)
     path = save(clf, tmp_path / "m.skm")
 
@@ -770,14 +750,16 @@ def test_private_class_table_names_the_classes_it_imports():
 
 
 @pytest.mark.parametrize("version", ["1.8.2", "1.10.0", "2.0.1"])
-def test_tree_internals_refused_outside_supported_sklearn(version, windows, tmp_path):
+def test_tree_internals_refused_outside_supported_sklearn(
+    version, synthetic_windows, tmp_path
+):
     """Tree models rely on scikit-learn's private classes: outside the tested
     versions saving and loading them says which versions are supported."""
     import sklearn
 
     from sksiam.io._sklearn_private import supported_sklearn
 
-    Xw, y = windows
+    Xw, y = synthetic_windows
     supported = (
         rf"scikit-learn {supported_sklearn()} only; this is scikit-learn {version}"
     )

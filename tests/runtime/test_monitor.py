@@ -15,7 +15,7 @@ from sksiam.classification import (
     WindowClassifier,
 )
 from sksiam.compose import GestureRouter, UnknownKeyWarning
-from sksiam.datasets import load_jigsaws, make_surgical_kinematics
+from sksiam.datasets import load_jigsaws
 from sksiam.metrics import predict_proba_windows
 from sksiam.runtime import (
     MonitorEvent,
@@ -47,11 +47,6 @@ class WindowRecorder(BaseWindowClassifier):
         self.seen_.append(np.array(windows))
         p = 1.0 / (1.0 + np.exp(-windows.mean(axis=(1, 2), dtype=float)))
         return np.column_stack([1.0 - p, p])
-
-
-@pytest.fixture(scope="module")
-def synthetic():
-    return make_surgical_kinematics(n_surgeons=2, n_trials=2, random_state=0)
 
 
 def spinning_trial(synthetic, n_frames=700, turns=3.0):

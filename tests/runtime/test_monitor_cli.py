@@ -18,7 +18,6 @@ from sklearn.pipeline import make_pipeline
 from sksiam.classification import WindowClassifier
 from sksiam.cli import main
 from sksiam.compose import GestureRouter, WindowThresholdClassifierCV
-from sksiam.datasets import make_surgical_kinematics
 from sksiam.datasets._jigsaws import _parse_kinematics
 from sksiam.io import save
 from sksiam.runtime import RuntimeMonitor
@@ -41,11 +40,6 @@ def pipeline(final):
         ChannelStandardScaler(),
         final,
     )
-
-
-@pytest.fixture(scope="module")
-def synthetic():
-    return make_surgical_kinematics(n_surgeons=2, n_trials=2, random_state=0)
 
 
 @pytest.fixture(scope="module")

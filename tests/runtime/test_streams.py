@@ -8,7 +8,7 @@ from sklearn.base import BaseEstimator, TransformerMixin
 from sklearn.pipeline import make_pipeline
 from test_monitor import COLUMNS, spinning_trial
 
-from sksiam.datasets import load_jigsaws, make_surgical_kinematics
+from sksiam.datasets import load_jigsaws
 from sksiam.runtime import RuntimeMonitor
 from sksiam.transformations import (
     ChannelStandardScaler,
@@ -16,11 +16,6 @@ from sksiam.transformations import (
     EulerFeatures,
     SlidingWindows,
 )
-
-
-@pytest.fixture(scope="module")
-def synthetic():
-    return make_surgical_kinematics(n_surgeons=2, n_trials=2, random_state=0)
 
 
 def spinning(synthetic, n_frames=500):

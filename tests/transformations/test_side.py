@@ -8,7 +8,6 @@ from sklearn.pipeline import make_pipeline
 
 from sksiam.classification import SiameseVotingClassifier, WindowClassifier
 from sksiam.compose import GestureRouter
-from sksiam.datasets import make_surgical_kinematics
 from sksiam.metrics import predict_proba_windows
 from sksiam.runtime import RuntimeMonitor
 from sksiam.transformations import (
@@ -23,11 +22,6 @@ from sksiam.transformations import (
     window_statistics,
 )
 from sksiam.utils import SIDE_FEATURES, check_side_features, check_windows
-
-
-@pytest.fixture(scope="module")
-def synthetic():
-    return make_surgical_kinematics(n_surgeons=2, n_trials=2, random_state=0)
 
 
 def side_steps():
