@@ -47,9 +47,10 @@ def _check_backend(args):
         )
 
 
-def _run_units(run, report, args, command_line, **params):
-    """Run ``run(data_home, out, **params)`` with the options of the units.
+def _run_units(run, report, args, command_line, params):
+    """Run ``run(data_home, out, ...)`` with the units' options of `args`.
 
+    `params` names the other attributes of `args` passed on as they are.
     Ctrl-C says how to resume (exit code 130); ``--quiet`` prints only the
     output folder, otherwise ``report(result)`` prints the summary.
     """
@@ -58,7 +59,7 @@ def _run_units(run, report, args, command_line, **params):
         result = run(
             args.data_home,
             args.out,
-            **params,
+            **{name: getattr(args, name) for name in params},
             random_state=args.random_state,
             device=args.device,
             n_jobs=args.n_jobs,
@@ -108,13 +109,7 @@ def run_reproduce(args):
         report,
         args,
         command_line,
-        setups=args.setups,
-        networks=args.networks,
-        baselines=args.baselines,
-        profile=args.profile,
-        tune=args.tune,
-        audit=args.audit,
-        folds=args.folds,
+        ("setups", "networks", "baselines", "profile", "tune", "audit", "folds"),
     )
 
 
@@ -137,12 +132,7 @@ def run_benchmark(args):
         report,
         args,
         _command_line("benchmark", args, options),
-        detectors=args.detectors,
-        setups=args.setups,
-        cv=args.cv,
-        profile=args.profile,
-        tune_threshold=args.tune_threshold,
-        n_bootstraps=args.n_bootstraps,
+        ("detectors", "setups", "cv", "profile", "tune_threshold", "n_bootstraps"),
     )
 
 
