@@ -25,6 +25,27 @@ def _unfrozen(estimator):
     return estimator
 
 
+def check_stream_input(owner, est, shape, n_side):
+    """Raise, naming `owner`, if streamed windows do not fit the classifier `est`.
+
+    `shape` is a window's ``(n_channels, window)``, `n_side` its side-feature
+    count; `est` is a fitted window-protocol classifier.
+    """
+    name = type(est).__name__
+    fitted = (est.n_channels_, est.window_length_)
+    if tuple(shape) != fitted:
+        raise ValueError(
+            f"{owner}: the pipeline makes windows of shape {tuple(shape)} but its "
+            f"{name} was fitted on windows of shape {fitted}."
+        )
+    n_fit = getattr(est, "n_side_features_", 0)
+    if n_side != n_fit:
+        raise ValueError(
+            f"{owner}: the pipeline's steps make {n_side} side features per window "
+            f"but its {name} was fitted with {n_fit}."
+        )
+
+
 def window_proba_function(estimator, *, owner):
     """A fast ``(stack, side=None, context=None) -> proba`` for one row's windows.
 
@@ -43,26 +64,16 @@ def window_proba_function(estimator, *, owner):
     if fast is not None:
         return fast(owner=owner)
     if isinstance(est, BaseWindowClassifier):
-        n_channels, length = est.n_channels_, est.window_length_
+        fitted = (est.n_channels_, est.window_length_)
         n_fit = getattr(est, "n_side_features_", 0)
-        name = type(est).__name__
 
         def proba(stack, side=None, context=None):
-            if stack.shape[1:] != (n_channels, length):
-                raise ValueError(
-                    f"{owner}: the pipeline makes windows of shape "
-                    f"{stack.shape[1:]} but its {name} was fitted on windows of "
-                    f"shape {(n_channels, length)}."
-                )
+            n_side = 0 if side is None else side.shape[1]
+            if stack.shape[1:] != fitted or n_side != n_fit:
+                check_stream_input(owner, est, stack.shape[1:], n_side)
             w = np.asarray(stack, dtype=np.float32)
             if side is not None:
                 side = np.asarray(side, dtype=np.float32)
-            n_side = 0 if side is None else side.shape[1]
-            if n_side != n_fit:
-                raise ValueError(
-                    f"{owner}: the pipeline's steps make {n_side} side features "
-                    f"per window but its {name} was fitted with {n_fit}."
-                )
             return est._predict_side_proba(w, side)
 
         return proba

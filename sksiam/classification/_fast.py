@@ -30,6 +30,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from ._base import check_stream_input
 from ._torch_utils import eval_mode
 
 __all__ = ["INFERENCE_OPTIONS", "FastWindowProba", "inference_backend"]
@@ -335,17 +336,14 @@ class FastWindowProba:
         return np.array(stack, dtype=np.float32, order="C")
 
     def _side_input(self, side, n):
-        got = 0 if side is None else side.shape[-1]
-        if got != self._n_side:
-            name = type(self.estimator).__name__
-            raise ValueError(
-                f"{self.owner}: the pipeline's steps make {got} side features per "
-                f"window but its {name} was fitted with {self._n_side}."
-            )
         if side is None:
             return None
-        side = np.asarray(side).reshape(n, got)
-        out = self._side[:n] if n <= len(self._side) else np.empty((n, got), "f4")
+        side = np.asarray(side).reshape(n, self._n_side)
+        out = (
+            self._side[:n]
+            if n <= len(self._side)
+            else np.empty((n, self._n_side), "f4")
+        )
         np.subtract(side, self._mean, out=out, casting="unsafe")
         np.divide(out, self._scale, out=out)
         return out
@@ -369,12 +367,9 @@ class FastWindowProba:
         stack = np.asarray(stack)
         if stack.ndim == 2:
             stack = stack[None]
-        if stack.shape[1:] != self._shape:
-            raise ValueError(
-                f"{self.owner}: the pipeline makes windows of shape "
-                f"{stack.shape[1:]} but its {type(self.estimator).__name__} was "
-                f"fitted on windows of shape {self._shape}."
-            )
+        n_side = 0 if side is None else np.shape(side)[-1]
+        if stack.shape[1:] != self._shape or n_side != self._n_side:
+            check_stream_input(self.owner, self.estimator, stack.shape[1:], n_side)
         n = len(stack)
         x = self._window_input(stack)
         s = self._side_input(side, n)
