@@ -38,12 +38,21 @@ against the prototypes of ``--methods`` for each ``--prototypes`` count,
 weighted (cluster sizes) and unweighted, with the mean gap between the
 prototype and full vote fractions and how often they agree on the label.
 
+``--training`` measures only training: seconds per epoch at
+``--train-windows`` training windows, today's fit against the fit before
+issue 12 (each window re-encoded once per pair it is in, reproduced here as
+``per_pair_logits``), as a ratio, with the windows encoded per batch and the
+largest relative difference of the epoch losses; ``--pair-pool`` adds a fit
+whose batches draw their pairs among that many windows.
+
 Examples::
 
     OMP_NUM_THREADS=1 python benchmarks/bench_siamese.py --threads 1 \\
         --references 409 1410 2500 --prototypes 64 --naive-windows 1
     OMP_NUM_THREADS=1 python benchmarks/bench_siamese.py --threads 1 --auc \\
         --data-home /work/shared/jigsaws --prototypes 16 32 64 128 256
+    OMP_NUM_THREADS=1 python benchmarks/bench_siamese.py --threads 1 --training \\
+        --train-windows 190 --batch-size 32 --pair-pool 16
 """
 
 import argparse
@@ -57,12 +66,15 @@ import numpy as np
 import torch
 from sklearn.base import clone
 
-from sksiam.classification import SiameseVotingClassifier
+from sksiam.classification import SiameseVotingClassifier, _siamese
 from sksiam.classification._siamese import (
     _ENCODE_BATCH,
     _cached_votes,
     _encode,
+    _encodes_per_window,
     _naive_votes,
+    _sample_pairs,
+    _sample_pooled_pairs,
 )
 
 PAPER_GPU_MS = {"cnn": 1.86, "lstm": 14.95}
@@ -89,6 +101,137 @@ def gst_reference_size(data_home, downsample, window, stride):
             train = rows[(rows["supertrial"] != held_out) & (rows["error"] == 0)]
             best = max(best, (int(train["n_windows"].sum()), gesture, int(held_out)))
     return best
+
+
+def per_pair_logits(net, X, first, second, *, unique):
+    """Training logits as computed before issue 12 (the reference): both sides
+    of every pair through the encoder in one pass, each window once per use."""
+    xa, xb = X[first], X[second]
+    e = net.encode(torch.cat([xa, xb]))
+    return net.compare(e[: len(xa)], e[len(xa) :])
+
+
+def windows_per_batch(clf, y, unique):
+    """Mean number of windows one epoch's batches put through the encoder."""
+    generator = torch.Generator().manual_seed(0)
+    y = torch.as_tensor(y)
+    if clf.pair_pool is None:
+        first, second, _ = _sample_pairs(y, clf.n_pairs, clf.pair_balance, generator)
+    else:
+        first, second, _ = _sample_pooled_pairs(
+            y, clf.n_pairs, clf.batch_size, clf.pair_pool, clf.pair_balance, generator
+        )
+    counts = []
+    for start in range(0, clf.n_pairs, clf.batch_size):
+        stop = start + clf.batch_size
+        index = torch.cat([first[start:stop], second[start:stop]])
+        counts.append(len(torch.unique(index)) if unique else len(index))
+    return float(np.mean(counts))
+
+
+def timed_fit(clf, X, y, pair_logits=None):
+    """Seconds of one fit, with `pair_logits` standing in for the package's."""
+    saved = _siamese._pair_logits
+    if pair_logits is not None:
+        _siamese._pair_logits = pair_logits
+    try:
+        start = time.perf_counter()
+        clf.fit(X, y)
+        return time.perf_counter() - start
+    finally:
+        _siamese._pair_logits = saved
+
+
+def bench_training(encoder, n_windows, args, rng):
+    """Seconds per training epoch: per-pair encoding (before) against now.
+
+    Fits run interleaved, `--repeats` times each, on the same synthetic
+    windows (half of them erroneous); the median is kept. With
+    ``--pair-pool`` a third fit draws each batch's pairs among that many
+    windows (a different fit, not only a faster one).
+    """
+    shape = (args.n_channels, args.window)
+    n_err = n_windows // 2
+    X = rng.normal(size=(n_windows, *shape)).astype(np.float32)
+    X[:n_err] += 0.5
+    y = np.r_[np.ones(n_err, int), np.zeros(n_windows - n_err, int)]
+    clf = SiameseVotingClassifier(
+        encoder,
+        n_pairs=args.n_pairs,
+        batch_size=args.batch_size,
+        max_epochs=args.epochs,
+        random_state=0,
+    )
+    clone(clf).set_params(n_pairs=2 * args.batch_size, max_epochs=1).fit(X, y)
+    variants = {"before": (clf, per_pair_logits), "now": (clone(clf), None)}
+    if args.pair_pool:
+        variants["pool"] = (clone(clf).set_params(pair_pool=args.pair_pool), None)
+    times = {name: [] for name in variants}
+    for _ in range(args.repeats):
+        for name, (model, pair_logits) in variants.items():
+            times[name].append(timed_fit(model, X, y, pair_logits))
+    # The fits end by encoding the normal windows once; not part of an epoch.
+    fitted = variants["now"][0]
+    start = time.perf_counter()
+    _encode(fitted.module_, torch.tensor(fitted.references_), _ENCODE_BATCH)
+    encode_s = time.perf_counter() - start
+    epoch = {
+        k: (float(np.median(t)) - encode_s) / args.epochs for k, t in times.items()
+    }
+    unique = _encodes_per_window(fitted.module_.encoder)
+    before, now = variants["before"][0], fitted
+    result = {
+        "model": NAMES[encoder],
+        "windows": n_windows,
+        "batch": args.batch_size,
+        "enc_before": windows_per_batch(before, y, unique=False),
+        "enc_now": windows_per_batch(now, y, unique=unique),
+        "before_s": epoch["before"],
+        "now_s": epoch["now"],
+        "ratio": epoch["before"] / epoch["now"],
+        "loss_diff": float(
+            np.max(
+                np.abs(np.subtract(now.loss_curve_, before.loss_curve_))
+                / np.abs(before.loss_curve_)
+            )
+        ),
+    }
+    if args.pair_pool:
+        pool = variants["pool"][0]
+        result["enc_pool"] = windows_per_batch(pool, y, unique=unique)
+        result["pool_s"] = epoch["pool"]
+        result["pool_ratio"] = epoch["before"] / epoch["pool"]
+    return result
+
+
+def print_training(results):
+    keys = [
+        ("model", "{:<12}", "model"),
+        ("windows", "{:>7}", "windows"),
+        ("batch", "{:>5}", "batch"),
+        ("enc_before", "{:>10.1f}", "enc before"),
+        ("enc_now", "{:>7.1f}", "enc now"),
+        ("before_s", "{:>10.2f}", "s/ep before"),
+        ("now_s", "{:>9.2f}", "s/ep now"),
+        ("ratio", "{:>6.2f}x", "ratio"),
+        ("loss_diff", "{:>9.1e}", "loss diff"),
+        ("enc_pool", "{:>8.1f}", "enc pool"),
+        ("pool_s", "{:>9.2f}", "s/ep pool"),
+        ("pool_ratio", "{:>6.2f}x", "ratio"),
+    ]
+    keys = [k for k in keys if k[0] in results[0]]
+    widths = [max(len(h), len(f.format(results[0][k]))) for k, f, h in keys]
+    heads = [h.rjust(w) for (_, _, h), w in zip(keys, widths, strict=True)]
+    print("  ".join([heads[0].strip().ljust(widths[0]), *heads[1:]]))
+    for r in results:
+        cells = zip(keys, widths, strict=True)
+        print("  ".join(f.format(r[k]).rjust(w) for (k, f, _), w in cells))
+    print(
+        "\nenc: windows through the encoder per batch (mean over an epoch); "
+        "s/ep: seconds per epoch (median fit less the final reference "
+        "encoding); ratio: before / now; loss diff: largest relative "
+        "difference of the epoch losses, before vs now."
+    )
 
 
 def percentile_ms(times, q):
@@ -444,6 +587,14 @@ def main(argv=None):
     parser.add_argument("--naive-windows", type=int, default=4)
     parser.add_argument("--threads", type=int, default=None)
     parser.add_argument(
+        "--training",
+        action="store_true",
+        help="only time training epochs, before (per-pair encoding) and now",
+    )
+    parser.add_argument("--train-windows", nargs="+", type=int, default=[2000])
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--pair-pool", type=int, default=None)
+    parser.add_argument(
         "--prototypes", nargs="+", type=int, default=[], help="n_prototypes to try"
     )
     parser.add_argument(
@@ -462,6 +613,26 @@ def main(argv=None):
 
     if args.threads:
         torch.set_num_threads(args.threads)
+    if args.training:
+        print(
+            f"torch {torch.__version__}, {torch.get_num_threads()} threads, windows "
+            f"{args.n_channels} x {args.window}, {args.n_pairs} pairs/epoch, "
+            f"{args.epochs} epoch(s), median of {args.repeats}\n"
+        )
+        rng = np.random.default_rng(0)
+        load_before = os.getloadavg()[0]
+        print_training(
+            [
+                bench_training(enc, n, args, rng)
+                for n in args.train_windows
+                for enc in args.encoders
+            ]
+        )
+        print(
+            f"\n1-minute load average: {load_before:.2f} before, "
+            f"{os.getloadavg()[0]:.2f} after ({os.cpu_count()} CPUs)"
+        )
+        return
     if args.auc:
         if not args.data_home:
             parser.error("--auc needs --data-home")
