@@ -112,6 +112,31 @@ _SEQUENCE_TRANSFORMER = {
     "check_methods_sample_order_invariance": "frames of one sequence are ordered",
 }
 
+# Checks that fit on their own small random arrays: both EulerFeatures and the
+# default Siamese classifier fail each of them (and a few more of their kind).
+_FITTING_CHECKS = [
+    "check_dict_unchanged",
+    "check_dont_overwrite_parameters",
+    "check_dtype_object",
+    "check_estimators_dtypes",
+    "check_estimators_fit_returns_self",
+    "check_estimators_nan_inf",
+    "check_estimators_overwrite_params",
+    "check_estimators_pickle",
+    "check_f_contiguous_array_estimator",
+    "check_fit2d_predict1d",
+    "check_fit_check_is_fitted",
+    "check_fit_idempotent",
+    "check_fit_score_takes_y",
+    "check_methods_sample_order_invariance",
+    "check_methods_subset_invariance",
+    "check_n_features_in",
+    "check_n_features_in_after_fitting",
+    "check_pipeline_consistency",
+    "check_positive_only_tag_during_fit",
+    "check_readonly_memmap_input",
+]
+
 # EulerFeatures needs the 76 JIGSAWS columns (four 19-column manipulator blocks);
 # the checks' random data has 1-10 columns, so every check that fits on it meets
 # the column-count error first. tests/transformations/test_euler.py runs the core
@@ -120,27 +145,8 @@ _NEEDS_76_COLUMNS = "the checks' random data lacks the 76 JIGSAWS columns"
 _EULER = {
     name: _NEEDS_76_COLUMNS
     for name in [
-        "check_dict_unchanged",
-        "check_dont_overwrite_parameters",
-        "check_dtype_object",
-        "check_estimators_dtypes",
-        "check_estimators_fit_returns_self",
-        "check_estimators_nan_inf",
-        "check_estimators_overwrite_params",
-        "check_estimators_pickle",
-        "check_f_contiguous_array_estimator",
+        *_FITTING_CHECKS,
         "check_fit2d_1sample",
-        "check_fit2d_predict1d",
-        "check_fit_check_is_fitted",
-        "check_fit_idempotent",
-        "check_fit_score_takes_y",
-        "check_methods_sample_order_invariance",
-        "check_methods_subset_invariance",
-        "check_n_features_in",
-        "check_n_features_in_after_fitting",
-        "check_pipeline_consistency",
-        "check_positive_only_tag_during_fit",
-        "check_readonly_memmap_input",
         "check_transformer_data_not_an_array",
         "check_transformer_general",
         "check_transformer_preserve_dtypes",
@@ -173,29 +179,10 @@ _SHORT_WINDOWS = "the checks' windows (1-10 samples) are shorter than 16"
 _DEFAULT_SIAMESE = {
     name: _SHORT_WINDOWS
     for name in [
+        *_FITTING_CHECKS,
         "check_classifier_data_not_an_array",
         "check_classifiers_train",
-        "check_dict_unchanged",
-        "check_dont_overwrite_parameters",
-        "check_dtype_object",
-        "check_estimators_dtypes",
-        "check_estimators_fit_returns_self",
-        "check_estimators_nan_inf",
-        "check_estimators_overwrite_params",
-        "check_estimators_pickle",
-        "check_f_contiguous_array_estimator",
         "check_fit2d_1feature",
-        "check_fit2d_predict1d",
-        "check_fit_check_is_fitted",
-        "check_fit_idempotent",
-        "check_fit_score_takes_y",
-        "check_methods_sample_order_invariance",
-        "check_methods_subset_invariance",
-        "check_n_features_in",
-        "check_n_features_in_after_fitting",
-        "check_pipeline_consistency",
-        "check_positive_only_tag_during_fit",
-        "check_readonly_memmap_input",
         "check_supervised_y_2d",
     ]
 }
