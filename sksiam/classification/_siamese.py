@@ -199,12 +199,17 @@ def _pair_logits(net, X, first, second, *, unique):
 @torch.no_grad()
 def _encode(net, windows, batch_size):
     """Encode windows in batches of `batch_size`."""
-    return torch.cat(
+    return _cat(
         [
             net.encode(windows[start : start + batch_size])
             for start in range(0, len(windows), batch_size)
         ]
     )
+
+
+def _cat(parts):
+    """``torch.cat(parts)``, without the copy of a single part (one window)."""
+    return parts[0] if len(parts) == 1 else torch.cat(parts)
 
 
 @torch.no_grad()
@@ -238,7 +243,7 @@ def _cached_votes(net, windows, reference_embeddings, batch_size, weights=None):
     embeddings = _encode(net, windows, _ENCODE_BATCH)
     step = max(1, batch_size // len(reference_embeddings))
     refs = reference_embeddings[None, :, :]
-    return torch.cat(
+    return _cat(
         [
             _votes(
                 net.compare(embeddings[start : start + step, None, :], refs), weights
@@ -832,7 +837,8 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         weights = self._vote_weights()
         if weights is not None:
             weights = torch.as_tensor(weights, device=device)
-        with eval_mode(self.module_):
+        # inference_mode: less bookkeeping per op than no_grad alone.
+        with eval_mode(self.module_), torch.inference_mode():
             votes = _cached_votes(
                 self.module_,
                 X,

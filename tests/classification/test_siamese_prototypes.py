@@ -6,60 +6,29 @@ import joblib
 import numpy as np
 import pytest
 import torch
-from _settings import ENCODERS
 from sklearn.base import clone
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.utils._param_validation import InvalidParameterError
+from test_siamese import make_rows, tiny
 
 from sksiam import io
-from sksiam.classification import SiameseVotingClassifier, _siamese
+from sksiam.classification import _siamese
 from sksiam.classification._siamese import _encode, _select_prototypes
 from sksiam.utils import check_windows
 
 METHODS = ["kmeans", "kmedoids", "farthest"]
-N_CHANNELS, WINDOW = 3, 16
-
-
-def make_rows(n_rows, seed):
-    """Rows of 1-4 windows; erroneous rows carry an offset and a fast sine."""
-    rng = np.random.RandomState(seed)
-    t = np.arange(WINDOW)
-    y = np.arange(n_rows) % 2
-    rows = []
-    for label in y:
-        phase = rng.uniform(0, 2 * np.pi, size=(rng.randint(1, 5), N_CHANNELS, 1))
-        w = np.sin(2 * np.pi * t / WINDOW + phase) + 0.3 * rng.normal(size=phase.shape)
-        if label:
-            w[:, 0] += np.sin(2 * np.pi * 4 * t / WINDOW)
-            w[:, 1] += 1.0
-        rows.append(w.astype(np.float32))
-    return rows, y
-
-
-def tiny(**params):
-    defaults = dict(
-        **ENCODERS["cnn"],
-        head_hidden=(8,),
-        n_pairs=256,
-        lr=0.01,
-        batch_size=32,
-        max_epochs=4,
-        random_state=0,
-    )
-    return SiameseVotingClassifier(**{**defaults, **params})
 
 
 @pytest.fixture(scope="module")
 def data():
-    X_a, y_a = make_rows(40, seed=0)
-    X_b, y_b = make_rows(20, seed=1)
-    return X_a, y_a, X_b, y_b
+    """Training rows A and other rows B."""
+    return (*make_rows(40, seed=0), *make_rows(20, seed=1))
 
 
 @pytest.fixture(scope="module")
 def full(data):
-    X_a, y_a, _, _ = data
-    return tiny().fit(X_a, y_a)
+    """Voting against every normal window of A."""
+    return tiny().fit(*data[:2])
 
 
 @pytest.fixture(scope="module", params=METHODS)
