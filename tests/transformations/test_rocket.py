@@ -6,6 +6,7 @@ import joblib
 import numpy as np
 import pandas as pd
 import pytest
+from _settings import short_windows
 from sklearn.base import clone
 from sklearn.pipeline import make_pipeline
 from sklearn.utils._param_validation import InvalidParameterError
@@ -15,13 +16,9 @@ pytest.importorskip("numba")
 
 from sksiam import io as skio  # noqa: E402
 from sksiam.classification import WindowClassifier  # noqa: E402
-from sksiam.datasets import make_surgical_kinematics  # noqa: E402
 from sksiam.transformations import (  # noqa: E402
     ChannelStandardScaler,
-    Downsample,
-    EulerFeatures,
     RocketFeatures,
-    SlidingWindows,
     WindowStatistics,
 )
 from sksiam.utils import SIDE_FEATURES  # noqa: E402
@@ -128,18 +125,21 @@ def test_fitted_on_train_only():
     assert not np.array_equal(other, alone)
 
 
-def test_window_classifier_on_side_features_only():
-    X, y = make_surgical_kinematics(
-        n_surgeons=2, n_trials=2, random_state=0, return_X_y=True
-    )
+@pytest.fixture(scope="module")
+def side_only(synthetic_Xy):
+    """A window classifier on the Rocket side features only, fitted: X, y, pipe."""
+    X, y = synthetic_Xy
     pipe = make_pipeline(
-        EulerFeatures(),
-        Downsample(2),
-        SlidingWindows(10, 5),
+        *short_windows(),
         ChannelStandardScaler(),
         _rocket(),
         WindowClassifier(features=None),
-    ).fit(X, y)
+    )
+    return X, y, pipe.fit(X, y)
+
+
+def test_window_classifier_on_side_features_only(side_only):
+    X, y, pipe = side_only
     pred = pipe.predict(X)
     assert pred.shape == (len(X),) and set(pred) <= {0, 1}
     assert pipe.predict_proba(X).shape == (len(X), 2)
@@ -226,21 +226,11 @@ def test_io_refuses_fitted_joblib_round_trips(tmp_path):
     np.testing.assert_array_equal(loaded.predict_proba(X), pipe.predict_proba(X))
 
 
-def test_runtime_monitor_equals_batch():
+def test_runtime_monitor_equals_batch(side_only):
     from sksiam.metrics import predict_proba_windows
     from sksiam.runtime import RuntimeMonitor
 
-    X, y = make_surgical_kinematics(
-        n_surgeons=2, n_trials=2, random_state=0, return_X_y=True
-    )
-    pipe = make_pipeline(
-        EulerFeatures(),
-        Downsample(2),
-        SlidingWindows(10, 5),
-        ChannelStandardScaler(),
-        _rocket(),
-        WindowClassifier(features=None),
-    ).fit(X, y)
+    X, _, pipe = side_only
     row = X.iloc[[2]]
     frames = row["kinematics"].iloc[0]
     events = list(RuntimeMonitor(pipe).replay(frames))
