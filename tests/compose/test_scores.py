@@ -3,6 +3,7 @@
 import joblib
 import numpy as np
 import pytest
+from _checks import assert_row_streams_as_batch
 from sklearn.base import clone
 from sklearn.ensemble import HistGradientBoostingClassifier
 from sklearn.model_selection import KFold, StratifiedKFold, cross_val_score
@@ -242,20 +243,7 @@ def test_monitor_equals_batch(synthetic, y):
     pipe.set_params(windowcontext__indicators=("task",)).fit(X, y)
     monitor = RuntimeMonitor(pipe, context={"task": X["task"].iloc[0]})
     for i in np.argsort(X["kinematics"].map(len).to_numpy())[-2:]:  # the longest
-        row = X.iloc[[i]]
-        frames = row["kinematics"].iloc[0]
-        events = list(
-            monitor.replay(
-                frames,
-                gestures=[row["gesture"].iloc[0]] * len(frames),
-                context={"task": row["task"].iloc[0]},
-            )
-        )
-        batch, _ = predict_proba_windows(pipe, row)
-        assert len(events) == len(batch) > 1
-        np.testing.assert_allclose(
-            [e.probability for e in events], batch[:, 1], rtol=1e-6, atol=1e-6
-        )
+        assert len(assert_row_streams_as_batch(monitor, pipe, X.iloc[[i]])) > 1
 
 
 # ----------------------------------------------------------------- errors

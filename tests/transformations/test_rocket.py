@@ -6,6 +6,7 @@ import joblib
 import numpy as np
 import pandas as pd
 import pytest
+from _checks import assert_row_streams_as_batch
 from _settings import short_windows
 from sklearn.base import clone
 from sklearn.pipeline import make_pipeline
@@ -227,15 +228,9 @@ def test_io_refuses_fitted_joblib_round_trips(tmp_path):
 
 
 def test_runtime_monitor_equals_batch(side_only):
-    from sksiam.metrics import predict_proba_windows
     from sksiam.runtime import RuntimeMonitor
 
     X, _, pipe = side_only
-    row = X.iloc[[2]]
-    frames = row["kinematics"].iloc[0]
-    events = list(RuntimeMonitor(pipe).replay(frames))
-    batch, _ = predict_proba_windows(pipe, row)
-    assert len(events) == len(batch) > 0
-    np.testing.assert_allclose(
-        [e.probability for e in events], batch[:, 1], rtol=1e-6, atol=1e-6
-    )
+    monitor = RuntimeMonitor(pipe)
+    events = assert_row_streams_as_batch(monitor, pipe, X.iloc[[2]], with_context=False)
+    assert len(events) > 0

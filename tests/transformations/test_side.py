@@ -3,6 +3,7 @@
 import numpy as np
 import pandas as pd
 import pytest
+from _checks import assert_row_streams_as_batch
 from sklearn.ensemble import HistGradientBoostingClassifier
 from sklearn.pipeline import make_pipeline
 
@@ -152,20 +153,7 @@ def test_monitor_with_side_steps_equals_batch(synthetic):
     ).fit(X, y)
     monitor = RuntimeMonitor(pipe, context={"task": X["task"].iloc[2]})
     for i in (2, 3):  # whole instances streamed on their own
-        row = X.iloc[[i]]
-        frames = row["kinematics"].iloc[0]
-        events = list(
-            monitor.replay(
-                frames,
-                gestures=[row["gesture"].iloc[0]] * len(frames),
-                context={"task": row["task"].iloc[0]},
-            )
-        )
-        batch, _ = predict_proba_windows(pipe, row)
-        assert len(events) == len(batch)
-        np.testing.assert_allclose(
-            [e.probability for e in events], batch[:, 1], rtol=1e-6, atol=1e-6
-        )
+        assert_row_streams_as_batch(monitor, pipe, X.iloc[[i]])
     # Two instances back to back: position and history restart at the change.
     a, b = X.iloc[2]["kinematics"], X.iloc[3]["kinematics"]
     n_a = (len(a) // 2 - 30) // 20 + 1  # windows wholly inside the first
