@@ -12,11 +12,9 @@ from sklearn.pipeline import Pipeline
 from sklearn.utils import Bunch, _safe_indexing
 from sklearn.utils._param_validation import HasMethods, StrOptions
 from sklearn.utils.metaestimators import _BaseComposition
-from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import (
     _num_samples,
     check_is_fitted,
-    column_or_1d,
     validate_data,
 )
 
@@ -25,7 +23,7 @@ from ..model_selection import LeaveOneSupertrialOut
 from ..utils import check_side_features
 from ..utils._predict import _resolve_window_estimator
 from ..utils._predict import predict_proba_windows as _predict_proba_windows
-from ..utils._windows import _holds_stacks
+from ..utils._windows import _check_row_labels, _holds_stacks
 
 __all__ = ["WindowStackingClassifier", "WindowVotingClassifier"]
 
@@ -171,19 +169,7 @@ class _BaseWindowEnsemble(MetaEstimatorMixin, ClassifierMixin, _BaseComposition)
         return kept
 
     def _check_y(self, X, y):
-        if y is None:
-            raise ValueError(
-                f"{type(self).__name__} requires y to be passed, but the target y "
-                "is None."
-            )
-        y = column_or_1d(np.asarray(y), warn=True)
-        if len(y) != _num_samples(X):
-            raise ValueError(
-                f"X has {_num_samples(X)} rows but y has {len(y)} labels; give one "
-                "label per row (gesture instance)."
-            )
-        check_classification_targets(y)
-        return y
+        return _check_row_labels(y, _num_samples(X), type(self).__name__)
 
     def _check_classes(self, name, classes, where=""):
         if not np.array_equal(np.asarray(classes), self.classes_):

@@ -22,17 +22,16 @@ from sklearn.utils._metadata_requests import (
 )
 from sklearn.utils._param_validation import HasMethods, StrOptions
 from sklearn.utils.metaestimators import available_if
-from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import (
     _check_method_params,
     _num_samples,
     check_is_fitted,
-    column_or_1d,
 )
 
 from ..classification import TrivialWindowClassifier
 from ..utils import SIDE_FEATURES, natural_sort_key
 from ..utils._predict import predict_proba_windows as _predict_proba_windows
+from ..utils._windows import _check_row_labels
 
 __all__ = ["GestureRouter", "UnknownKeyWarning", "SETUPS"]
 
@@ -407,13 +406,7 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
         """
         if _n_rows(X) == 0:
             raise ValueError("GestureRouter: X holds 0 sample(s); nothing to fit.")
-        y = column_or_1d(np.asarray(y), warn=True)
-        if len(y) != _n_rows(X):
-            raise ValueError(
-                f"X has {_n_rows(X)} rows but y has {len(y)} labels; give one label "
-                "per row."
-            )
-        check_classification_targets(y)
+        y = _check_row_labels(y, _n_rows(X), "GestureRouter")
         if _routing_enabled():
             routed = process_routing(self, "fit", **fit_params)
         else:

@@ -29,7 +29,8 @@ Plain containers are accepted as well:
 
 import numpy as np
 import pandas as pd
-from sklearn.utils.validation import _num_samples
+from sklearn.utils.multiclass import check_classification_targets
+from sklearn.utils.validation import _num_samples, column_or_1d
 
 __all__ = [
     "KINEMATICS",
@@ -268,6 +269,24 @@ def window_rows(X):
     stacks = get_sequences(X)
     counts = np.array([np.asarray(s).shape[0] for s in stacks], dtype=int)
     return np.repeat(np.arange(len(stacks)), counts)
+
+
+def _check_row_labels(y, n_rows, owner):
+    """`y` as a 1-d array of class labels, one per row of an input of `n_rows`.
+
+    `owner` (the estimator's class name) says who needs the labels when `y`
+    is None.
+    """
+    if y is None:
+        raise ValueError(f"{owner} requires y to be passed, but the target y is None.")
+    y = column_or_1d(np.asarray(y), warn=True)
+    if len(y) != n_rows:
+        raise ValueError(
+            f"X has {n_rows} rows but y has {len(y)} labels; give one label per "
+            "row (gesture instance)."
+        )
+    check_classification_targets(y)
+    return y
 
 
 def check_side_features(X, rows, *, n_side=None, name="X"):
