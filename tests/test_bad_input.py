@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from _settings import TINY_CNN, TINY_LSTM, short_windows
+from _settings import CNN_ENCODER, TINY_CNN, TINY_LSTM, TINY_SIAMESE, short_windows
 from sklearn.base import clone
 from sklearn.exceptions import FitFailedWarning, InconsistentVersionWarning
 from sklearn.model_selection import cross_val_score
@@ -56,13 +56,7 @@ DETECTORS = {
     "trivial": TrivialWindowClassifier(),
     "cnn": CNNClassifier(**TINY_CNN),
     "lstm": LSTMClassifier(**TINY_LSTM),
-    "siamese": SiameseVotingClassifier(
-        conv_channels=(4,),
-        kernel_size=3,
-        head_hidden=(8,),
-        n_pairs=32,
-        max_epochs=1,
-    ),
+    "siamese": SiameseVotingClassifier(**CNN_ENCODER, **TINY_SIAMESE),
     "router": GestureRouter(WindowClassifier(), by="gesture"),
 }
 

@@ -341,25 +341,17 @@ def test_matrix_features_options(synthetic):
 
 
 def test_matrix_knn(synthetic):
-    kl = gesture_kl_matrix(
-        synthetic,
+    params = dict(
         gestures=("G1", "G3"),
         estimator="knn",
         per_feature=False,
         max_samples=300,
         random_state=0,
     )
+    kl = gesture_kl_matrix(synthetic, **params)
     assert np.isfinite(kl.to_numpy()).all()
     assert kl.attrs["n_samples"][("Suturing", "G3")] == 300
-    again = gesture_kl_matrix(
-        synthetic,
-        gestures=("G1", "G3"),
-        estimator="knn",
-        per_feature=False,
-        max_samples=300,
-        random_state=0,
-    )
-    pd.testing.assert_frame_equal(kl, again)
+    pd.testing.assert_frame_equal(kl, gesture_kl_matrix(synthetic, **params))
 
 
 def test_matrix_errors(synthetic):
