@@ -48,6 +48,7 @@ from ._e2e_threshold import (
     _instance_maxima_windows,
     _recall_threshold,
 )
+from ._profiles import reads_gesture
 from ._streams import _TRIAL_COLUMNS, _check_preprocessing, stream_windows
 
 __all__ = ["evaluate_end_to_end"]
@@ -278,7 +279,14 @@ def evaluate_end_to_end(
         (by,) if isinstance(by, str) else tuple(by)
     )
     detector = CNNClassifier() if detector is None else detector
-    monitor_mode = _side_steps(detector) is not None
+    side_steps = _side_steps(detector)
+    monitor_mode = side_steps is not None
+    # Gestures are predicted where windows are routed by them, or where a
+    # side-feature step reads them (G*T* with gesture indicators): the
+    # "predicted" figures then use the gesture classifier's, not the oracle's.
+    predicts_gesture = routes_by_gesture or (
+        monitor_mode and reads_gesture([step for _, step in side_steps])
+    )
     if gesture_classifier is None:
         gesture_classifier = GestureClassifier()
     cv = LeaveOneSupertrialOut() if cv is None else cv
@@ -306,8 +314,9 @@ def evaluate_end_to_end(
         preprocessing=_check_preprocessing(preprocessing)[0],
         detector=detector,
         by=by,
-        gesture_classifier=gesture_classifier if routes_by_gesture else None,
+        gesture_classifier=gesture_classifier if predicts_gesture else None,
         routes_by_gesture=routes_by_gesture,
+        predicts_gesture=predicts_gesture,
         monitor_mode=monitor_mode,
         labelled=(windows["gesture"] != other).to_numpy(),
         error=windows["error"].fillna(0).to_numpy(dtype=int),
@@ -335,7 +344,7 @@ def evaluate_end_to_end(
             run, train, test, return_models=return_models
         )
         proba_oracle[test], proba_predicted[test] = oracle, routed
-        if routes_by_gesture:
+        if predicts_gesture:
             predicted[test] = gestures_seen
         if return_models:
             models.append(model)
@@ -367,7 +376,7 @@ def evaluate_end_to_end(
         cut = threshold
     table = windows.drop(columns=KINEMATICS).assign(
         fold=fold_of,
-        predicted_gesture=predicted if routes_by_gesture else None,
+        predicted_gesture=predicted if predicts_gesture else None,
         proba_oracle=proba_oracle,
         proba_predicted=proba_predicted,
         alarm_oracle=np.nan_to_num(proba_oracle, nan=-1.0) >= cut,
@@ -377,7 +386,7 @@ def evaluate_end_to_end(
     period = windows.attrs["stride"] * windows.attrs["factor"] / float(frame_rate)
     labelled, error = run.labelled, run.error
     summary = _summarise(
-        table, instances, labelled, error, routes_by_gesture, period, frame_rate
+        table, instances, labelled, error, predicts_gesture, period, frame_rate
     )
     per_fold = pd.DataFrame(
         [
@@ -386,7 +395,7 @@ def evaluate_end_to_end(
                 "held_out": held_out,
                 "windows": len(test),
                 **_scores(
-                    table.iloc[test], labelled[test], error[test], routes_by_gesture
+                    table.iloc[test], labelled[test], error[test], predicts_gesture
                 ),
             }
             for fold, held_out, test in fold_rows
@@ -408,7 +417,7 @@ def evaluate_end_to_end(
         summary[f"f1_{mode}_fold_std"] = float(per_fold[f"f1_{mode}"].std(ddof=0))
     result = Bunch(
         summary=summary,
-        per_gesture=_per_gesture(table, error, routes_by_gesture, other),
+        per_gesture=_per_gesture(table, error, predicts_gesture, other),
         per_fold=per_fold,
         windows=table,
         instances=instances.reset_index(drop=True),
@@ -421,7 +430,7 @@ def evaluate_end_to_end(
             "detector": _detector_name(detector),
             "mode": "monitor" if monitor_mode else "windows",
             "gesture_classifier": type(gesture_classifier).__name__
-            if routes_by_gesture
+            if predicts_gesture
             else None,
         },
     )
@@ -458,10 +467,10 @@ def _run_fold(run, train, test, *, return_models):
             windows.iloc[test],
             run.frame,
             other=run.other,
-            routes_by_gesture=run.routes_by_gesture,
+            predicts_gesture=run.predicts_gesture,
             frame_rate=run.frame_rate,
         )
-        return oracle, routed, gestures if run.routes_by_gesture else None, model
+        return oracle, routed, gestures if run.predicts_gesture else None, model
     scaler, gc, router = _fit_window_router(
         windows,
         train,

@@ -159,9 +159,7 @@ def _plain(value):
     return value.item() if isinstance(value, np.generic) else value
 
 
-def _replay_trials(
-    model, data, windows, frame, *, other, routes_by_gesture, frame_rate
-):
+def _replay_trials(model, data, windows, frame, *, other, predicts_gesture, frame_rate):
     """Replay the trials of `windows` in a RuntimeMonitor of `model`.
 
     Returns the oracle and predicted probabilities and the predicted
@@ -191,7 +189,7 @@ def _replay_trials(
         context = _stream_context(windows.iloc[at])
         expected = windows["end_frame"].to_numpy()[at].tolist()
         runs = [("oracle", frame_gestures)]
-        if routes_by_gesture:
+        if predicts_gesture:
             runs.append(("predicted", None))
         for mode, given in runs:
             with warnings.catch_warnings():
@@ -215,6 +213,6 @@ def _replay_trials(
             else:
                 predicted[at] = proba
                 gestures[at] = [e.gesture for e in events]
-    if not routes_by_gesture:
+    if not predicts_gesture:
         predicted = oracle.copy()
     return oracle, predicted, gestures

@@ -372,6 +372,15 @@ def make_detector(
     return est
 
 
+def reads_gesture(side_steps):
+    """Whether side-feature steps use the window's gesture (an indicator of it).
+
+    Such a detector needs the gesture of every window at runtime: from the
+    caller, or predicted by a gesture classifier.
+    """
+    return any("gesture" in getattr(step, "indicators", ()) for step in side_steps)
+
+
 def split_side_steps(detector):
     """Split a detector into its side-feature steps and its final estimator.
 
@@ -509,10 +518,7 @@ def make_detector_pipeline(
         )
     )
     if setup is None:
-        knows_gesture = any(
-            "gesture" in getattr(step, "indicators", ()) for step in side
-        )
-        setup = "G*T*" if knows_gesture else "GST*"
+        setup = "G*T*" if reads_gesture(side) else "GST*"
     return make_pipeline(
         *preprocessing_steps(profile),
         ChannelStandardScaler(),

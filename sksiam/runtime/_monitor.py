@@ -273,7 +273,9 @@ class _Detector:
         """Return (gesture, gesture_source) of one window."""
         if gesture is not None:
             return gesture, "caller"
-        if self.router is not None and self.uses_gesture:
+        # Routed by it, or read by a side-feature step (e.g. a gesture
+        # indicator): the router's gesture classifier says it.
+        if self.gesture_classifier is not None:
             return self.gesture_classifier(stack, context), "predicted"
         return None, "none"
 

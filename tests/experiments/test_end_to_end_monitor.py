@@ -286,3 +286,34 @@ def test_command_help_documents_every_option(capsys):
     for option in ("--threshold", "--alarm-recall", "--profile", "--epochs"):
         assert option in text
     assert "recall" in text and "make_detector" in text
+
+
+def test_gesture_indicators_use_predicted_gestures_without_routing(bunch):
+    # G*T* does not route, but the detector's context reads the gesture: the
+    # "predicted" figures take it from the gesture classifier (here one that
+    # always says the most frequent gesture), the oracle ones from the labels.
+    result = evaluate_end_to_end(
+        bunch,
+        detector=context_detector(),
+        gesture_classifier=MAJORITY,
+        setup="G*T*",
+        gestures=COMMON,
+        return_models=True,
+    )
+    assert result.params["gesture_classifier"] == "TrivialWindowClassifier"
+    w = result.windows
+    # The majority gesture of each fold's training windows, for every window.
+    assert w.groupby("fold")["predicted_gesture"].nunique().eq(1).all()
+    oracle, predicted = w["proba_oracle"].to_numpy(), w["proba_predicted"].to_numpy()
+    assert not np.allclose(oracle, predicted, equal_nan=True)
+    assert 0 < result.summary["gesture_accuracy"] < 1
+    trial = w.loc[w.fold == 1, "trial"].iloc[0]
+    events = list(
+        RuntimeMonitor(result.models[0]).replay(
+            bunch.trials[trial], context={"task": "Suturing"}
+        )
+    )
+    assert {e.gesture_source for e in events} == {"predicted"}
+    np.testing.assert_allclose(
+        [e.probability for e in events], w.loc[w.trial == trial, "proba_predicted"]
+    )
