@@ -8,11 +8,10 @@ import pandas as pd
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.preprocessing import LabelEncoder
 from sklearn.utils._param_validation import StrOptions
-from sklearn.utils.multiclass import check_classification_targets
-from sklearn.utils.validation import check_is_fitted, column_or_1d, validate_data
+from sklearn.utils.validation import check_is_fitted, validate_data
 
 from ..utils import KINEMATICS, SIDE_FEATURES, check_side_features, check_windows
-from ..utils._windows import _holds_stacks
+from ..utils._windows import _check_row_labels, _holds_stacks
 
 __all__ = ["BaseWindowClassifier", "aggregate_rows"]
 
@@ -280,18 +279,7 @@ class BaseWindowClassifier(ClassifierMixin, BaseEstimator):
     def _fit_prepare(self, X, y):
         """Validate and expand `X`, `y` to windows; set ``classes_``."""
         windows, rows, n_rows, side = self._validate_windows(X, reset=True)
-        if y is None:
-            raise ValueError(
-                f"{type(self).__name__} requires y to be passed, but the target y "
-                "is None."
-            )
-        y = column_or_1d(np.asarray(y), warn=True)
-        if len(y) != n_rows:
-            raise ValueError(
-                f"X has {n_rows} rows but y has {len(y)} labels; give one label per "
-                "row (gesture instance)."
-            )
-        check_classification_targets(y)
+        y = _check_row_labels(y, n_rows, type(self).__name__)
         self._label_encoder = LabelEncoder().fit(y)
         self.classes_ = self._label_encoder.classes_
         y_enc = self._label_encoder.transform(y)
