@@ -388,21 +388,24 @@ def with_prototypes(clf, windows, method, k):
     return proto, time.perf_counter() - start
 
 
-def one_window_latency(models, inputs, warmup=3):
+def one_window_latency(models, inputs, block=10):
     """Wall and thread CPU seconds of one-window calls, the models in turn.
 
-    Alternating the models call by call exposes them to the same load.
+    The models take turns in blocks of `block` calls, so that they see the
+    same load; the first call of each block, which finds the caches holding
+    the other model's data, is not counted.
     """
     wall = {name: [] for name in models}
     cpu = {name: [] for name in models}
-    for i, x in enumerate(inputs):
+    for start in range(0, len(inputs), block):
         for name, clf in models.items():
-            w, c = time.perf_counter(), time.thread_time()
-            clf.predict_proba_windows(x)
-            c, w = time.thread_time() - c, time.perf_counter() - w
-            if i >= warmup:
-                wall[name].append(w)
-                cpu[name].append(c)
+            for i, x in enumerate(inputs[start : start + block]):
+                w, c = time.perf_counter(), time.thread_time()
+                clf.predict_proba_windows(x)
+                c, w = time.thread_time() - c, time.perf_counter() - w
+                if i:
+                    wall[name].append(w)
+                    cpu[name].append(c)
     return wall, cpu
 
 
@@ -412,7 +415,7 @@ def bench_prototypes(result, args, rng):
     rows = []
     for k in args.prototypes:
         proto, select_s = with_prototypes(clf, X, args.method, k)
-        inputs = rng.normal(size=(args.single_calls + 3, 1, *X.shape[1:]))
+        inputs = rng.normal(size=(args.single_calls, 1, *X.shape[1:]))
         wall, cpu = one_window_latency(
             {"full": clf, "proto": proto}, inputs.astype(np.float32)
         )
@@ -464,9 +467,9 @@ def print_prototypes(rows):
     print_columns(rows, PROTOTYPE_COLUMNS)
     print(
         "\nOne-window predict_proba_windows calls, full vote and prototypes in "
-        "alternation: median / p99 wall ms, median thread CPU ms (cpu); ratio: "
-        "full / prototypes (wall medians); select s: the selection at the end "
-        "of fit."
+        "alternating blocks of 10 (9 counted): median / p99 wall ms, median "
+        "thread CPU ms (cpu); ratio: full / prototypes (wall medians); select "
+        "s: the selection at the end of fit."
     )
     for k in sorted({r["k"] for r in rows}):
         for model in dict.fromkeys(r["model"] for r in rows):

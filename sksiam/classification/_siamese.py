@@ -564,6 +564,15 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
     ['normal', 'error', 'normal', 'error']
     >>> clf.references_.shape
     (30, 2, 12)
+
+    A bounded reference set: 4 k-means prototypes among those 30 windows, each
+    vote weighted by the number of windows nearest it:
+
+    >>> clf = clf.set_params(references="kmeans", n_prototypes=4).fit(X, labels)
+    >>> clf.references_.shape, clf.reference_weights_.tolist()
+    ((4, 2, 12), [7, 11, 10, 2])
+    >>> clf.predict(X[:4]).tolist()
+    ['normal', 'error', 'normal', 'error']
     """
 
     _parameter_constraints: dict = {
