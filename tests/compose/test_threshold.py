@@ -3,15 +3,14 @@
 import numpy as np
 import pandas as pd
 import pytest
+from _checks import Oracle, summary_pipe, weak_suturing_Xy
 from sklearn.base import clone
 from sklearn.model_selection import FixedThresholdClassifier, cross_val_score
-from sklearn.pipeline import make_pipeline
 from sklearn.utils._param_validation import InvalidParameterError
 
 from sksiam import io
-from sksiam.classification import BaseWindowClassifier, WindowClassifier
+from sksiam.classification import WindowClassifier
 from sksiam.compose import WindowThresholdClassifierCV
-from sksiam.datasets import make_surgical_kinematics
 from sksiam.metrics import (
     make_window_scorer,
     predict_proba_windows,
@@ -19,12 +18,6 @@ from sksiam.metrics import (
     window_f1_scorer,
 )
 from sksiam.model_selection import LeaveOneSupertrialOut
-from sksiam.transformations import (
-    ChannelStandardScaler,
-    Downsample,
-    EulerFeatures,
-    SlidingWindows,
-)
 
 # 0.02 .. 0.98 by 0.02: the grid holds 0.5, where the curve is then exact.
 GRID = np.round(np.linspace(0.02, 0.98, 49), 2)
@@ -35,50 +28,23 @@ pytestmark = pytest.mark.filterwarnings(
 )
 
 
-def _pipe(detector=None):
-    return make_pipeline(
-        EulerFeatures(),
-        Downsample(2),
-        SlidingWindows(30, 20),
-        ChannelStandardScaler(),
-        WindowClassifier(features="summary") if detector is None else detector,
-    )
-
-
 @pytest.fixture(scope="module")
 def data():
-    # Weak signal, 1 in 4 erroneous: the F1-best threshold is well below 0.5.
-    return make_surgical_kinematics(
-        n_surgeons=2,
-        n_trials=3,
-        tasks="Suturing",
-        signal=0.05,
-        error_rate=0.25,
-        return_X_y=True,
-        random_state=0,
-    )
+    return weak_suturing_Xy()
 
 
 @pytest.fixture(scope="module")
 def tuned(data):
     X, y = data
-    model = WindowThresholdClassifierCV(_pipe(), thresholds=GRID, store_cv_results=True)
+    model = WindowThresholdClassifierCV(
+        summary_pipe(), thresholds=GRID, store_cv_results=True
+    )
     return model.fit(X, y)
 
 
-class Shy(BaseWindowClassifier):
-    """Positive probability = each window's first value: 0.3 for errors, 0.1
-    otherwise below, so no window ever reaches 0.5."""
-
-    def __init__(self, aggregate="mean"):
-        self.aggregate = aggregate
-
-    def _fit_windows(self, windows, y, rows):
-        self.fitted_ = True
-
-    def _predict_proba_windows(self, windows):
-        p = windows[:, 0, 0].astype(float)
-        return np.column_stack([1 - p, p])
+# Positive probability = each window's first value: 0.3 for errors, 0.1
+# otherwise below, so no window ever reaches 0.5.
+Shy = Oracle
 
 
 def _shy_frame(labels=(0, 1)):
@@ -116,7 +82,7 @@ def test_tuned_beats_half_on_the_inner_folds(tuned, data):
     # Mean window F1 at 0.5 over the same LOSO folds, computed independently.
     at_half = []
     for train, test in LeaveOneSupertrialOut().split(X, y):
-        fixed = FixedThresholdClassifier(_pipe(), threshold=0.5)
+        fixed = FixedThresholdClassifier(summary_pipe(), threshold=0.5)
         fixed.fit(X.iloc[train], y.iloc[train])
         at_half.append(window_f1_scorer(fixed, X.iloc[test], y.iloc[test]))
     scores = tuned.cv_results_["scores"]
@@ -142,7 +108,7 @@ def test_window_and_row_labels_follow_the_threshold(tuned, data):
 
 def test_scoring_names_scorers_and_refusals(data):
     X, y = data
-    by_name = WindowThresholdClassifierCV(_pipe(), scoring="f1", thresholds=20)
+    by_name = WindowThresholdClassifierCV(summary_pipe(), scoring="f1", thresholds=20)
     by_scorer = clone(by_name).set_params(scoring=window_f1_scorer)
     assert by_name.fit(X, y).best_threshold_ == by_scorer.fit(X, y).best_threshold_
     g1 = make_window_scorer("f1", subset={"gesture": "G1"})
@@ -155,7 +121,7 @@ def test_scoring_names_scorers_and_refusals(data):
 
 def test_cross_val_score_with_loso_outer_folds(data):
     X, y = data
-    model = WindowThresholdClassifierCV(_pipe(), thresholds=20)
+    model = WindowThresholdClassifierCV(summary_pipe(), thresholds=20)
     scores = cross_val_score(
         model, X, y, cv=LeaveOneSupertrialOut(), scoring=window_f1_scorer
     )
@@ -189,7 +155,7 @@ class RecordingSplitter(LeaveOneSupertrialOut):
 def test_no_leak_from_the_outer_test_supertrial(data, inner_cv):
     X, y = data
     model = WindowThresholdClassifierCV(
-        _pipe(Recording(features="summary")), cv=inner_cv, thresholds=20
+        summary_pipe(Recording(features="summary")), cv=inner_cv, thresholds=20
     )
     for train, test in LeaveOneSupertrialOut().split(X, y):
         (held_out,) = set(X["supertrial"].iloc[test])
@@ -208,7 +174,7 @@ def test_no_leak_from_the_outer_test_supertrial(data, inner_cv):
 def test_prefit(data):
     X, y = data
     train = (X["supertrial"] != 3).to_numpy()
-    fitted = _pipe().fit(X[train], y[train])
+    fitted = summary_pipe().fit(X[train], y[train])
     model = WindowThresholdClassifierCV(fitted, cv="prefit", refit=False)
     model.fit(X[~train], y[~train])
     assert model.estimator_ is fitted

@@ -4,7 +4,6 @@ import numpy as np
 import pandas as pd
 from sklearn.base import BaseEstimator, TransformerMixin
 
-from sksiam.classification import BaseWindowClassifier
 from sksiam.utils import get_sequences, replace_sequences
 
 # The hand example: four rows, erroneous / normal / erroneous / normal, with
@@ -15,21 +14,6 @@ SCORES = np.array([0.9, 0.4, 0.8, 0.7, 0.2, 0.3, 0.1, 0.6])
 GESTURES = ["G1", "G1", "G2", "G2"]
 SUPERTRIALS = [1, 1, 2, 2]
 ROWS_OF_HAND = np.repeat(np.arange(4), N_WINDOWS)
-
-
-class Oracle(BaseWindowClassifier):
-    """Window-protocol detector whose positive probability is each window's first
-    value: its predictions are known in advance."""
-
-    def __init__(self, aggregate="mean"):
-        self.aggregate = aggregate
-
-    def _fit_windows(self, windows, y, rows):
-        self.fitted_ = True
-
-    def _predict_proba_windows(self, windows):
-        p = windows[:, 0, 0].astype(float)
-        return np.column_stack([1 - p, p])
 
 
 class ToyWindows(TransformerMixin, BaseEstimator):

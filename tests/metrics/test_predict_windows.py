@@ -2,7 +2,8 @@
 
 import numpy as np
 import pytest
-from _metrics_toys import Oracle, ToyWindows, hand_frame, learnable_frame
+from _checks import Oracle
+from _metrics_toys import ToyWindows, hand_frame, learnable_frame
 from sklearn.exceptions import NotFittedError
 from sklearn.linear_model import LogisticRegression
 from sklearn.model_selection import GridSearchCV

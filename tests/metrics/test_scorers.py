@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 import sklearn
-from _metrics_toys import Oracle, ToyWindows, hand_frame, learnable_frame
+from _checks import Oracle
+from _metrics_toys import ToyWindows, hand_frame, learnable_frame
 from sklearn.model_selection import GridSearchCV, cross_val_score, cross_validate
 from sklearn.pipeline import make_pipeline
 

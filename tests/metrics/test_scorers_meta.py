@@ -7,6 +7,7 @@ window each, the window answers and the row answers are the same numbers.
 
 import numpy as np
 import pytest
+from _checks import summary_pipe, weak_suturing_Xy
 from sklearn.calibration import CalibratedClassifierCV
 from sklearn.frozen import FrozenEstimator
 from sklearn.metrics import f1_score, roc_auc_score
@@ -18,7 +19,6 @@ from sklearn.model_selection import (
 from sklearn.pipeline import make_pipeline
 
 from sksiam.classification import WindowClassifier
-from sksiam.datasets import make_surgical_kinematics
 from sksiam.metrics import (
     make_window_multi_scorer,
     make_window_scorer,
@@ -31,41 +31,19 @@ from sksiam.metrics import (
 from sksiam.model_selection import LeaveOneSupertrialOut
 from sksiam.transformations import (
     ChannelStandardScaler,
-    Downsample,
-    EulerFeatures,
-    SlidingWindows,
 )
 from sksiam.utils import window_rows
 
 
-def _pipe():
-    return make_pipeline(
-        EulerFeatures(),
-        Downsample(2),
-        SlidingWindows(30, 20),
-        ChannelStandardScaler(),
-        WindowClassifier(features="summary"),
-    )
-
-
 @pytest.fixture(scope="module")
 def data():
-    # Weak signal, 1 in 4 erroneous: probabilities spread, thresholds matter.
-    return make_surgical_kinematics(
-        n_surgeons=2,
-        n_trials=3,
-        tasks="Suturing",
-        signal=0.05,
-        error_rate=0.25,
-        return_X_y=True,
-        random_state=0,
-    )
+    return weak_suturing_Xy()
 
 
 @pytest.fixture(scope="module")
 def pipe(data):
     X, y = data
-    return _pipe().fit(X, y)
+    return summary_pipe().fit(X, y)
 
 
 @pytest.fixture(scope="module")
@@ -73,7 +51,7 @@ def single_windows(data):
     """Windowed rows cut to their first window, and a model on them: there,
     a row's probability is its window's, so row and window answers agree."""
     X, y = data
-    Xt = make_pipeline(*_pipe()[:3]).fit_transform(X, y)
+    Xt = make_pipeline(*summary_pipe()[:3]).fit_transform(X, y)
     Xt = Xt.assign(kinematics=[k[:1] for k in Xt["kinematics"]])
     return Xt, y
 
@@ -128,7 +106,7 @@ def test_window_scorers_are_sklearn_scorers():
 def test_sample_weight_weighs_every_window_of_a_row(data):
     X, y = data
     train = (X["supertrial"] != 3).to_numpy()
-    pipe = _pipe().fit(X[train], y[train])
+    pipe = summary_pipe().fit(X[train], y[train])
     X, y = X[~train], y[~train].to_numpy()
     w = np.random.RandomState(0).uniform(0.1, 1.0, len(y))
     y_windows, rows = predict_windows(pipe, X)
@@ -142,9 +120,13 @@ def test_sklearn_tuned_threshold_with_window_scorer_tunes_on_rows(data):
     window_f1_scorer and "f1" tune the same threshold."""
     X, y = data
     common = dict(cv=LeaveOneSupertrialOut(), thresholds=20, store_cv_results=True)
-    tuned = TunedThresholdClassifierCV(_pipe(), scoring=window_f1_scorer, **common)
+    tuned = TunedThresholdClassifierCV(
+        summary_pipe(), scoring=window_f1_scorer, **common
+    )
     tuned.fit(X, y)
-    rows_f1 = TunedThresholdClassifierCV(_pipe(), scoring="f1", **common).fit(X, y)
+    rows_f1 = TunedThresholdClassifierCV(summary_pipe(), scoring="f1", **common).fit(
+        X, y
+    )
     assert tuned.best_threshold_ == pytest.approx(rows_f1.best_threshold_)
     np.testing.assert_allclose(
         tuned.cv_results_["scores"], rows_f1.cv_results_["scores"]
@@ -176,7 +158,7 @@ def test_every_window_scorer_on_every_meta_estimator(pipe, data):
     scoring = window_scoring(gestures=["G1"])
     together = make_window_multi_scorer(scoring, error_score="raise")
     plain = together(pipe, X, y)
-    for model_name, model in _meta_estimators(_pipe, X, y).items():
+    for model_name, model in _meta_estimators(summary_pipe, X, y).items():
         scores = together(model, X, y)
         assert set(scores) == set(scoring)
         assert all(np.isfinite(v) for v in scores.values()), (model_name, scores)
@@ -189,7 +171,7 @@ def test_every_window_scorer_on_every_meta_estimator(pipe, data):
 
 def test_calibrated_windows_are_the_mean_of_calibrated_members(data):
     X, y = data
-    cal = CalibratedClassifierCV(_pipe(), cv=LeaveOneSupertrialOut()).fit(X, y)
+    cal = CalibratedClassifierCV(summary_pipe(), cv=LeaveOneSupertrialOut()).fit(X, y)
     assert len(cal.calibrated_classifiers_) == 3
     expected = np.mean(
         [
@@ -203,7 +185,9 @@ def test_calibrated_windows_are_the_mean_of_calibrated_members(data):
     proba, rows = predict_proba_windows(cal, X)
     np.testing.assert_allclose(proba[:, 1], expected)
     np.testing.assert_allclose(proba.sum(axis=1), 1.0)
-    np.testing.assert_array_equal(rows, window_rows(_pipe()[:3].fit_transform(X)))
+    np.testing.assert_array_equal(
+        rows, window_rows(summary_pipe()[:3].fit_transform(X))
+    )
     np.testing.assert_array_equal(
         predict_windows(cal, X)[0], cal.classes_[proba.argmax(axis=1)]
     )
