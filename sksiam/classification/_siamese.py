@@ -42,6 +42,12 @@ def _votes(logits, weights=None):
     return (different * weights).sum(dim=-1)
 
 
+def _by_class(y):
+    """Indices of the normal (label 0) and the erroneous (label 1) windows."""
+    y = torch.as_tensor(y)
+    return torch.nonzero(y == 0).flatten(), torch.nonzero(y == 1).flatten()
+
+
 def _sample_pairs(y, n_pairs, pair_balance, generator):
     """Draw one epoch of training pairs of window indices.
 
@@ -69,9 +75,7 @@ def _sample_pairs(y, n_pairs, pair_balance, generator):
     target : float32 tensor of shape (n_pairs,)
         0.0 for normal-normal, 1.0 for erroneous-normal.
     """
-    y = torch.as_tensor(y)
-    normal = torch.nonzero(y == 0).flatten()
-    erroneous = torch.nonzero(y == 1).flatten()
+    normal, erroneous = _by_class(y)
     n_en = math.floor(pair_balance * n_pairs + 0.5)
     n_nn = n_pairs - n_en
     if n_nn and len(normal) < 2:
@@ -113,18 +117,11 @@ def _sample_pooled_pairs(y, n_pairs, batch_size, pool, pair_balance, generator):
     share they take of the pairs' windows, ``pair_balance / (2 -
     pair_balance)`` (at least one, and at least two normal windows, where
     both kinds of pair are asked for, as far as the data hold them); then the
-    batch's pairs among them as :func:`_sample_pairs` draws them.
-
-    Returns
-    -------
-    first, second : int64 tensors of shape (n_pairs,)
-        Window indices of the two sides of each pair.
-    target : float32 tensor of shape (n_pairs,)
-        0.0 for normal-normal, 1.0 for erroneous-normal.
+    batch's pairs among them as :func:`_sample_pairs` draws them, which it
+    returns as that function does.
     """
     y = torch.as_tensor(y)
-    normal = torch.nonzero(y == 0).flatten()
-    erroneous = torch.nonzero(y == 1).flatten()
+    normal, erroneous = _by_class(y)
     n_err = round(pool * pair_balance / (2 - pair_balance))
     if pair_balance > 0:
         n_err = max(n_err, 1)
