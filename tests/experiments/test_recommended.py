@@ -10,7 +10,6 @@ from sklearn.base import clone
 import sksiam
 from sksiam import io as skio
 from sksiam.compose import GestureRouter
-from sksiam.datasets import make_surgical_kinematics
 from sksiam.experiments import (
     DETECTORS,
     make_detector,
@@ -24,14 +23,9 @@ from sksiam.transformations import WindowContext, WindowStatistics
 
 
 @pytest.fixture(scope="module")
-def data():
-    return make_surgical_kinematics(n_surgeons=2, n_trials=2, random_state=0)
-
-
-@pytest.fixture(scope="module")
-def fitted(data):
+def fitted(synthetic):
     pipe = sksiam.make_detector("recommended", profile="demo")
-    return pipe.fit(data.frame, data.frame["error"])
+    return pipe.fit(synthetic.frame, synthetic.frame["error"])
 
 
 def test_every_new_name_builds():
@@ -66,35 +60,39 @@ def test_runner_hoists_side_steps_before_the_router():
     assert type(model.steps[-1][1].estimator).__name__ == "WindowClassifier"
 
 
-def test_recommended_takes_load_jigsaws_rows(fitted, data):
-    proba = fitted.predict_proba(data.frame)
-    assert proba.shape == (len(data.frame), 2)
-    windows, rows = predict_proba_windows(fitted, data.frame)
-    assert len(windows) == len(rows) and rows.max() == len(data.frame) - 1
+def test_recommended_takes_load_jigsaws_rows(fitted, synthetic):
+    proba = fitted.predict_proba(synthetic.frame)
+    assert proba.shape == (len(synthetic.frame), 2)
+    windows, rows = predict_proba_windows(fitted, synthetic.frame)
+    assert len(windows) == len(rows) and rows.max() == len(synthetic.frame) - 1
     # It learns from the window statistics and the context (position, task, gesture).
     stats, context = fitted.steps[-3][1], fitted.steps[-2][1]
     final = fitted.steps[-1][1].estimators_[None]
-    n_context = 1 + data.frame["task"].nunique() + data.frame["gesture"].nunique()
+    n_context = (
+        1 + synthetic.frame["task"].nunique() + synthetic.frame["gesture"].nunique()
+    )
     assert final.n_side_features_ == len(stats._feature_names()) + n_context
     assert list(context.get_feature_names_out())[-n_context] == "position"
 
 
-def test_recommended_saves_and_loads(fitted, data, tmp_path):
-    expected = fitted.predict_proba(data.frame)
+def test_recommended_saves_and_loads(fitted, synthetic, tmp_path):
+    expected = fitted.predict_proba(synthetic.frame)
     path = tmp_path / "recommended.sksiam"
     skio.save(fitted, path)
-    np.testing.assert_array_equal(skio.load(path).predict_proba(data.frame), expected)
+    np.testing.assert_array_equal(
+        skio.load(path).predict_proba(synthetic.frame), expected
+    )
     buffer = _io.BytesIO()
     joblib.dump(fitted, buffer)
     buffer.seek(0)
     np.testing.assert_array_equal(
-        joblib.load(buffer).predict_proba(data.frame), expected
+        joblib.load(buffer).predict_proba(synthetic.frame), expected
     )
 
 
-def test_recommended_streams_as_in_batch(fitted, data):
-    longest = int(data.frame["kinematics"].map(len).to_numpy().argmax())
-    row = data.frame.iloc[[longest]]
+def test_recommended_streams_as_in_batch(fitted, synthetic):
+    longest = int(synthetic.frame["kinematics"].map(len).to_numpy().argmax())
+    row = synthetic.frame.iloc[[longest]]
     frames = row["kinematics"].iloc[0]
     monitor = RuntimeMonitor(fitted, context={"task": row["task"].iloc[0]})
     events = list(
