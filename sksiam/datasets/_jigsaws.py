@@ -107,15 +107,21 @@ def _source_of_home(data_home):
 # --------------------------------------------------------------------- layout
 
 
-def _check_tasks(tasks):
-    if isinstance(tasks, str):
-        tasks = [tasks]
+def _unique_names(names, expected):
+    """`names` (one name or an iterable of them) as a list without repeats.
+
+    `expected` starts the TypeError raised for anything else.
+    """
+    if isinstance(names, str):
+        names = [names]
     try:
-        tasks = list(dict.fromkeys(tasks))
+        return list(dict.fromkeys(names))
     except TypeError:
-        raise TypeError(
-            f"tasks must be a task name or a list of them; got {tasks!r}."
-        ) from None
+        raise TypeError(f"{expected}; got {names!r}.") from None
+
+
+def _check_tasks(tasks):
+    tasks = _unique_names(tasks, "tasks must be a task name or a list of them")
     if not tasks:
         raise ValueError(f"tasks is empty; choose one or more of {sorted(TASKS)}.")
     unknown = [t for t in tasks if t not in TASKS]
@@ -731,15 +737,9 @@ def load_jigsaws(
 def _check_gesture_arg(gestures):
     if gestures is None:
         return None
-    if isinstance(gestures, str):
-        gestures = [gestures]
-    try:
-        gestures = list(dict.fromkeys(gestures))
-    except TypeError:
-        raise TypeError(
-            f"gestures must be None, a gesture name or a list of them; got "
-            f"{gestures!r}."
-        ) from None
+    gestures = _unique_names(
+        gestures, "gestures must be None, a gesture name or a list of them"
+    )
     bad = [g for g in gestures if not isinstance(g, str)]
     if bad or not gestures:
         raise ValueError(
