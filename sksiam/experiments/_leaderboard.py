@@ -55,13 +55,12 @@ from ._runner import (
     _RUN_CONSTRAINTS,
     _atomic_write,
     _check_names,
-    _config_hash,
-    _is_done,
     _make_model,
     _parallel_results,
     _prepare,
     _Progress,
     _unit_paths,
+    _units_to_run,
     unit_seed,
 )
 
@@ -443,15 +442,8 @@ def run_leaderboard(
                     f"{column}; pass tune_threshold='none' (--tune-threshold "
                     "none) or use more data."
                 )
-    hashes = {u: _config_hash(plans[u][2]) for u in units}
-    stored = sorted(units_dir.glob("*.json"))
-    if stored and not resume:
-        raise ValueError(
-            f"{str(out_dir)!r} already holds {len(stored)} finished unit(s) of an "
-            "earlier run; pass resume=True (--resume) to continue it, or choose "
-            "another output folder."
-        )
-    todo = [u for u in units if not _is_done(units_dir, u, hashes[u])]
+    configs = {u: plans[u][2] for u in units}
+    hashes, todo = _units_to_run(units, configs, units_dir, out_dir, resume)
     # Long units first (better load balance); tuned ones fit several models.
     todo.sort(
         key=lambda u: -_COST.get(u.detector, 1.0) * (1 + 5 * plans[u][1]),

@@ -383,6 +383,23 @@ def _is_done(units_dir, unit, config_hash):
     return stored.get("config_hash") == config_hash
 
 
+def _units_to_run(units, configs, units_dir, out_dir, resume):
+    """The config hash of every unit, and the units not yet finished with it.
+
+    Finished units in `out_dir` are an error unless `resume`.
+    """
+    hashes = {u: _config_hash(configs[u]) for u in units}
+    stored = sorted(units_dir.glob("*.json"))
+    if stored and not resume:
+        raise ValueError(
+            f"{str(out_dir)!r} already holds {len(stored)} finished unit(s) of an "
+            "earlier run; pass resume=True (--resume) to continue it, or choose "
+            "another output folder."
+        )
+    todo = [u for u in units if not _is_done(units_dir, u, hashes[u])]
+    return hashes, todo
+
+
 def _write_unit(units_dir, unit, frame, info, config, config_hash):
     csv, sidecar = _unit_paths(units_dir, unit)
     # The CSV first, the sidecar (which marks the unit done) last.
@@ -791,15 +808,8 @@ def run_experiments(
         return det, grid, config
 
     plans = {u: build(u) for u in units}
-    hashes = {u: _config_hash(plans[u][2]) for u in units}
-    stored = sorted(units_dir.glob("*.json"))
-    if stored and not resume:
-        raise ValueError(
-            f"{str(out_dir)!r} already holds {len(stored)} finished unit(s) of an "
-            "earlier run; pass resume=True (--resume) to continue it, or choose "
-            "another output folder."
-        )
-    todo = [u for u in units if not _is_done(units_dir, u, hashes[u])]
+    configs = {u: plans[u][2] for u in units}
+    hashes, todo = _units_to_run(units, configs, units_dir, out_dir, resume)
     todo.sort(
         key=lambda u: (
             -_COST.get(u.network, 0.1)
