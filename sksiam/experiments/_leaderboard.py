@@ -35,7 +35,6 @@ from sklearn.utils._param_validation import (
     validate_params,
 )
 
-from .. import __version__
 from ..datasets import ERROR_MODES, MissingKinematicsWarning, load_jigsaws
 from ..metrics import detection_scores, predict_proba_windows
 from ..model_selection import LeaveOneSupertrialOut, LeaveOneUserOut
@@ -56,9 +55,10 @@ from ._runner import (
     _atomic_write,
     _check_names,
     _make_model,
-    _parallel_results,
     _prepare,
     _Progress,
+    _run_and_write,
+    _unit_config,
     _unit_paths,
     _units_to_run,
     unit_seed,
@@ -220,14 +220,6 @@ def _run_unit(unit, data, detector, tune):
     messages = Counter(f"{w.category.__name__}: {w.message}" for w in caught)
     info["warnings"] = dict(messages.most_common(20))
     return unit, frame, info
-
-
-def _write_unit(units_dir, unit, frame, info, config, config_hash):
-    csv, sidecar = _unit_paths(units_dir, unit)
-    # The CSV first, the sidecar (which marks the unit done) last.
-    _atomic_write(csv, frame.to_csv(index=False))
-    record = {"unit": unit.name, "config_hash": config_hash, "config": config, **info}
-    _atomic_write(sidecar, json.dumps(record, indent=1, sort_keys=True, default=repr))
 
 
 #: Detectors whose probabilities are constant: no threshold to tune.
@@ -407,27 +399,20 @@ def run_leaderboard(
         seed = unit_seed(random_state, unit.setup, unit.detector, fold)
         det = make_detector(unit.detector, profile, random_state=seed, device=device)
         tune = _tunes(profile, unit.detector, tune_threshold)
-        config = {
-            "format": _FORMAT,
-            "sksiam": __version__,
-            "unit": unit.name,
-            "cv": unit.cv,
-            "fold": unit.fold,
-            "profile": profile.name,
-            "detector": repr(det),
-            "detector_params": {
-                k: v
-                for k, v in det.get_params(deep=True).items()
-                if not hasattr(v, "get_params")
-            },
-            "tune_threshold": "inner" if tune else "none",
-            "preprocessing": preprocessing,
-            "gestures": list(gestures),
-            "seed": seed,
-            "device": str(device),
-            "data": fingerprint,
-        }
-        config = json.loads(json.dumps(config, sort_keys=True, default=repr))
+        config = _unit_config(
+            _FORMAT,
+            det,
+            unit=unit.name,
+            cv=unit.cv,
+            fold=unit.fold,
+            profile=profile.name,
+            tune_threshold="inner" if tune else "none",
+            preprocessing=preprocessing,
+            gestures=list(gestures),
+            seed=seed,
+            device=str(device),
+            data=fingerprint,
+        )
         return det, tune, config
 
     plans = {u: build(u) for u in units}
@@ -449,17 +434,19 @@ def run_leaderboard(
         key=lambda u: -_COST.get(u.detector, 1.0) * (1 + 5 * plans[u][1]),
     )
     bar = _Progress(len(units), len(units) - len(todo), progress, name="benchmark")
-    try:
-        tasks = (
-            delayed(_run_unit)(u, datas[u.cv], plans[u][0], plans[u][1]) for u in todo
-        )
-        shared = list({id(d): d for d in datas.values()}.values())
-        results = _parallel_results(tasks, n_jobs, backend, scheduler, shared=shared)
-        for unit, frame, info in results:
-            _write_unit(units_dir, unit, frame, info, plans[unit][2], hashes[unit])
-            bar.update(unit, info["seconds"])
-    finally:
-        bar.close()
+    tasks = (delayed(_run_unit)(u, datas[u.cv], plans[u][0], plans[u][1]) for u in todo)
+    _run_and_write(
+        tasks,
+        units_dir,
+        configs,
+        hashes,
+        bar,
+        lambda frame, info: info["seconds"],
+        n_jobs=n_jobs,
+        backend=backend,
+        scheduler=scheduler,
+        shared=list({id(d): d for d in datas.values()}.values()),
+    )
 
     predictions = pd.concat(
         [

@@ -383,6 +383,43 @@ def _is_done(units_dir, unit, config_hash):
     return stored.get("config_hash") == config_hash
 
 
+def _run_and_write(tasks, units_dir, configs, hashes, bar, seconds, **parallel):
+    """Run `tasks` (delayed unit runs), store each finished unit with its config,
+    hash and ``seconds(frame, info)``, and tick `bar` by those seconds; `bar`
+    closes at the end.
+
+    `parallel` goes to :func:`_parallel_results`.
+    """
+    try:
+        for unit, frame, info in _parallel_results(tasks, **parallel):
+            took = seconds(frame, info)
+            info = {"seconds": took, **info}
+            _write_unit(units_dir, unit, frame, info, configs[unit], hashes[unit])
+            bar.update(unit, took)
+    finally:
+        bar.close()
+
+
+def _unit_config(fmt, detector, **fields):
+    """What decides a unit's results, stored beside them: `fields`, the file
+    format `fmt`, the package version, the detector and its plain parameters.
+
+    Round-tripped through JSON so that the stored and the fresh config compare.
+    """
+    config = {
+        "format": fmt,
+        "sksiam": __version__,
+        "detector": repr(detector),
+        "detector_params": {
+            k: v
+            for k, v in detector.get_params(deep=True).items()
+            if not hasattr(v, "get_params")
+        },
+        **fields,
+    }
+    return json.loads(json.dumps(config, sort_keys=True, default=repr))
+
+
 def _units_to_run(units, configs, units_dir, out_dir, resume):
     """The config hash of every unit, and the units not yet finished with it.
 
@@ -404,13 +441,7 @@ def _write_unit(units_dir, unit, frame, info, config, config_hash):
     csv, sidecar = _unit_paths(units_dir, unit)
     # The CSV first, the sidecar (which marks the unit done) last.
     _atomic_write(csv, frame.to_csv(index=False))
-    record = {
-        "unit": unit.name,
-        "config_hash": config_hash,
-        "config": config,
-        "seconds": _unit_seconds(frame),
-        **info,
-    }
+    record = {"unit": unit.name, "config_hash": config_hash, "config": config, **info}
     _atomic_write(sidecar, json.dumps(record, indent=1, sort_keys=True, default=repr))
 
 
@@ -783,28 +814,20 @@ def run_experiments(
                 warm_start=carry,
             )
         grid = None if carry else grids.get(unit.network)
-        config = {
-            "format": _FORMAT,
-            "sksiam": __version__,
-            "unit": unit.name,
-            "protocol": unit.protocol,
-            "folds": sorted(data.folds) if carry else [unit.fold],
-            "profile": profile.name,
-            "detector": repr(det),
-            "detector_params": {
-                k: v
-                for k, v in det.get_params(deep=True).items()
-                if not hasattr(v, "get_params")
-            },
-            "grid": grid,
-            "preprocessing": preprocessing,
-            "gestures": list(gestures),
-            "seed": seed,
-            "device": str(device),
-            "data": fingerprint,
-        }
-        # Round-trip through JSON so that the stored and the fresh config compare.
-        config = json.loads(json.dumps(config, sort_keys=True, default=repr))
+        config = _unit_config(
+            _FORMAT,
+            det,
+            unit=unit.name,
+            protocol=unit.protocol,
+            folds=sorted(data.folds) if carry else [unit.fold],
+            profile=profile.name,
+            grid=grid,
+            preprocessing=preprocessing,
+            gestures=list(gestures),
+            seed=seed,
+            device=str(device),
+            data=fingerprint,
+        )
         return det, grid, config
 
     plans = {u: build(u) for u in units}
@@ -818,14 +841,19 @@ def run_experiments(
     )
     label = progress if isinstance(progress, str) else "reproduce"
     bar = _Progress(len(units), len(units) - len(todo), bool(progress), name=label)
-    try:
-        tasks = (delayed(_run_unit)(u, data, plans[u][0], plans[u][1]) for u in todo)
-        results = _parallel_results(tasks, n_jobs, backend, scheduler, shared=[data])
-        for unit, frame, info in results:
-            _write_unit(units_dir, unit, frame, info, plans[unit][2], hashes[unit])
-            bar.update(unit, _unit_seconds(frame))
-    finally:
-        bar.close()
+    tasks = (delayed(_run_unit)(u, data, plans[u][0], plans[u][1]) for u in todo)
+    _run_and_write(
+        tasks,
+        units_dir,
+        configs,
+        hashes,
+        bar,
+        lambda frame, info: _unit_seconds(frame),
+        n_jobs=n_jobs,
+        backend=backend,
+        scheduler=scheduler,
+        shared=[data],
+    )
 
     frames = [pd.read_csv(_unit_paths(units_dir, u)[0], **_READ_CSV) for u in units]
     results = _results_in_order(pd.concat(frames, ignore_index=True))
