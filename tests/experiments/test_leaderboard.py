@@ -17,7 +17,7 @@ from sklearn.metrics import (
 )
 
 from sksiam import cli, compose
-from sksiam.datasets import load_jigsaws, make_surgical_kinematics
+from sksiam.datasets import load_jigsaws
 from sksiam.experiments import (
     LEADERBOARD_DETECTORS,
     format_leaderboard,
@@ -28,14 +28,6 @@ from sksiam.experiments import _leaderboard as lb
 from sksiam.metrics import predict_proba_windows
 
 CHEAP = ["all-erroneous", "hgb-summary", "logreg-summary"]
-
-
-@pytest.fixture(scope="module")
-def Xy():
-    """3 supertrials x 2 surgeons x 2 tasks: 3 LOSO and 2 LOUO folds."""
-    return make_surgical_kinematics(
-        n_surgeons=2, n_trials=3, signal=1.0, random_state=0, return_X_y=True
-    )
 
 
 def _run(Xy, out, **kwargs):

@@ -11,7 +11,7 @@ import pytest
 
 from sksiam.classification import WindowClassifier
 from sksiam.compose import SETUPS
-from sksiam.datasets import load_jigsaws, make_surgical_kinematics
+from sksiam.datasets import load_jigsaws
 from sksiam.experiments import (
     BASELINES,
     NETWORKS,
@@ -25,14 +25,6 @@ from sksiam.experiments import (
 from sksiam.experiments._runner import unit_seed
 
 CHEAP = ["all-erroneous", "logreg-summary"]
-
-
-@pytest.fixture(scope="module")
-def Xy():
-    """3 supertrials x 2 surgeons x 2 tasks: 3 LOSO folds, seconds per run."""
-    return make_surgical_kinematics(
-        n_surgeons=2, n_trials=3, signal=1.0, random_state=0, return_X_y=True
-    )
 
 
 def _run(Xy, out, **kwargs):
