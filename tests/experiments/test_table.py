@@ -62,6 +62,25 @@ def _row(**values):
     return row
 
 
+def _window_row(network, gesture, fold, counts, **values):
+    """A GST* row of both tasks with window counts (tp, fp, fn, tn) and their F1."""
+    tp, fp, fn, tn = counts
+    return _row(
+        setup="GST*",
+        task="both",
+        network=network,
+        gesture=gesture,
+        fold=fold,
+        window_tp=tp,
+        window_fp=fp,
+        window_fn=fn,
+        window_tn=tn,
+        window_f1=2 * tp / (2 * tp + fp + fn),
+        n_windows=tp + fp + fn + tn,
+        **values,
+    )
+
+
 def _fake_results():
     """GST*, both tasks: cnn and all-erroneous, gestures G1 and G3, two folds."""
     rows = []
@@ -76,20 +95,13 @@ def _fake_results():
         ("all-erroneous", "G3", 1): (4, 6, 0, 0),
         ("all-erroneous", "G3", 2): (4, 4, 0, 0),
     }
-    for (network, gesture, fold), (tp, fp, fn, tn) in cells.items():
+    for (network, gesture, fold), counts in cells.items():
         rows.append(
-            _row(
-                setup="GST*",
-                task="both",
-                network=network,
-                gesture=gesture,
-                fold=fold,
-                window_tp=tp,
-                window_fp=fp,
-                window_fn=fn,
-                window_tn=tn,
-                window_f1=2 * tp / (2 * tp + fp + fn),
-                n_windows=tp + fp + fn + tn,
+            _window_row(
+                network,
+                gesture,
+                fold,
+                counts,
                 n_instances=fold + 2,
                 n_erroneous_instances=fold,
             )
@@ -98,20 +110,13 @@ def _fake_results():
     # The pooled rows: each fold's windows of both gestures.
     pooled = []
     for (network, fold), group in frame.groupby(["network", "fold"]):
-        tp, fp, fn, tn = (group[f"window_{k}"].sum() for k in ("tp", "fp", "fn", "tn"))
+        counts = [group[f"window_{k}"].sum() for k in ("tp", "fp", "fn", "tn")]
         pooled.append(
-            _row(
-                setup="GST*",
-                task="both",
-                network=network,
-                gesture="all",
-                fold=fold,
-                window_tp=tp,
-                window_fp=fp,
-                window_fn=fn,
-                window_tn=tn,
-                window_f1=2 * tp / (2 * tp + fp + fn),
-                n_windows=tp + fp + fn + tn,
+            _window_row(
+                network,
+                "all",
+                fold,
+                counts,
                 n_instances=group["n_instances"].sum(),
                 n_erroneous_instances=group["n_erroneous_instances"].sum(),
             )
