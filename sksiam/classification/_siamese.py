@@ -529,12 +529,15 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
     prediction; here pairs are sampled, and prediction reuses the cached
     reference embeddings, which gives the same votes.
 
-    In training, an encoder built only of torch's own modules (or the LSTM
-    encoder) with no batch norm and no dropout encodes each distinct window
-    of a batch once, and its embedding serves every pair it is in: the loss
-    and gradients are those of encoding it per pair, up to float rounding.
-    The CNN encoder (batch norm, dropout) and encoders of your own encode
-    both windows of every pair.
+    In training with `pair_pool`, an encoder built only of torch's own
+    modules (or the LSTM encoder) with no batch norm and no dropout encodes
+    each distinct window of a batch once, and its embedding serves every pair
+    it is in: the loss and gradients are those of encoding it per pair, up to
+    float rounding. Without `pair_pool` (the default), and for the CNN encoder
+    (batch norm, dropout) and encoders of your own, both windows of every pair
+    are encoded, so default fits are those of earlier releases bit for bit
+    (float rounding alone changes an LSTM's trained weights and the documented
+    figures).
 
     Examples
     --------
@@ -759,7 +762,11 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
             ).to(device)
         optimizer = torch.optim.Adam(net.parameters(), lr=self.lr)
         loss_fn = nn.BCEWithLogitsLoss()
-        unique = _encodes_per_window(net.encoder)
+        # Encoding each distinct window of a batch once is the same loss up to
+        # float rounding, which is enough to change an LSTM's trained weights
+        # and so the documented default figures: only the pooled fit, whose
+        # batches share windows by design, takes it.
+        unique = self.pair_pool is not None and _encodes_per_window(net.encoder)
         for epoch in range(self.max_epochs):
             net.train()
             if self.pair_pool is None:
