@@ -19,8 +19,7 @@ import time
 import warnings
 
 from sksiam.datasets import load_jigsaws
-from sksiam.experiments import _runner
-from sksiam.experiments import run_experiments
+from sksiam.experiments import _runner, run_experiments
 
 
 def run(X, y, n_workers, networks, setup, scatter):
