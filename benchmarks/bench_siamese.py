@@ -38,6 +38,17 @@ against the prototypes of ``--methods`` for each ``--prototypes`` count,
 weighted (cluster sizes) and unweighted, with the mean gap between the
 prototype and full vote fractions and how often they agree on the label.
 
+``--inference OPT ...`` adds a table of the ``inference`` options: for each
+model above (against its prototypes when ``--prototypes`` is given, else all
+its references), the same fitted network predicting in float32 and with each
+option, their one-window calls in alternating blocks, median / p99 wall ms,
+median thread CPU ms, the ratio to float32, the seconds the first call took
+(it builds the backend) and the largest change of a window's probability
+from float32's over 256 random windows. With ``--auc`` it adds, for the full
+vote and each prototype count of the first method, the window ROC AUC with
+each option, its change from float32's, the mean change of the vote
+fraction and the share of windows keeping their label.
+
 ``--training`` measures only training: seconds per epoch at
 ``--train-windows`` training windows, today's fit against the fit before
 issue 12 (each window re-encoded once per pair it is in, reproduced here as
@@ -51,6 +62,9 @@ Examples::
         --references 409 1410 2500 --prototypes 64 --naive-windows 1
     OMP_NUM_THREADS=1 python benchmarks/bench_siamese.py --threads 1 --auc \\
         --data-home /work/shared/jigsaws --prototypes 16 32 64 128 256
+    OMP_NUM_THREADS=1 python benchmarks/bench_siamese.py --threads 1 \\
+        --references 409 --prototypes 32 64 --naive-windows 1 \\
+        --inference int8 onnx onnx-int8
     OMP_NUM_THREADS=1 python benchmarks/bench_siamese.py --threads 1 --training \\
         --train-windows 190 --batch-size 32 --pair-pool 16
 """
@@ -67,6 +81,7 @@ import torch
 from sklearn.base import clone
 
 from sksiam.classification import SiameseVotingClassifier, _siamese
+from sksiam.classification._fast import INFERENCE_OPTIONS
 from sksiam.classification._siamese import (
     _ENCODE_BATCH,
     _cached_votes,
@@ -486,6 +501,109 @@ def print_prototypes(rows):
                 )
 
 
+def bench_inference(result, args, rng):
+    """Each ``inference`` option against float32 on one of `bench_one`'s models."""
+    clf, X = result["fitted"]
+    rows = []
+    for k in args.prototypes or [None]:
+        base = clf if k is None else with_prototypes(clf, X, args.method, k)[0]
+        probe = rng.normal(size=(256, *X.shape[1:])).astype(np.float32)
+        expected = base.predict_proba_windows(probe)[:, 1]
+        models, build_s, diff = {"float32": base}, {"float32": 0.0}, {}
+        for inference in args.inference:
+            model = copy.deepcopy(base).set_params(inference=inference)
+            start = time.perf_counter()
+            model.predict_proba_windows(probe[:1])
+            build_s[inference] = time.perf_counter() - start
+            got = model.predict_proba_windows(probe)[:, 1]
+            diff[inference] = float(np.max(np.abs(got - expected)))
+            models[inference] = model
+        inputs = rng.normal(size=(args.single_calls, 1, *X.shape[1:]))
+        wall, cpu = one_window_latency(models, inputs.astype(np.float32))
+        for name in models:
+            rows.append(
+                {
+                    "model": result["model"],
+                    "refs": result["refs"],
+                    "k": len(base.references_),
+                    "inference": name,
+                    "med": percentile_ms(wall[name], 50),
+                    "p99": percentile_ms(wall[name], 99),
+                    "cpu": percentile_ms(cpu[name], 50),
+                    "ratio": np.median(wall["float32"]) / np.median(wall[name]),
+                    "cpu_ratio": np.median(cpu["float32"]) / np.median(cpu[name]),
+                    "build_s": build_s[name],
+                    "diff": diff.get(name, 0.0),
+                }
+            )
+    return rows
+
+
+INFERENCE_COLUMNS = [
+    ("model", "{:<12}", "model"),
+    ("refs", "{:>5}", "refs"),
+    ("k", "{:>4}", "k"),
+    ("inference", "{:<9}", "inference"),
+    ("med", "{:>7.2f}", "med ms"),
+    ("p99", "{:>7.2f}", "p99 ms"),
+    ("cpu", "{:>7.2f}", "cpu ms"),
+    ("ratio", "{:>6.1f}x", "ratio"),
+    ("cpu_ratio", "{:>6.1f}x", "cpu ratio"),
+    ("build_s", "{:>7.2f}", "build s"),
+    ("diff", "{:>8.4f}", "max |dp|"),
+]
+
+
+def print_inference(rows):
+    print()
+    print_columns(rows, INFERENCE_COLUMNS)
+    print(
+        "\nOne-window predict_proba_windows calls of the same fitted model with "
+        "each inference option, in alternating blocks of 10 (9 counted): median / "
+        "p99 wall ms, median thread CPU ms; ratio: float32 / option (wall, then "
+        "CPU medians); build s: the first call (builds the backend); max |dp|: "
+        "largest change of a window's probability from float32's (256 random "
+        "windows in one call)."
+    )
+
+
+def auc_inference_rows(model, name, X_test, y_test, rows_test, options, k):
+    """Window ROC AUC of `model` with each of `options` against its float32."""
+    from sksiam.metrics import window_roc_auc_score
+
+    expected = model.predict_proba_windows(X_test)[:, 1]
+    auc = window_roc_auc_score(y_test, expected, rows_test)
+    rows = []
+    for inference in options:
+        other = copy.deepcopy(model).set_params(inference=inference)
+        got = other.predict_proba_windows(X_test)[:, 1]
+        rows.append(
+            {
+                "model": name,
+                "k": k,
+                "inference": inference,
+                "auc_f32": auc,
+                "auc": window_roc_auc_score(y_test, got, rows_test),
+                "gap": float(np.mean(np.abs(got - expected))),
+                "agree": float(np.mean((got > 0.5) == (expected > 0.5))),
+            }
+        )
+        rows[-1]["delta"] = rows[-1]["auc"] - auc
+    return rows
+
+
+AUC_INFERENCE_COLUMNS = [
+    ("model", "{:<12}", "model"),
+    ("k", "{:>4}", "k"),
+    ("inference", "{:<9}", "inference"),
+    ("auc_f32", "{:>11.4f}", "AUC float32"),
+    ("auc", "{:>8.4f}", "AUC"),
+    ("delta", "{:>+8.4f}", "change"),
+    ("gap", "{:>6.4f}", "gap"),
+    ("agree", "{:>6.3f}", "agree"),
+]
+
+
 def bench_auc(args):
     """Window ROC AUC of the full vote against prototypes, on one LOSO fold."""
     from sklearn.pipeline import make_pipeline
@@ -508,7 +626,7 @@ def bench_auc(args):
     y_train, y_test = frame["error"][~test], frame["error"][test]
     windows, _, _ = check_windows(X_train)
     rows_test = window_rows(X_test)
-    results = []
+    results, inference_rows = [], []
     for encoder in args.encoders:
         clf = make_detector(f"siamese-{encoder}", "quick", max_epochs=args.auc_epochs)
         clf.set_params(max_references=None)
@@ -522,6 +640,15 @@ def bench_auc(args):
             f"{fit_s:.0f} s): {len(clf.references_)} references, "
             f"{len(full)} test windows, AUC with all references {auc_full:.4f}"
         )
+        if args.inference:
+            inference_rows += auc_inference_rows(
+                clf, NAMES[encoder], X_test, y_test, rows_test, args.inference, "all"
+            )
+            for k in args.prototypes:
+                proto, _ = with_prototypes(clf, windows, args.methods[0], k)
+                inference_rows += auc_inference_rows(
+                    proto, NAMES[encoder], X_test, y_test, rows_test, args.inference, k
+                )
         for method in args.methods:
             for k in args.prototypes:
                 proto, select_s = with_prototypes(clf, windows, method, k)
@@ -552,6 +679,14 @@ def bench_auc(args):
         "agree: fraction of test windows given the same label as by all "
         "references."
     )
+    if inference_rows:
+        print()
+        print_columns(inference_rows, AUC_INFERENCE_COLUMNS)
+        print(
+            f"\nk: all references or {args.methods[0]} prototypes; change: AUC "
+            "less float32's; gap: mean |f_option - f_float32| over the test "
+            "windows; agree: share of windows keeping float32's label."
+        )
 
 
 AUC_COLUMNS = [
@@ -612,6 +747,13 @@ def main(argv=None):
     parser.add_argument("--held-out", type=int, default=1)
     parser.add_argument("--gesture", help="only this gesture's rows (--auc)")
     parser.add_argument("--auc-epochs", type=int, default=4)
+    parser.add_argument(
+        "--inference",
+        nargs="+",
+        default=[],
+        choices=[o for o in INFERENCE_OPTIONS if o != "float32"],
+        help="inference options to compare with float32",
+    )
     args = parser.parse_args(argv)
 
     if args.threads:
@@ -664,6 +806,8 @@ def main(argv=None):
         print_prototypes(
             [row for r in results for row in bench_prototypes(r, args, rng)]
         )
+    if args.inference:
+        print_inference([row for r in results for row in bench_inference(r, args, rng)])
     # A shared machine skews every figure: say how busy it was.
     print(
         f"\n1-minute load average: {load_before:.2f} before, "

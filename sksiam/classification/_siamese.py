@@ -4,6 +4,7 @@ import copy
 import io
 import math
 import warnings
+import weakref
 from numbers import Integral, Real
 
 import numpy as np
@@ -12,6 +13,7 @@ from sklearn.utils._param_validation import Interval, StrOptions
 from torch import nn
 
 from ..networks import CNNEncoder, LSTMEncoder, SiameseNet
+from ._fast import INFERENCE_OPTIONS, inference_backend, run_backend
 from ._torch_base import (
     DEPRECATED_DICT,
     ENCODER_CONSTRAINTS,
@@ -31,6 +33,10 @@ _TORCH_ATTRIBUTES = ("module_", "reference_embeddings_")
 # Windows per encoder pass at prediction: large enough to batch the encoder
 # well, small enough to bound its activations (an LSTM keeps every hidden state).
 _ENCODE_BATCH = 512
+
+# backend -> (the references_ it encoded, their embeddings); weak like _fast's
+# cache of the backends, which builds a new backend when the weights change.
+_BACKEND_REFERENCES = weakref.WeakKeyDictionary()
 
 
 def _votes(logits, weights=None):
@@ -465,6 +471,27 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         Where to train and predict. A model whose device is CUDA predicts on
         the CPU, with a warning, where CUDA is not available (e.g. after
         loading it on a CPU-only machine).
+    inference : {"float32", "int8", "onnx", "onnx-int8"}, default="float32"
+        How prediction runs the fitted network; read when predicting, so it
+        can be changed on a fitted model with ``set_params`` (``fit`` always
+        trains, and chooses the prototypes, in float32). ``"float32"`` runs
+        the torch module on `device`. The others run the encoder and the head
+        on the CPU, each from a copy built from the float32 weights when
+        first needed (and rebuilt if they change), and encode the references
+        with that same encoder, once: ``"int8"``, torch's dynamic
+        quantization of the LSTM and linear layers (int8 weights,
+        activations quantized per call); ``"onnx"``, the encoder and the head
+        exported to ONNX and run by ONNX Runtime in float32 (the same
+        embeddings and logits to float32 rounding, so the same votes but for
+        pairs at the threshold); ``"onnx-int8"``, the same with the weights
+        of the LSTM and linear layers in int8 (convolutions stay float32).
+        The ONNX options need the ``onnx`` extra (``pip install
+        'sksiam[onnx]'``). With int8 weights a pair near the threshold may
+        change its vote, so a window's vote fraction moves by a few votes at
+        most (tested within 0.05 of float32's on synthetic data; the measured
+        change of the window ROC AUC, and the speed of each option, are in
+        the performance page of the documentation). Saved models keep the
+        option and their float32 weights.
     random_state : int, RandomState instance or None, default=None
         Seeds the initial weights, dropout, the pair sampling, the
         reference subsampling and k-means. With an int, fits on the CPU are
@@ -573,6 +600,11 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
     ((4, 2, 12), [7, 11, 10, 2])
     >>> clf.predict(X[:4]).tolist()
     ['normal', 'error', 'normal', 'error']
+
+    The fitted network, run with int8 weights (torch's dynamic quantization):
+
+    >>> clf.set_params(inference="int8").predict(X[:4]).tolist()
+    ['normal', 'error', 'normal', 'error']
     """
 
     _parameter_constraints: dict = {
@@ -590,6 +622,7 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         "references": [StrOptions({"all", "kmeans", "kmedoids", "farthest"})],
         "n_prototypes": [Interval(Integral, 1, None, closed="left")],
         "predict_batch_size": [Interval(Integral, 1, None, closed="left")],
+        "inference": [StrOptions(set(INFERENCE_OPTIONS))],
     }
 
     _binary_only = True
@@ -618,6 +651,7 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         max_epochs=10,
         predict_batch_size=16384,
         device="cpu",
+        inference="float32",
         random_state=None,
         verbose=0,
         aggregate="mean",
@@ -644,6 +678,7 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         self.max_epochs = max_epochs
         self.predict_batch_size = predict_batch_size
         self.device = device
+        self.inference = inference
         self.random_state = random_state
         self.verbose = verbose
         self.aggregate = aggregate
@@ -837,6 +872,9 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
 
     def _vote_counts(self, windows):
         """Erroneous votes of every window (an int64 ndarray)."""
+        inference = getattr(self, "inference", "float32")  # models saved before it
+        if inference != "float32":
+            return self._backend_vote_counts(windows, inference)
         device = self._predict_device()
         # The module and the embeddings always share a device; moving only on
         # a change saves a walk over every parameter at each call.
@@ -860,6 +898,37 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
                 weights,
             )
         return votes.cpu().numpy()
+
+    def _backend_vote_counts(self, windows, inference):
+        """:meth:`_vote_counts` with the encoder and the head run by backends.
+
+        The backends run on the CPU, from copies of the float32 network built
+        on first use (see :func:`~sksiam.classification._fast.inference_backend`);
+        the references are encoded by the same backend as the inputs, once.
+        """
+        encode = inference_backend(
+            self.module_.encoder, inference, shape=self.references_.shape[1:]
+        )
+        cached = _BACKEND_REFERENCES.get(encode)
+        if cached is None or cached[0] is not self.references_:
+            references = run_backend(encode, self.references_).numpy()
+            cached = (self.references_, references.astype(np.float32))
+            _BACKEND_REFERENCES[encode] = cached
+        references = cached[1]
+        n_refs, dim = references.shape
+        head = inference_backend(self.module_.head, inference, shape=(dim,))
+        embeddings = run_backend(encode, windows).numpy().astype(np.float32)
+        weights = self._vote_weights()
+        if weights is not None:
+            weights = torch.as_tensor(weights)
+        step = max(1, self.predict_batch_size // n_refs)
+        votes = []
+        for start in range(0, len(embeddings), step):
+            chunk = embeddings[start : start + step, None, :]
+            pairs = np.abs(chunk - references).reshape(-1, dim)
+            logits = run_backend(head, pairs).reshape(len(chunk), n_refs)
+            votes.append(_votes(logits, weights))
+        return _cat(votes).numpy()
 
     def _vote_weights(self):
         """``reference_weights_``, or None where every vote counts once."""

@@ -1,0 +1,165 @@
+"""SiameseVotingClassifier's ``inference`` option: the encoder and head backends."""
+
+import copy
+
+import joblib
+import numpy as np
+import pytest
+import torch
+from _settings import ENCODERS, short_windows
+from sklearn.pipeline import make_pipeline
+from sklearn.utils._param_validation import InvalidParameterError
+
+from sksiam import io
+from sksiam.classification import SiameseVotingClassifier, _fast, _siamese
+from sksiam.classification._siamese import _cached_votes
+from sksiam.datasets import make_surgical_kinematics
+from sksiam.transformations import ChannelStandardScaler
+from sksiam.utils import check_windows
+
+# What the docstring promises: with int8 weights, the vote fraction moves by
+# 0.01 on average and, where every vote counts once, at most 0.05 (a few pairs
+# near the threshold change their vote; a prototype's vote weighs more); 97 %
+# of the windows keep their label. ONNX float32 gives the same votes.
+TOLERANCE = {"int8": 0.05, "onnx": 1e-6, "onnx-int8": 0.05}
+MEAN_TOLERANCE = {"int8": 0.01, "onnx": 1e-6, "onnx-int8": 0.01}
+ONNX = {"onnx", "onnx-int8"}
+
+
+@pytest.fixture(scope="module")
+def windows():
+    """Standardised windows of synthetic kinematics, labelled by row."""
+    frame = make_surgical_kinematics(3, 3, tasks="Suturing", random_state=0).frame
+    pre = make_pipeline(*short_windows(), ChannelStandardScaler())
+    return pre.fit_transform(frame), frame["error"].to_numpy()
+
+
+def siamese(encoder, **params):
+    defaults = dict(
+        head_hidden=(8,),
+        n_pairs=256,
+        lr=0.01,
+        batch_size=32,
+        max_epochs=3,
+        random_state=0,
+    )
+    return SiameseVotingClassifier(
+        encoder, **ENCODERS[encoder], **{**defaults, **params}
+    )
+
+
+@pytest.fixture(scope="module", params=["cnn", "lstm", "lstm-prototypes"])
+def fitted(request, windows):
+    if request.param == "lstm-prototypes":
+        return siamese("lstm", references="kmeans", n_prototypes=16).fit(*windows)
+    return siamese(request.param).fit(*windows)
+
+
+def _within_tolerance(got, expected, clf, inference):
+    change = np.abs(got - expected)[:, 1]
+    # A flipped prototype moves the fraction by its weight share (up to 0.15).
+    bound = TOLERANCE[inference] if clf.references == "all" else 0.2
+    assert change.max() <= bound
+    assert change.mean() <= MEAN_TOLERANCE[inference]
+    assert np.mean((got[:, 1] > 0.5) == (expected[:, 1] > 0.5)) >= 0.97
+
+
+def _copy(clf, inference):
+    """The fitted `clf` predicting with `inference` (a copy: its own backends)."""
+    return copy.deepcopy(clf).set_params(inference=inference)
+
+
+def test_float32_is_the_default_and_the_torch_path(fitted, windows):
+    assert SiameseVotingClassifier().inference == "float32"
+    X, _ = windows
+    got = fitted.predict_proba_windows(X)
+    stack, _, _ = check_windows(X)
+    weights = fitted._vote_weights()
+    with torch.inference_mode():
+        votes = _cached_votes(
+            fitted.module_,
+            torch.as_tensor(stack),
+            fitted.reference_embeddings_,
+            fitted.predict_batch_size,
+            None if weights is None else torch.as_tensor(weights),
+        )
+    total = fitted.reference_weights_.sum()
+    np.testing.assert_array_equal(got[:, 1], votes.numpy() / total)
+    # No backend was built for the float32 default.
+    assert fitted.module_.encoder not in _fast._CACHE
+    assert fitted.module_.head not in _fast._CACHE
+
+
+@pytest.mark.parametrize("inference", ["int8", "onnx", "onnx-int8"])
+def test_options_stay_within_tolerance_of_float32(fitted, windows, inference):
+    if inference in ONNX:
+        pytest.importorskip("onnxruntime")
+        pytest.importorskip("onnx")
+    X, _ = windows
+    expected = fitted.predict_proba_windows(X)
+    other = _copy(fitted, inference)
+    got = other.predict_proba_windows(X)
+    np.testing.assert_allclose(got.sum(axis=1), 1.0)
+    _within_tolerance(got, expected, fitted, inference)
+    # One window per call, as a stream makes them: the same tolerance.
+    stack, _, _ = check_windows(X)
+    one = np.concatenate([other.predict_proba_windows(w[None]) for w in stack[:100]])
+    _within_tolerance(one, expected[:100], fitted, inference)
+    # The backends were built once, and the references encoded once, per model.
+    encoder = other.module_.encoder
+    backend = _fast.inference_backend(
+        encoder, inference, shape=other.references_.shape[1:]
+    )
+    assert _siamese._BACKEND_REFERENCES[backend][0] is other.references_
+
+
+def test_an_unknown_option_is_refused_naming_the_parameter(windows, fitted):
+    with pytest.raises(InvalidParameterError, match="'inference' parameter"):
+        siamese("cnn", inference="float16").fit(*windows)
+    clf = _copy(fitted, "float16")
+    with pytest.raises(ValueError, match="inference='float16' is not a known"):
+        clf.predict_proba_windows(windows[0])
+
+
+def test_refit_rebuilds_the_backend(windows):
+    X, y = windows
+    clf = siamese("lstm", inference="int8", warm_start=True, max_epochs=1).fit(X, y)
+    shape = clf.references_.shape[1:]
+    first = clf.predict_proba_windows(X)
+    backend = _fast.inference_backend(clf.module_.encoder, "int8", shape=shape)
+    clf.fit(X, y)  # warm: the same module, new weights
+    assert _fast.inference_backend(clf.module_.encoder, "int8", shape=shape) is not (
+        backend
+    )
+    float32 = _copy(clf, "float32").predict_proba_windows(X)
+    got = clf.predict_proba_windows(X)
+    _within_tolerance(got, float32, clf, "int8")
+    assert not np.array_equal(got, first)
+
+
+@pytest.mark.parametrize("inference", ["int8", "onnx-int8"])
+def test_save_and_load_keep_the_option(fitted, windows, tmp_path, inference):
+    if inference in ONNX:
+        pytest.importorskip("onnxruntime")
+        pytest.importorskip("onnx")
+    X, _ = windows
+    clf = _copy(fitted, inference)
+    expected = clf.predict_proba_windows(X)  # builds (and caches) the backends
+    io.save(clf, tmp_path / "model.sksiam")
+    joblib.dump(clf, tmp_path / "model.joblib")
+    for loaded in (
+        io.load(tmp_path / "model.sksiam"),
+        joblib.load(tmp_path / "model.joblib"),
+    ):
+        assert loaded.inference == inference
+        # The backends are rebuilt from the same float32 weights.
+        np.testing.assert_array_equal(loaded.predict_proba_windows(X), expected)
+
+
+def test_a_model_saved_before_the_option_predicts_in_float32(fitted, windows):
+    X, _ = windows
+    old = _copy(fitted, "int8")
+    del old.inference  # as pickled before the parameter existed
+    np.testing.assert_array_equal(
+        old.predict_proba_windows(X), fitted.predict_proba_windows(X)
+    )
