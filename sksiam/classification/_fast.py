@@ -125,59 +125,51 @@ class _OnnxBackend:
     ``quantize=True`` quantizes the weights of its matrix products and LSTMs
     to int8 (dynamic quantization: activations are quantized per call); the
     convolutions stay float32, where int8 kernels were slower.
+
+    The other keywords exist to measure alternatives
+    (``benchmarks/bench_lstm_latency.py``); the inference options use their
+    defaults. `export` goes to :func:`_export_onnx` (``batch``, ``opset``),
+    `transform` edits the exported ``onnx.ModelProto`` in place before
+    quantization, `quantization` overrides :func:`_quantize_onnx`'s arguments
+    and `session` sets ``SessionOptions`` attributes (keys with a dot are
+    session config entries, such as ``"session.set_denormal_as_zero"``).
     """
 
-    def __init__(self, module, shape, *, quantize):
+    def __init__(
+        self,
+        module,
+        shape,
+        *,
+        quantize,
+        export=None,
+        transform=None,
+        quantization=None,
+        session=None,
+    ):
         ort = _import_onnxruntime("onnx-int8" if quantize else "onnx")
         self.name = "onnx-int8" if quantize else "onnx"
-        module = copy.deepcopy(module).cpu().eval()
-        n_side = getattr(module, "n_side", 0)
-        args = (torch.zeros(2, *shape),)
-        names = ["x"]
-        if n_side:
-            args += (torch.zeros(2, n_side),)
-            names.append("side")
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "net.onnx"
-            with warnings.catch_warnings():
-                # The TorchScript exporter: fast, no onnxscript, deprecated in
-                # favour of torch.export's (tens of seconds for the LSTM).
-                # Its trace warning is about the side-feature count, fixed here.
-                warnings.simplefilter("ignore", DeprecationWarning)
-                warnings.simplefilter("ignore", torch.jit.TracerWarning)
-                # The LSTMs' zero initial states follow the batch (tested).
-                warnings.filterwarnings(
-                    "ignore", "Exporting a model to ONNX with a batch_size", UserWarning
-                )
-                torch.onnx.export(
-                    module,
-                    args,
-                    str(path),
-                    dynamo=False,
-                    input_names=names,
-                    output_names=["logits"],
-                    dynamic_axes={n: {0: "batch"} for n in [*names, "logits"]},
-                )
-            if quantize:
-                from onnxruntime.quantization import QuantType, quantize_dynamic
+            _export_onnx(module, shape, path, **(export or {}))
+            if transform is not None:
+                import onnx
 
+                model = onnx.load(path)
+                transform(model)
+                onnx.save(model, path)
+            if quantize:
                 quantized = Path(tmp) / "net.int8.onnx"
-                drop = _DropRecords()
-                logging.getLogger().addFilter(drop)
-                try:
-                    quantize_dynamic(
-                        path,
-                        quantized,
-                        weight_type=QuantType.QInt8,
-                        op_types_to_quantize=["MatMul", "Gemm", "LSTM"],
-                    )
-                finally:
-                    logging.getLogger().removeFilter(drop)
+                _quantize_onnx(path, quantized, **(quantization or {}))
                 path = quantized
             options = ort.SessionOptions()
             # Follow torch's thread setting (OMP_NUM_THREADS, set_num_threads).
             options.intra_op_num_threads = torch.get_num_threads()
             options.inter_op_num_threads = 1
+            for key, value in (session or {}).items():
+                if "." in key:
+                    options.add_session_config_entry(key, value)
+                else:
+                    setattr(options, key, value)
             self.session = ort.InferenceSession(
                 path.read_bytes(), options, providers=["CPUExecutionProvider"]
             )
@@ -185,6 +177,67 @@ class _OnnxBackend:
     def __call__(self, x, side):
         feed = {"x": x} if side is None else {"x": x, "side": side}
         return self.session.run(None, feed)[0]
+
+
+def _export_onnx(module, shape, path, *, batch=None, opset=None):
+    """Export a CPU copy of `module` to ONNX at `path` (TorchScript exporter).
+
+    Inputs ``x`` (and ``side`` when the network takes side features), output
+    ``logits``; ``batch=None`` leaves the batch axis dynamic, an int fixes
+    it; ``opset=None`` is torch's default.
+    """
+    module = copy.deepcopy(module).cpu().eval()
+    n_side = getattr(module, "n_side", 0)
+    n = 2 if batch is None else batch
+    args = (torch.zeros(n, *shape),)
+    names = ["x"]
+    if n_side:
+        args += (torch.zeros(n, n_side),)
+        names.append("side")
+    dynamic = None if batch is not None else {k: {0: "batch"} for k in names}
+    if dynamic is not None:
+        dynamic["logits"] = {0: "batch"}
+    with warnings.catch_warnings():
+        # The TorchScript exporter: fast, no onnxscript, deprecated in favour
+        # of torch.export's (tens of seconds for the LSTM). Its trace warning
+        # is about the side-feature count, fixed here.
+        warnings.simplefilter("ignore", DeprecationWarning)
+        warnings.simplefilter("ignore", torch.jit.TracerWarning)
+        # The LSTMs' zero initial states follow the batch (tested).
+        warnings.filterwarnings(
+            "ignore", "Exporting a model to ONNX with a batch_size", UserWarning
+        )
+        torch.onnx.export(
+            module,
+            args,
+            str(path),
+            dynamo=False,
+            input_names=names,
+            output_names=["logits"],
+            dynamic_axes=dynamic,
+            **({} if opset is None else {"opset_version": opset}),
+        )
+
+
+def _quantize_onnx(path, out, **options):
+    """ONNX Runtime's dynamic quantization of `path` into `out`.
+
+    int8 weights (``QInt8``) of the MatMul, Gemm and LSTM nodes unless
+    `options` (``quantize_dynamic``'s keywords) say otherwise.
+    """
+    from onnxruntime.quantization import QuantType, quantize_dynamic
+
+    options = {
+        "weight_type": QuantType.QInt8,
+        "op_types_to_quantize": ["MatMul", "Gemm", "LSTM"],
+        **options,
+    }
+    drop = _DropRecords()
+    logging.getLogger().addFilter(drop)
+    try:
+        quantize_dynamic(path, out, **options)
+    finally:
+        logging.getLogger().removeFilter(drop)
 
 
 def inference_backend(module, inference, *, shape):

@@ -211,6 +211,40 @@ def test_onnx_options(cls, side):
     np.testing.assert_allclose(streamed(f, X), expected, atol=INT8_ATOL, rtol=0)
 
 
+def test_onnx_backend_alternatives_keep_the_outputs():
+    # The knobs benchmarks/bench_lstm_latency.py measures alternatives with.
+    pytest.importorskip("onnxruntime")
+    pytest.importorskip("onnx")
+    import onnxruntime as ort
+
+    clf, X = fitted(LSTMClassifier)
+    module, shape = clf.net_.module_, (clf.n_channels_, clf.window_length_)
+    x = np.ascontiguousarray(X["kinematics"].iloc[0][:1], dtype=np.float32)
+    expected = inference_backend(module, "onnx", shape=shape)(x, None)
+    opsets = []
+    fixed = _fast._OnnxBackend(
+        module,
+        shape,
+        quantize=False,
+        export={"batch": 1, "opset": 17},
+        transform=lambda model: opsets.append(model.opset_import[0].version),
+        session={
+            "graph_optimization_level": ort.GraphOptimizationLevel.ORT_ENABLE_EXTENDED,
+            "session.set_denormal_as_zero": "1",
+        },
+    )
+    assert opsets == [17]
+    np.testing.assert_allclose(fixed(x, None), expected, atol=1e-6)
+    with pytest.raises(Exception, match="dimensions for input: x"):
+        fixed(np.concatenate([x, x]), None)  # the batch is fixed at 1
+    per_channel = _fast._OnnxBackend(
+        module, shape, quantize=True, quantization={"per_channel": True}
+    )
+    got = per_channel(x, None)
+    np.testing.assert_allclose(got, expected, atol=INT8_ATOL, rtol=0)
+    assert not np.array_equal(got, expected)
+
+
 def test_onnx_options_say_what_is_missing(monkeypatch):
     import builtins
 
