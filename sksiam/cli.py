@@ -596,10 +596,10 @@ def _add_benchmark_arguments(parser):
         parser,
         "--detectors",
         choices=_DETECTOR_NAMES,
-        default=LEADERBOARD_DETECTORS,
         metavar="NAME",
         help=f"detectors, among {_among(_DETECTOR_NAMES)} (make_detector's names; "
-        f"default: {' '.join(LEADERBOARD_DETECTORS)})",
+        f"default: {' '.join(LEADERBOARD_DETECTORS)}; rocket only where sktime "
+        "is installed)",
     )
     _add_names(
         parser,
@@ -619,7 +619,12 @@ def _add_benchmark_arguments(parser):
         help="cross-validation: loso (leave one supertrial out), louo (leave one "
         "user out) (default: both)",
     )
-    _add_profile(parser, default="quick", help="hyper-parameters, as for reproduce")
+    _add_profile(
+        parser,
+        default="leaderboard",
+        help="hyper-parameters: leaderboard (the leaderboard's quick profile: "
+        "smaller networks, 3 inner folds), or a reproduce profile",
+    )
     parser.add_argument(
         "--tune-threshold",
         choices=("inner", "none"),

@@ -122,8 +122,8 @@ def run_benchmark(args):
         print(format_leaderboard(both, board.attrs["paired"]))
         print(f"Wrote leaderboard.csv, leaderboard.md and paired.csv to {args.out}")
 
-    options = ["--detectors", *args.detectors, "--setups", *args.setups]
-    options += ["--cv", *args.cv, "--profile", args.profile]
+    options = [] if args.detectors is None else ["--detectors", *args.detectors]
+    options += ["--setups", *args.setups, "--cv", *args.cv, "--profile", args.profile]
     if args.tune_threshold is not None:
         options += ["--tune-threshold", args.tune_threshold]
     options += ["--n-bootstraps", str(args.n_bootstraps)]

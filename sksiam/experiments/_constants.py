@@ -18,8 +18,22 @@ BASELINES = ("all-erroneous", "majority", "hgb-summary", "logreg-summary")
 #: context alone: position in the gesture, task and gesture), ``recommended``
 #: (gradient boosting on rich window statistics and that context; see the
 #: docs), ``hgb-rich`` (the same plus running aggregates over the instance
-#: so far), ``resnet`` and ``inceptiontime`` (modern time-series networks).
-DETECTORS = ("context", "hgb-rich", "resnet", "inceptiontime", "recommended")
+#: so far), ``resnet`` and ``inceptiontime`` (modern time-series networks),
+#: ``rocket`` (sktime's MiniRocket features and the context, logistic
+#: regression), ``vote`` (soft vote of ``context``, ``logreg-summary`` and a
+#: CNN that reads the context through its head) and ``stack`` (``context``,
+#: ``hgb-summary`` and ``logreg-summary`` stacked by logistic regression on
+#: inner leave-one-supertrial-out predictions).
+DETECTORS = (
+    "context",
+    "hgb-rich",
+    "resnet",
+    "inceptiontime",
+    "rocket",
+    "vote",
+    "stack",
+    "recommended",
+)
 
 #: ``leak-free``: a fresh model per fold; ``carry-over``: the original code's
 #: protocol, one model per (setup, network) trained on fold after fold (audit).
@@ -38,7 +52,11 @@ LEADERBOARD_DETECTORS = (
     "siamese-cnn",
     "siamese-lstm",
     "resnet",
+    "inceptiontime",
+    "rocket",
     "context",
+    "vote",
+    "stack",
     "recommended",
     "hgb-rich",
 )
@@ -51,7 +69,7 @@ LEADERBOARD_SETUPS = ("GST*", "G*T*")
 CV_NAMES = ("loso", "louo")
 
 #: Profiles of hyper-parameters (see :data:`sksiam.experiments.PROFILES`).
-PROFILE_NAMES = ("quick", "paper", "demo")
+PROFILE_NAMES = ("quick", "paper", "leaderboard", "demo")
 
 #: Columns of ``results.csv``, in order: one row per setup, task, network,
 #: gesture, fold and protocol.

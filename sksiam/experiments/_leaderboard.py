@@ -29,6 +29,7 @@ from sklearn.metrics import (
     roc_auc_score,
     roc_curve,
 )
+from sklearn.model_selection import GroupKFold
 from sklearn.utils._param_validation import (
     Interval,
     StrOptions,
@@ -38,6 +39,7 @@ from sklearn.utils._param_validation import (
 from ..datasets import ERROR_MODES, MissingKinematicsWarning, load_jigsaws
 from ..metrics import detection_scores, predict_proba_windows
 from ..model_selection import LeaveOneSupertrialOut, LeaveOneUserOut
+from ..utils import natural_sort_key
 from ._constants import (
     ALL_TASKS,
     CV_NAMES,
@@ -152,13 +154,59 @@ def _cv_folds(meta, cv):
     return folds
 
 
-def _run_unit(unit, data, detector, tune):
+def _leaderboard_detectors(detectors):
+    """The detectors to run: `detectors`, or the default set (see run_leaderboard)."""
+    from importlib.util import find_spec
+
+    has_sktime = find_spec("sktime") is not None
+    if detectors is None:
+        detectors = list(LEADERBOARD_DETECTORS)
+        if not has_sktime:
+            warnings.warn(
+                "sksiam benchmark: the 'rocket' detector is left out: it needs "
+                'sktime; install it with: pip install "sksiam[rocket]"',
+                UserWarning,
+                stacklevel=3,
+            )
+            detectors.remove("rocket")
+    detectors = list(dict.fromkeys(detectors))
+    if "rocket" in detectors and not has_sktime:
+        raise ImportError(
+            "The 'rocket' detector needs sktime (and numba); install them with: "
+            'pip install "sksiam[rocket]", or leave it out of the detectors.'
+        )
+    return detectors
+
+
+def _inner_splits(X_train, cv, n_folds):
+    """Inner folds of the training rows: the groups of `cv`'s column.
+
+    ``n_folds=None`` holds one group (supertrial or surgeon) out at a time;
+    an int splits the groups into that many folds (``GroupKFold``, every
+    group in one test fold), fewer fits for the same rows. Returns the
+    splits and the groups of each inner test fold.
+    """
+    splitter = _SPLITTERS[cv]()
+    groups = X_train[splitter._column].to_numpy()
+    if n_folds is None or n_folds >= len(np.unique(groups)):
+        splits = list(splitter.split(X_train))
+    else:
+        splits = list(GroupKFold(n_splits=n_folds).split(X_train, groups=groups))
+    held = [
+        sorted({str(g) for g in groups[test]}, key=natural_sort_key)
+        for _, test in splits
+    ]
+    return splits, groups, held
+
+
+def _run_unit(unit, data, detector, tune, inner_folds=None):
     """Fit one unit and predict its test windows. Runs in a worker.
 
     With `tune`, the pipeline is wrapped in
     :class:`~sksiam.compose.WindowThresholdClassifierCV` whose inner folds
-    (one per training supertrial for LOSO, per training surgeon for LOUO) are
-    computed here from the training rows only, and recorded.
+    (one per training supertrial for LOSO, per training surgeon for LOUO, or
+    `inner_folds` groups of them) are computed here from the training rows
+    only, and recorded.
     """
     X = data.frame()
     train, test = data.folds[unit.fold]
@@ -171,12 +219,10 @@ def _run_unit(unit, data, detector, tune):
         if tune:
             from ..compose import WindowThresholdClassifierCV
 
-            splitter = _SPLITTERS[unit.cv]()
-            groups = X_train[splitter._column].to_numpy()
-            inner = list(splitter.split(X_train))
+            inner, groups, held = _inner_splits(X_train, unit.cv, inner_folds)
             # What the inner splitter saw: the groups of the training rows.
             info["inner_groups"] = sorted({str(g) for g in groups})
-            info["inner_folds"] = [str(groups[te[0]]) for _, te in inner]
+            info["inner_folds"] = held
             model = WindowThresholdClassifierCV(model, scoring="f1", cv=inner)
         try:
             model.fit(X_train, y_train)
@@ -222,6 +268,20 @@ def _run_unit(unit, data, detector, tune):
     return unit, frame, info
 
 
+#: Rough relative cost of one fit of a detector (the runner's, and the
+#: detectors beyond the paper), to start the long units first.
+_LEADERBOARD_COST = {
+    **_COST,
+    "recommended": 4.0,
+    "hgb-rich": 12.0,
+    "stack": 7.0,
+    "vote": 3.0,
+    "rocket": 1.5,
+    "resnet": 3.0,
+    "inceptiontime": 3.0,
+    "context": 0.4,
+}
+
 #: Detectors whose probabilities are constant: no threshold to tune.
 _CONSTANT = ("all-erroneous", "majority")
 
@@ -245,7 +305,7 @@ def _tunes(profile, detector, tune_threshold):
         "y": "no_validation",
         "out_dir": [str, os.PathLike],
         "setups": ["array-like"],
-        "detectors": ["array-like"],
+        "detectors": ["array-like", None],
         "cv": ["array-like"],
         "profile": [str, Profile],
         "tune_threshold": [StrOptions({"inner", "none"}), None],
@@ -263,9 +323,9 @@ def run_leaderboard(
     out_dir,
     *,
     setups=LEADERBOARD_SETUPS,
-    detectors=LEADERBOARD_DETECTORS,
+    detectors=None,
     cv=CV_NAMES,
-    profile="quick",
+    profile="leaderboard",
     tune_threshold=None,
     gestures=TABLE1_GESTURES,
     n_bootstraps=1000,
@@ -308,13 +368,17 @@ def run_leaderboard(
         Where results go.
     setups : sequence of str, default=("GST*", "G*T*")
         Setups (keys of :data:`sksiam.compose.SETUPS`).
-    detectors : sequence of str, default=LEADERBOARD_DETECTORS
-        Names :func:`~sksiam.experiments.make_detector` knows.
+    detectors : sequence of str, default=None
+        Names :func:`~sksiam.experiments.make_detector` knows. None means
+        :data:`~sksiam.experiments.LEADERBOARD_DETECTORS`, less ``"rocket"``
+        (with a warning) when sktime is not installed; a ``"rocket"`` asked
+        for by name then raises an ImportError before any unit runs.
     cv : sequence of {"loso", "louo"}, default=("loso", "louo")
         Cross-validation schemes.
-    profile : str or Profile, default="quick"
+    profile : str or Profile, default="leaderboard"
         Hyper-parameters (:data:`~sksiam.experiments.PROFILES`); its
-        ``threshold_tuning`` says which detectors get a tuned threshold.
+        ``threshold_tuning`` says which detectors get a tuned threshold, its
+        ``inner_folds`` over how many inner folds.
     tune_threshold : {"inner", "none"}, default=None
         Tune every detector's threshold (``"inner"``) or none (``"none"``);
         ``None`` follows the profile. The constant baselines
@@ -368,7 +432,7 @@ def run_leaderboard(
     profile = get_profile(profile)
     setups = _check_names("setup", setups, SETUP_NAMES)
     cvs = _check_names("cv", cv, CV_NAMES)
-    detectors = list(dict.fromkeys(detectors))
+    detectors = _leaderboard_detectors(detectors)
     if not detectors:
         raise ValueError("No detector chosen (detectors=[]).")
     from ..classification._torch_utils import check_device
@@ -407,6 +471,7 @@ def run_leaderboard(
             fold=unit.fold,
             profile=profile.name,
             tune_threshold="inner" if tune else "none",
+            inner_folds=profile.inner_folds if tune else None,
             preprocessing=preprocessing,
             gestures=list(gestures),
             seed=seed,
@@ -430,11 +495,14 @@ def run_leaderboard(
     configs = {u: plans[u][2] for u in units}
     hashes, todo = _units_to_run(units, configs, units_dir, out_dir, resume)
     # Long units first (better load balance); tuned ones fit several models.
-    todo.sort(
-        key=lambda u: -_COST.get(u.detector, 1.0) * (1 + 5 * plans[u][1]),
-    )
+    fits = 1 + (profile.inner_folds or 5)
+    cost = _LEADERBOARD_COST
+    todo.sort(key=lambda u: -cost.get(u.detector, 1.0) * (plans[u][1] * fits or 1))
     bar = _Progress(len(units), len(units) - len(todo), progress, name="benchmark")
-    tasks = (delayed(_run_unit)(u, datas[u.cv], plans[u][0], plans[u][1]) for u in todo)
+    tasks = (
+        delayed(_run_unit)(u, datas[u.cv], *plans[u][:2], profile.inner_folds)
+        for u in todo
+    )
     _run_and_write(
         tasks,
         units_dir,

@@ -20,11 +20,13 @@ from ..classification import (
     TrivialWindowClassifier,
     WindowClassifier,
 )
+from ..compose import WindowStackingClassifier, WindowVotingClassifier
 from ..transformations import (
     ChannelStandardScaler,
     Downsample,
     EulerFeatures,
     InstanceHistory,
+    RocketFeatures,
     SlidingWindows,
     WindowContext,
     WindowStatistics,
@@ -78,6 +80,10 @@ class Profile:
         threshold on window F1 by an inner split of the training rows) or
         ``"none"`` (no tuned threshold: the inner folds multiply the cost);
         names not listed are tuned.
+    inner_folds : int, default=None
+        Inner folds of that threshold tuning: None holds one training
+        supertrial (LOSO) or surgeon (LOUO) out at a time; an int splits
+        them into that many groups (``GroupKFold``): fewer fits.
 
     Examples
     --------
@@ -92,6 +98,7 @@ class Profile:
     grids: dict = field(default_factory=dict)
     preprocessing: dict = field(default_factory=dict)
     threshold_tuning: dict = field(default_factory=dict)
+    inner_folds: int | None = None
 
 
 # Networks get no tuned threshold in the leaderboard: the inner folds would
@@ -168,9 +175,71 @@ PROFILES = MappingProxyType(
                 },
                 "hgb-summary": {"max_iter": 50, "learning_rate": 0.1},
                 "logreg-summary": {"C": 1.0},
+                "rocket": {"C": 0.01},
             },
             grids=dict.fromkeys(NETWORKS, {"lr": [1e-3, 1e-2]}),
             threshold_tuning=dict.fromkeys(_UNTUNED, "none"),
+        ),
+        "leaderboard": Profile(
+            "leaderboard",
+            "The leaderboard's quick profile: every detector under LOSO and "
+            "LOUO in under 20 minutes on 2 CPU cores. Halved networks (CNN "
+            "channels 32, 64; LSTM hidden sizes 64, 32) trained 2 epochs at "
+            "learning rate 2e-3, Siamese pairs 0.5x (CNN) or 0.25x (LSTM) the "
+            "training windows voting against at most 200 or 100 references, "
+            "2,000 MiniRocket kernels; the gradient-boosting detectors as in "
+            "quick; thresholds tuned over 3 inner folds of the training "
+            "supertrials or surgeons.",
+            detectors={
+                "cnn": {
+                    "conv_channels": (32, 64),
+                    "lr": 2e-3,
+                    "batch_size": 32,
+                    "max_epochs": 2,
+                },
+                "lstm": {
+                    "hidden_sizes": (64, 32),
+                    "head_hidden": (64, 16),
+                    "lr": 2e-3,
+                    "batch_size": 32,
+                    "max_epochs": 2,
+                },
+                "siamese-cnn": {
+                    "conv_channels": (32, 64),
+                    "n_pairs": 0.5,
+                    "lr": 2e-3,
+                    "batch_size": 32,
+                    "max_epochs": 2,
+                    "max_references": 200,
+                },
+                "siamese-lstm": {
+                    "hidden_sizes": (64, 32),
+                    "n_pairs": 0.25,
+                    "lr": 2e-3,
+                    "batch_size": 32,
+                    "max_epochs": 2,
+                    "max_references": 100,
+                },
+                "resnet": {
+                    "conv_channels": (16, 32, 32),
+                    "lr": 2e-3,
+                    "max_epochs": 2,
+                },
+                "inceptiontime": {
+                    "n_filters": 8,
+                    "depth": 3,
+                    "lr": 2e-3,
+                    "max_epochs": 2,
+                },
+                "hgb-summary": {"max_iter": 50, "learning_rate": 0.1},
+                "logreg-summary": {"C": 1.0},
+                "rocket": {"rocket": {"num_kernels": 2000}, "C": 0.01},
+            },
+            grids=dict.fromkeys(NETWORKS, {"lr": [1e-3, 1e-2]}),
+            threshold_tuning=dict.fromkeys(
+                (*_UNTUNED, "hgb-rich", "vote", "stack"), "none"
+            ),
+            inner_folds=3,
         ),
         "demo": Profile(
             "demo",
@@ -208,6 +277,7 @@ PROFILES = MappingProxyType(
                 },
                 "hgb-summary": {"max_iter": 20, "learning_rate": 0.1},
                 "logreg-summary": {"C": 1.0},
+                "rocket": {"rocket": {"num_kernels": 84}, "C": 0.01},
             },
             grids=dict.fromkeys(NETWORKS, {"lr": [1e-3, 1e-2]}),
             threshold_tuning=dict.fromkeys(_UNTUNED, "none"),
@@ -264,7 +334,45 @@ def _build(name, params, random_state, device):
     if name == "hgb-rich":
         steps = [WindowStatistics(), InstanceHistory(), context]
         return _side_detector(steps, params, random_state)
+    if name == "rocket":
+        rocket = RocketFeatures(**params.pop("rocket", {}), random_state=random_state)
+        linear = make_pipeline(
+            StandardScaler(), LogisticRegression(max_iter=1000, **params)
+        )
+        return make_pipeline(rocket, context, WindowClassifier(linear, features=None))
     raise ValueError(f"make_detector has no builder for the detector {name!r}.")
+
+
+#: The members of the ensemble detectors: (member name, detector name, whether
+#: the member reads the causal context through a WindowContext step first).
+#: Cheap members, so that a fold of an ensemble costs about what one of its
+#: members' costs: the context, the window summaries and the paper's CNN.
+_MEMBERS = {
+    "vote": (
+        ("context", "context", False),
+        ("logreg", "logreg-summary", False),
+        ("cnn", "cnn", True),
+    ),
+    "stack": (
+        ("context", "context", False),
+        ("hgb", "hgb-summary", False),
+        ("logreg", "logreg-summary", False),
+    ),
+}
+
+
+def _build_ensemble(name, profile, random_state, device):
+    """``vote`` or ``stack``: members built as `profile` sets them."""
+    members = []
+    for member, detector, with_context in _MEMBERS[name]:
+        est = make_detector(detector, profile, random_state=random_state, device=device)
+        if with_context:
+            est = make_pipeline(WindowContext(indicators=("task", "gesture")), est)
+        members.append((member, est))
+    params = dict(profile.detectors.get(name, {}))
+    if name == "vote":
+        return WindowVotingClassifier(members, **params)
+    return WindowStackingClassifier(members, **params)
 
 
 #: Names that other commands used for a detector, and its name now.
@@ -363,7 +471,10 @@ def make_detector(
     """
     _check_name(name)
     profile = get_profile(profile)
-    est = _build(name, profile.detectors.get(name, {}), random_state, device)
+    if name in _MEMBERS:
+        est = _build_ensemble(name, profile, random_state, device)
+    else:
+        est = _build(name, profile.detectors.get(name, {}), random_state, device)
     params = est.get_params()
     if warm_start and "warm_start" in params:
         est.set_params(warm_start=True)

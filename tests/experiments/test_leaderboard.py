@@ -331,7 +331,7 @@ def test_threshold_comes_from_training_supertrials_only(Xy, tmp_path, monkeypatc
         info = json.loads(sidecar.read_text())
         assert info["threshold"] == 0.25
         assert str(fold) not in info["inner_groups"]
-        assert info["inner_folds"] == info["inner_groups"]
+        assert info["inner_folds"] == [[g] for g in info["inner_groups"]]
         assert info["config"]["tune_threshold"] == "inner"
     pred = pd.read_csv(tmp_path / "predictions.csv")
     assert (pred["threshold"] == 0.25).all()
@@ -442,3 +442,33 @@ def test_real_data_slice(tmp_path):
     )
     assert set(board["task"]) == {"Suturing", "Needle_Passing", "both"}
     assert board.loc[board.detector == "all-erroneous", "window_roc_auc"].eq(0.5).all()
+
+
+@pytest.mark.parametrize("n_folds", [None, 2, 3, 9])
+def test_inner_splits_hold_out_whole_groups(n_folds):
+    rows = pd.DataFrame({"supertrial": np.repeat([1, 2, 3, 4, 5], [3, 1, 2, 4, 2])})
+    splits, groups, held = lb._inner_splits(rows, "loso", n_folds)
+    expected = 5 if n_folds is None or n_folds >= 5 else n_folds
+    assert len(splits) == expected
+    # Every supertrial is held out exactly once, never on both sides.
+    assert sorted(g for h in held for g in h) == ["1", "2", "3", "4", "5"]
+    for (train, test), h in zip(splits, held, strict=True):
+        assert set(groups[test]) & set(groups[train]) == set()
+        assert sorted(str(g) for g in set(groups[test])) == h
+
+
+def test_rocket_needs_sktime_only_when_asked_for(monkeypatch):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util,
+        "find_spec",
+        lambda name, *a: None if name == "sktime" else real(name, *a),
+    )
+    with pytest.warns(UserWarning, match=r"'rocket' detector is left out"):
+        default = lb._leaderboard_detectors(None)
+    assert "rocket" not in default and "recommended" in default
+    with pytest.raises(ImportError, match=r"sksiam\[rocket\]"):
+        lb._leaderboard_detectors(["context", "rocket"])
+    assert lb._leaderboard_detectors(["context", "context"]) == ["context"]

@@ -102,3 +102,20 @@ def test_recommended_streams_as_in_batch(fitted, synthetic):
     np.testing.assert_allclose(
         [e.probability for e in events], batch[:, 1], rtol=1e-6, atol=1e-6
     )
+
+
+@pytest.mark.parametrize("name", ["vote", "stack", "rocket"])
+def test_ensembles_and_rocket_fit_the_rows_as_they_are(name, synthetic):
+    if name == "rocket":
+        pytest.importorskip("sktime")
+    pipe = make_detector_pipeline(name, "G*T*", profile="demo")
+    X, y = synthetic.frame, synthetic.frame["error"]
+    proba, rows = predict_proba_windows(pipe.fit(X, y), X)
+    assert proba.shape == (len(rows), 2) and set(rows) == set(range(len(X)))
+    np.testing.assert_allclose(proba.sum(axis=1), 1.0)
+    # Every member gets the rows' windows (and the context where it reads it).
+    final = pipe.steps[-1][1].estimators_[None]
+    if name == "rocket":
+        assert final.n_side_features_ > 84  # 84 kernel features and the context
+    else:
+        assert [n for n, _ in make_detector(name).estimators] == final.names_
