@@ -32,7 +32,9 @@ probability from float32's. Then the same ``onnx-int8`` with the caches
 flushed between calls (``--flush-mb`` MB touched; a monitor calls once per
 window, seconds apart, with other work in between), and where its time
 goes: ONNX Runtime's profile of one session, the kernel time of each node
-and the share of the call.
+and the share of the call, the fast path's own work (its backend replaced
+by a constant), and ONNX Runtime's time for the first LSTM
+layer's recurrent product alone (one step's 1 x 512 by 512 x 2048).
 
 Example (what docs/performance.rst reports)::
 
@@ -55,6 +57,7 @@ from sksiam.classification import LSTMClassifier
 from sksiam.classification._fast import (
     FastWindowProba,
     _OnnxBackend,
+    _quantize_onnx,
     _QuantizedTorchBackend,
 )
 
@@ -221,6 +224,39 @@ def profile(clf, shape, calls):
     return {k: float(np.median(v)) for k, v in nodes.items()}, float(np.median(runs))
 
 
+def step_floor(hidden, calls):
+    """ms of ONNX Runtime's (1, h) x (h, 4h) product alone: float32 and int8.
+
+    The recurrent product each step of an LSTM layer of `hidden` units makes.
+    """
+    import onnx
+    from onnx import TensorProto, helper, numpy_helper
+
+    w = np.random.RandomState(0).normal(0, 0.05, (hidden, 4 * hidden))
+    graph = helper.make_graph(
+        [helper.make_node("MatMul", ["h", "R"], ["y"])],
+        "step",
+        [helper.make_tensor_value_info("h", TensorProto.FLOAT, [1, hidden])],
+        [helper.make_tensor_value_info("y", TensorProto.FLOAT, [1, 4 * hidden])],
+        [numpy_helper.from_array(w.astype(np.float32), "R")],
+    )
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        onnx.save(model, f"{tmp}/f.onnx")
+        _quantize_onnx(f"{tmp}/f.onnx", f"{tmp}/q.onnx")
+        import onnxruntime as ort
+
+        options = ort.SessionOptions()
+        options.intra_op_num_threads = 1
+        h = np.ones((1, hidden), np.float32)
+        for name in ("f", "q"):
+            s = ort.InferenceSession(f"{tmp}/{name}.onnx", options)
+            wall, _ = _block(lambda _, s=s: s.run(None, {"h": h}), [None], calls)
+            out["float32" if name == "f" else "int8"] = wall
+    return out
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--n-windows", type=int, default=300, help="to fit on")
@@ -306,6 +342,18 @@ def main(argv=None):
     )
     outside = run - total
     print(f"  {'outside the kernels':<68}{outside:>7.3f} ms {outside / run:>5.0%}")
+    bare = FastWindowProba(clf)
+    logit = np.zeros(1, np.float32)
+    bare.backend = lambda x, side: logit  # the path without the network
+    wall, _ = _block(bare, windows, 2000)
+    print(f"\nthe fast path's own work (no network): {wall * 1e3:.1f} microseconds")
+
+    floor = step_floor(512, 2000)
+    print(
+        "\nONNX Runtime's 1 x 512 by 512 x 2048 product alone (one step of the "
+        f"first LSTM layer, session call included): float32 {floor['float32']:.3f} "
+        f"ms, int8 {floor['int8']:.3f} ms; x 30 steps: {30 * floor['int8']:.2f} ms"
+    )
 
 
 if __name__ == "__main__":
