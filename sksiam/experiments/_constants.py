@@ -42,7 +42,10 @@ PROTOCOLS = ("leak-free", "carry-over")
 #: The gestures of Table I (G5, G8 and G9 are left out there).
 TABLE1_GESTURES = ("G1", "G2", "G3", "G4", "G6")
 
-#: Detectors of ``sksiam benchmark`` (the leaderboard), by default.
+#: Detectors of ``sksiam benchmark`` (the leaderboard), by default: every one
+#: but ``hgb-rich``, an ablation that fits gradient boosting on three times
+#: the features of ``recommended`` (a quarter of the run's time) for a lower
+#: instance AUC; ``--detectors`` adds it.
 LEADERBOARD_DETECTORS = (
     "all-erroneous",
     "hgb-summary",
@@ -58,7 +61,6 @@ LEADERBOARD_DETECTORS = (
     "vote",
     "stack",
     "recommended",
-    "hgb-rich",
 )
 
 #: Setups of the leaderboard, by default: one model per task, one for both.

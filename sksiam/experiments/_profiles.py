@@ -427,11 +427,16 @@ def make_detector(
         (standard-scaled logistic regression), both on
         :func:`~sksiam.classification.window_summary_features`, or one of
         :data:`~sksiam.experiments.DETECTORS` (``"context"``,
-        ``"recommended"``, ``"hgb-rich"``, ``"resnet"``, ``"inceptiontime"``).
-    profile : {"quick", "paper", "demo"} or Profile, default="quick"
+        ``"recommended"``, ``"hgb-rich"``, ``"resnet"``, ``"inceptiontime"``,
+        ``"rocket"``, and the ensembles ``"vote"`` and ``"stack"``, whose
+        members are built by this function with the same profile).
+    profile : {"quick", "paper", "leaderboard", "demo"} or Profile, \
+            default="quick"
         Hyper-parameters to use (see :data:`PROFILES`): ``"paper"`` the
         paper's sizes and epochs, ``"quick"`` the paper's CNN with smaller
-        LSTMs and fewer Siamese pairs, ``"demo"`` tiny networks.
+        LSTMs and fewer Siamese pairs, ``"leaderboard"`` halved networks
+        trained 2 epochs (``sksiam benchmark``'s default), ``"demo"`` tiny
+        networks.
     random_state : int, RandomState instance or None, default=0
         Seed of the estimator (where it has one).
     device : str, default="cpu"
@@ -464,6 +469,8 @@ def make_detector(
     1
     >>> make_detector("all-erroneous").strategy
     'all_erroneous'
+    >>> [name for name, _ in make_detector("stack").estimators]
+    ['context', 'hgb', 'logreg']
     >>> make_detector("logreg")
     Traceback (most recent call last):
     ...
@@ -531,7 +538,7 @@ def preprocessing_steps(profile="quick"):
 
     Parameters
     ----------
-    profile : {"quick", "paper", "demo"} or Profile, default="quick"
+    profile : {"quick", "paper", "leaderboard", "demo"} or Profile, default="quick"
         See :data:`PROFILES`.
 
     Returns
