@@ -44,10 +44,10 @@ its references), the same fitted network predicting in float32 and with each
 option, their one-window calls in alternating blocks, median / p99 wall ms,
 median thread CPU ms, the ratio to float32, the seconds the first call took
 (it builds the backend) and the largest change of a window's probability
-from float32's over 256 random windows. With ``--auc`` it adds, for the full
-vote and each prototype count of the first method, the window ROC AUC with
-each option, its change from float32's, the mean change of the vote
-fraction and the share of windows keeping their label.
+from float32's over 256 jittered training windows. With ``--auc`` it adds,
+for the full vote and each prototype count of the first method, the window
+ROC AUC with each option, its change from float32's, the mean change of the
+vote fraction and the share of windows keeping their label.
 
 ``--training`` measures only training: seconds per epoch at
 ``--train-windows`` training windows, today's fit against the fit before
@@ -507,7 +507,10 @@ def bench_inference(result, args, rng):
     rows = []
     for k in args.prototypes or [None]:
         base = clf if k is None else with_prototypes(clf, X, args.method, k)[0]
-        probe = rng.normal(size=(256, *X.shape[1:])).astype(np.float32)
+        # Training windows, jittered: pairs near the head's threshold, as in
+        # real data (random windows are far from every reference).
+        probe = X[rng.choice(len(X), 256)] + 0.1 * rng.normal(size=(256, *X.shape[1:]))
+        probe = probe.astype(np.float32)
         expected = base.predict_proba_windows(probe)[:, 1]
         models, build_s, diff = {"float32": base}, {"float32": 0.0}, {}
         for inference in args.inference:
@@ -562,8 +565,8 @@ def print_inference(rows):
         "each inference option, in alternating blocks of 10 (9 counted): median / "
         "p99 wall ms, median thread CPU ms; ratio: float32 / option (wall, then "
         "CPU medians); build s: the first call (builds the backend); max |dp|: "
-        "largest change of a window's probability from float32's (256 random "
-        "windows in one call)."
+        "largest change of a window's probability from float32's (256 jittered "
+        "training windows in one call)."
     )
 
 

@@ -487,10 +487,12 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         of the LSTM and linear layers in int8 (convolutions stay float32).
         The ONNX options need the ``onnx`` extra (``pip install
         'sksiam[onnx]'``). With int8 weights a pair near the threshold may
-        change its vote, so a window's vote fraction moves by a few votes at
-        most (tested within 0.05 of float32's on synthetic data; the measured
-        change of the window ROC AUC, and the speed of each option, are in
-        the performance page of the documentation). Saved models keep the
+        change its vote, which moves its window's vote fraction by its
+        reference's weight share: in the tests, by at most 0.01 on average
+        and 0.05 with every reference a vote, 97 % of the labels kept; on the
+        real data 99-100 % kept, but the window ROC AUC of a Siamese-LSTM
+        moved by up to 0.02 (the performance page of the documentation has
+        these figures and the speed of each option). Saved models keep the
         option and their float32 weights.
     random_state : int, RandomState instance or None, default=None
         Seeds the initial weights, dropout, the pair sampling, the

@@ -9,6 +9,7 @@ import torch
 from _settings import ENCODERS, short_windows
 from sklearn.pipeline import make_pipeline
 from sklearn.utils._param_validation import InvalidParameterError
+from test_siamese import tiny
 
 from sksiam import io
 from sksiam.classification import SiameseVotingClassifier, _fast, _siamese
@@ -35,17 +36,7 @@ def windows():
 
 
 def siamese(encoder, **params):
-    defaults = dict(
-        head_hidden=(8,),
-        n_pairs=256,
-        lr=0.01,
-        batch_size=32,
-        max_epochs=3,
-        random_state=0,
-    )
-    return SiameseVotingClassifier(
-        encoder, **ENCODERS[encoder], **{**defaults, **params}
-    )
+    return tiny(encoder=encoder, **ENCODERS[encoder], **{"max_epochs": 3, **params})
 
 
 @pytest.fixture(scope="module", params=["cnn", "lstm", "lstm-prototypes"])
