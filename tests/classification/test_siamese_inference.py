@@ -13,6 +13,7 @@ from test_siamese import tiny
 
 from sksiam import io
 from sksiam.classification import SiameseVotingClassifier, _fast, _siamese
+from sksiam.classification._base import window_proba_function
 from sksiam.classification._siamese import _cached_votes
 from sksiam.datasets import make_surgical_kinematics
 from sksiam.transformations import ChannelStandardScaler
@@ -96,6 +97,9 @@ def test_options_stay_within_tolerance_of_float32(fitted, windows, inference):
     stack, _, _ = check_windows(X)
     one = np.concatenate([other.predict_proba_windows(w[None]) for w in stack[:100]])
     _within_tolerance(one, expected[:100], fitted, inference)
+    # The runtime monitor's per-window function predicts with the option too.
+    stream = window_proba_function(other, owner="monitor")
+    np.testing.assert_array_equal(stream(stack[:1]), one[:1])
     # The backends were built once, and the references encoded once, per model.
     encoder = other.module_.encoder
     backend = _fast.inference_backend(
