@@ -9,6 +9,7 @@ from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.class_weight import compute_class_weight
 from sklearn.utils.validation import check_is_fitted
 from skorch import NeuralNetBinaryClassifier, NeuralNetClassifier
+from torch.utils.data import BatchSampler, DataLoader, RandomSampler, SequentialSampler
 
 from ..networks import CNNNet, InceptionNet, LSTMNet, ResNetNet
 from ._fast import INFERENCE_OPTIONS, FastWindowProba, inference_backend, run_backend
@@ -30,6 +31,22 @@ __all__ = [
 def _drop_single_last(n_windows, batch_size):
     """Whether to drop a last training batch of one window (batch norm needs 2)."""
     return n_windows > batch_size and n_windows % batch_size == 1
+
+
+def _batch_loader(dataset, *, batch_size, shuffle=False, drop_last=False):
+    """skorch's training iterator, indexing each batch at once.
+
+    ``DataLoader(dataset, batch_size, shuffle=shuffle)`` fetches the windows
+    of a batch one by one and stacks them, which costs a small network's
+    training a tenth of its time. This loader draws the same order from the
+    same generator (a ``RandomSampler`` inside a ``BatchSampler``, as
+    ``shuffle=True`` builds) and takes each batch with one fancy index of the
+    skorch dataset's arrays: the same batches, bit for bit.
+    """
+    sampler = RandomSampler(dataset) if shuffle else SequentialSampler(dataset)
+    return DataLoader(
+        dataset, sampler=BatchSampler(sampler, batch_size, drop_last), batch_size=None
+    )
 
 
 class _NeuralWindowClassifier(_TorchWindowClassifier):
@@ -188,6 +205,7 @@ class _NeuralWindowClassifier(_TorchWindowClassifier):
             # skorch's default split is random over windows and would leak
             # windows of one instance into validation.
             train_split=None,
+            iterator_train=_batch_loader,
             iterator_train__shuffle=True,
             device=str(device),
             verbose=self.verbose,
@@ -227,6 +245,9 @@ class _NeuralWindowClassifier(_TorchWindowClassifier):
         # net; the iterator reads them from the instance when it is built.
         for key in [k for k in changed if k.startswith("iterator_")]:
             setattr(net, key, changed.pop(key))
+        # Nets saved before the batch loader trained with skorch's DataLoader
+        # (the same batches).
+        net.iterator_train = _batch_loader
         if changed:  # skorch sets a new lr on the optimizer in place
             net.set_params(**changed)
         # The loss weight follows the new training windows.
