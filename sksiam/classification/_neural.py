@@ -9,13 +9,14 @@ from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.class_weight import compute_class_weight
 from sklearn.utils.validation import check_is_fitted
 from skorch import NeuralNetBinaryClassifier, NeuralNetClassifier
-from torch.utils.data import BatchSampler, DataLoader, RandomSampler, SequentialSampler
 
 from ..networks import CNNNet, InceptionNet, LSTMNet, ResNetNet
 from ._fast import INFERENCE_OPTIONS, FastWindowProba, inference_backend, run_backend
 from ._torch_base import (
     ARCHITECTURE_CONSTRAINTS,
     ENCODER_PARAMS,
+    TRAIN_PRECISION_CONSTRAINT,
+    TRAIN_PRECISION_DOC,
     _TorchWindowClassifier,
 )
 from ._torch_utils import check_device, eval_mode, move_skorch_net, run_batched
@@ -31,22 +32,6 @@ __all__ = [
 def _drop_single_last(n_windows, batch_size):
     """Whether to drop a last training batch of one window (batch norm needs 2)."""
     return n_windows > batch_size and n_windows % batch_size == 1
-
-
-def _batch_loader(dataset, *, batch_size, shuffle=False, drop_last=False):
-    """skorch's training iterator, indexing each batch at once.
-
-    ``DataLoader(dataset, batch_size, shuffle=shuffle)`` fetches the windows
-    of a batch one by one and stacks them, which costs a small network's
-    training a tenth of its time. This loader draws the same order from the
-    same generator (a ``RandomSampler`` inside a ``BatchSampler``, as
-    ``shuffle=True`` builds) and takes each batch with one fancy index of the
-    skorch dataset's arrays: the same batches, bit for bit.
-    """
-    sampler = RandomSampler(dataset) if shuffle else SequentialSampler(dataset)
-    return DataLoader(
-        dataset, sampler=BatchSampler(sampler, batch_size, drop_last), batch_size=None
-    )
 
 
 class _NeuralWindowClassifier(_TorchWindowClassifier):
@@ -75,6 +60,7 @@ class _NeuralWindowClassifier(_TorchWindowClassifier):
             None,
         ],
         "inference": [StrOptions(set(INFERENCE_OPTIONS))],
+        **TRAIN_PRECISION_CONSTRAINT,
     }
 
     def _module_kwargs(self):
@@ -158,7 +144,8 @@ class _NeuralWindowClassifier(_TorchWindowClassifier):
             fit = net.fit
         windows = np.require(windows, dtype=np.float32, requirements=["C", "W"])
         X = windows if side is None else {"x": windows, "side": self._scale_side(side)}
-        fit(X, target)
+        with self._training_precision(device):
+            fit(X, target)
         # Left in eval mode for prediction (skorch switches modes when training).
         net.module_.eval()
         self.net_ = net
@@ -205,7 +192,6 @@ class _NeuralWindowClassifier(_TorchWindowClassifier):
             # skorch's default split is random over windows and would leak
             # windows of one instance into validation.
             train_split=None,
-            iterator_train=_batch_loader,
             iterator_train__shuffle=True,
             device=str(device),
             verbose=self.verbose,
@@ -245,9 +231,6 @@ class _NeuralWindowClassifier(_TorchWindowClassifier):
         # net; the iterator reads them from the instance when it is built.
         for key in [k for k in changed if k.startswith("iterator_")]:
             setattr(net, key, changed.pop(key))
-        # Nets saved before the batch loader trained with skorch's DataLoader
-        # (the same batches).
-        net.iterator_train = _batch_loader
         if changed:  # skorch sets a new lr on the optimizer in place
             net.set_params(**changed)
         # The loss weight follows the new training windows.
@@ -357,8 +340,8 @@ _COMMON_PARAMS_DOC = """\
         where the fitted network is; see :meth:`to_device`.
     inference : {"float32", "int8", "onnx", "onnx-int8"}, default="float32"
         How prediction runs the fitted network; read when predicting, so it
-        can be changed on a fitted model with ``set_params`` (``fit`` always
-        trains in float32). ``"float32"`` runs the torch module. The others
+        can be changed on a fitted model with ``set_params`` (whatever
+        `train_precision`). ``"float32"`` runs the torch module. The others
         run on the CPU, from a copy built from the float32 weights when first
         needed (and rebuilt if they change): ``"int8"``, torch's dynamic
         quantization of the LSTM and linear layers (int8 weights, activations
@@ -370,6 +353,7 @@ _COMMON_PARAMS_DOC = """\
         probabilities slightly; the measured effect on the window ROC AUC and
         the speed of each are in the performance page of the documentation.
         Saved models keep the option and their float32 weights.
+    {train_precision}
     random_state : int, RandomState instance or None, default=None
         Seeds module initialisation, dropout and the shuffling of training
         windows; an int makes a fit on the CPU repeatable to the bit (CUDA
@@ -503,6 +487,7 @@ class CNNClassifier(_NeuralWindowClassifier):
         pos_label=1,
         device="cpu",
         inference="float32",
+        train_precision="float32",
         random_state=None,
         verbose=0,
         aggregate="mean",
@@ -522,6 +507,7 @@ class CNNClassifier(_NeuralWindowClassifier):
         self.pos_label = pos_label
         self.device = device
         self.inference = inference
+        self.train_precision = train_precision
         self.random_state = random_state
         self.verbose = verbose
         self.aggregate = aggregate
@@ -603,6 +589,7 @@ class LSTMClassifier(_NeuralWindowClassifier):
         pos_label=1,
         device="cpu",
         inference="float32",
+        train_precision="float32",
         random_state=None,
         verbose=0,
         aggregate="mean",
@@ -619,6 +606,7 @@ class LSTMClassifier(_NeuralWindowClassifier):
         self.pos_label = pos_label
         self.device = device
         self.inference = inference
+        self.train_precision = train_precision
         self.random_state = random_state
         self.verbose = verbose
         self.aggregate = aggregate
@@ -710,6 +698,7 @@ class ResNetClassifier(_NeuralWindowClassifier):
         pos_label=1,
         device="cpu",
         inference="float32",
+        train_precision="float32",
         random_state=None,
         verbose=0,
         aggregate="mean",
@@ -727,6 +716,7 @@ class ResNetClassifier(_NeuralWindowClassifier):
         self.pos_label = pos_label
         self.device = device
         self.inference = inference
+        self.train_precision = train_precision
         self.random_state = random_state
         self.verbose = verbose
         self.aggregate = aggregate
@@ -835,6 +825,7 @@ class InceptionTimeClassifier(_NeuralWindowClassifier):
         pos_label=1,
         device="cpu",
         inference="float32",
+        train_precision="float32",
         random_state=None,
         verbose=0,
         aggregate="mean",
@@ -854,6 +845,7 @@ class InceptionTimeClassifier(_NeuralWindowClassifier):
         self.pos_label = pos_label
         self.device = device
         self.inference = inference
+        self.train_precision = train_precision
         self.random_state = random_state
         self.verbose = verbose
         self.aggregate = aggregate
@@ -866,5 +858,8 @@ class InceptionTimeClassifier(_NeuralWindowClassifier):
 # The placeholder sits at the docstrings' own indentation, as the block's lines
 # do, so that formatters leave the docstrings alone.
 for _cls in (CNNClassifier, LSTMClassifier, ResNetClassifier, InceptionTimeClassifier):
-    _cls.__doc__ = _cls.__doc__.replace("    {common}\n", _COMMON_PARAMS_DOC)
+    _cls.__doc__ = _cls.__doc__.replace(
+        "    {common}\n",
+        _COMMON_PARAMS_DOC.replace("    {train_precision}\n", TRAIN_PRECISION_DOC),
+    )
 del _cls

@@ -18,6 +18,8 @@ from ._torch_base import (
     DEPRECATED_DICT,
     ENCODER_CONSTRAINTS,
     ENCODER_PARAMS,
+    TRAIN_PRECISION_CONSTRAINT,
+    TRAIN_PRECISION_DOC,
     _TorchWindowClassifier,
 )
 from ._torch_utils import eval_mode
@@ -473,9 +475,9 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         loading it on a CPU-only machine).
     inference : {"float32", "int8", "onnx", "onnx-int8"}, default="float32"
         How prediction runs the fitted network; read when predicting, so it
-        can be changed on a fitted model with ``set_params`` (``fit`` always
-        trains, and chooses the prototypes, in float32). ``"float32"`` runs
-        the torch module on `device`. The others run the encoder and the head
+        can be changed on a fitted model with ``set_params`` (``fit`` chooses
+        the prototypes in float32, whatever `train_precision`). ``"float32"``
+        runs the torch module on `device`. The others run the encoder and the head
         on the CPU, each from a copy built from the float32 weights when
         first needed (and rebuilt if they change), and encode the references
         with that same encoder, once: ``"int8"``, torch's dynamic
@@ -494,6 +496,7 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         moved by up to 0.02 (the performance page of the documentation has
         these figures and the speed of each option). Saved models keep the
         option and their float32 weights.
+    {train_precision}
     random_state : int, RandomState instance or None, default=None
         Seeds the initial weights, dropout, the pair sampling, the
         reference subsampling and k-means. With an int, fits on the CPU are
@@ -620,6 +623,7 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         ],
         "pair_balance": [Interval(Real, 0, 1, closed="both")],
         "pair_pool": [Interval(Integral, 3, None, closed="left"), None],
+        **TRAIN_PRECISION_CONSTRAINT,
         "max_references": [Interval(Integral, 1, None, closed="left"), None],
         "references": [StrOptions({"all", "kmeans", "kmedoids", "farthest"})],
         "n_prototypes": [Interval(Integral, 1, None, closed="left")],
@@ -654,6 +658,7 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         predict_batch_size=16384,
         device="cpu",
         inference="float32",
+        train_precision="float32",
         random_state=None,
         verbose=0,
         aggregate="mean",
@@ -681,6 +686,7 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         self.predict_batch_size = predict_batch_size
         self.device = device
         self.inference = inference
+        self.train_precision = train_precision
         self.random_state = random_state
         self.verbose = verbose
         self.aggregate = aggregate
@@ -804,39 +810,42 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         # and so the documented default figures: only the pooled fit, whose
         # batches share windows by design, takes it.
         unique = self.pair_pool is not None and _encodes_per_window(net.encoder)
-        for epoch in range(self.max_epochs):
-            net.train()
-            if self.pair_pool is None:
-                first, second, target = _sample_pairs(
-                    y_t, n_pairs, self.pair_balance, generator
-                )
-            else:
-                first, second, target = _sample_pooled_pairs(
-                    y_t,
-                    n_pairs,
-                    self.batch_size,
-                    self.pair_pool,
-                    self.pair_balance,
-                    generator,
-                )
-            first, second = first.to(device), second.to(device)
-            target = target.to(device)
-            total = 0.0
-            for start in range(0, n_pairs, self.batch_size):
-                stop = start + self.batch_size
-                logits = _pair_logits(
-                    net, X, first[start:stop], second[start:stop], unique=unique
-                )
-                loss = loss_fn(logits, target[start:stop])
-                optimizer.zero_grad()
-                loss.backward()
-                optimizer.step()
-                total += loss.item() * len(logits)
-            losses.append(total / n_pairs)
-            if self.verbose:
-                print(
-                    f"epoch {epoch + 1}/{self.max_epochs}  train loss {losses[-1]:.4f}"
-                )
+        # The float32 default runs no autocast: its fits are those of before.
+        with self._training_precision(device):
+            for epoch in range(self.max_epochs):
+                net.train()
+                if self.pair_pool is None:
+                    first, second, target = _sample_pairs(
+                        y_t, n_pairs, self.pair_balance, generator
+                    )
+                else:
+                    first, second, target = _sample_pooled_pairs(
+                        y_t,
+                        n_pairs,
+                        self.batch_size,
+                        self.pair_pool,
+                        self.pair_balance,
+                        generator,
+                    )
+                first, second = first.to(device), second.to(device)
+                target = target.to(device)
+                total = 0.0
+                for start in range(0, n_pairs, self.batch_size):
+                    stop = start + self.batch_size
+                    logits = _pair_logits(
+                        net, X, first[start:stop], second[start:stop], unique=unique
+                    )
+                    loss = loss_fn(logits, target[start:stop])
+                    optimizer.zero_grad()
+                    loss.backward()
+                    optimizer.step()
+                    total += loss.item() * len(logits)
+                losses.append(total / n_pairs)
+                if self.verbose:
+                    print(
+                        f"epoch {epoch + 1}/{self.max_epochs}  "
+                        f"train loss {losses[-1]:.4f}"
+                    )
         net.eval()
 
         ref_idx = np.flatnonzero(erroneous == 0)
@@ -980,3 +989,8 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         tags = super().__sklearn_tags__()
         tags.classifier_tags.multi_class = False
         return tags
+
+
+SiameseVotingClassifier.__doc__ = SiameseVotingClassifier.__doc__.replace(
+    "    {train_precision}\n", TRAIN_PRECISION_DOC
+)

@@ -9,11 +9,12 @@ everywhere in sksiam) and ``_train``, which runs inside the seeded block.
 """
 
 import warnings
+from contextlib import nullcontext
 from numbers import Integral, Real
 
 import torch
 from sklearn.utils import check_random_state
-from sklearn.utils._param_validation import Interval
+from sklearn.utils._param_validation import Interval, StrOptions
 
 from ._base import BaseWindowClassifier
 from ._torch_utils import check_device, seed_from_random_state, seeded_torch
@@ -51,6 +52,21 @@ ENCODER_CONSTRAINTS = {
 #: Constraint of the dict parameters replaced by flat ones (encoder_params of
 #: SiameseVotingClassifier, network_params of GestureClassifier).
 DEPRECATED_DICT = [dict, None]
+
+
+#: Constraint of ``train_precision``, for the families that take it.
+TRAIN_PRECISION_CONSTRAINT = {"train_precision": [StrOptions({"float32", "bfloat16"})]}
+
+#: Its docstring entry.
+TRAIN_PRECISION_DOC = """\
+    train_precision : {"float32", "bfloat16"}, default="float32"
+        Precision of the training passes. ``"bfloat16"`` runs them under
+        ``torch.autocast`` in bfloat16 (matrix products and the LSTM layers;
+        parameters, gradients, loss and optimiser stay float32): about twice
+        as fast for the LSTM on a CPU with AMX or AVX-512 BF16, slower for the
+        CNN, and a different fit (see the user guide's performance page for
+        its accuracy). Prediction is float32 either way (see `inference`).
+"""
 
 
 def check_sizes(name, sizes, *, allow_empty):
@@ -136,6 +152,12 @@ class _TorchWindowClassifier(BaseWindowClassifier):
         with seeded_torch(seed, device):
             self._train(windows, y, side, device=device, seed=seed, rng=rng, warm=warm)
         return self
+
+    def _training_precision(self, device):
+        """The context the training passes run in (``train_precision``)."""
+        if getattr(self, "train_precision", "float32") == "float32":
+            return nullcontext()
+        return torch.autocast(device.type, dtype=torch.bfloat16)
 
     def _head_hidden(self):
         return check_sizes("head_hidden", self.head_hidden, allow_empty=True)

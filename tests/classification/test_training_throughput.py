@@ -1,26 +1,23 @@
-"""Training-throughput changes keep every fit bit for bit (issue 12).
+"""``train_precision`` of the torch window classifiers (issue 12).
 
-Each test fits a tiny network on synthetic kinematics twice, through the
-current training path and through the one it replaced, with the same seed,
-and asserts equal parameters and probabilities.
+The default (``"float32"``) runs no autocast, so its fits are those of before;
+``"bfloat16"`` trains under ``torch.autocast`` and must stay repeatable, keep
+float32 parameters and predictions, and restore torch's autocast state.
 """
 
 import numpy as np
 import pytest
 import torch
-from _settings import NETWORKS, short_windows
+from _settings import ENCODERS, NETWORKS, short_windows
 from sklearn.pipeline import make_pipeline
-from torch.utils.data import DataLoader
 
 from sksiam.classification import (
     CNNClassifier,
     LSTMClassifier,
-    ResNetClassifier,
-    _neural,
+    SiameseVotingClassifier,
 )
 from sksiam.datasets import make_surgical_kinematics
 from sksiam.transformations import ChannelStandardScaler
-from sksiam.utils import add_side_features
 
 
 @pytest.fixture(scope="module")
@@ -28,54 +25,61 @@ def rows():
     X, y = make_surgical_kinematics(
         n_surgeons=2, n_trials=2, return_X_y=True, random_state=0
     )
-    return make_pipeline(*short_windows(), ChannelStandardScaler()).fit_transform(
-        X
-    ), np.asarray(y)
+    steps = make_pipeline(*short_windows(), ChannelStandardScaler())
+    return steps.fit_transform(X), np.asarray(y)
 
 
-def _fit(cls, X, y, **params):
-    params = {**NETWORKS[cls], "max_epochs": 2, "batch_size": 7, **params}
-    return cls(random_state=0, **params).fit(X, y)
+def tiny(name, **params):
+    if name == "siamese-lstm":
+        base = {"encoder": "lstm", **ENCODERS["lstm"], "n_pairs": 64}
+        return SiameseVotingClassifier(**base, random_state=0, max_epochs=2, **params)
+    cls = {"cnn": CNNClassifier, "lstm": LSTMClassifier}[name]
+    return cls(**NETWORKS[cls], max_epochs=2, batch_size=7, random_state=0, **params)
 
 
-def _assert_same_fit(a, b, X):
-    pa, pb = a.net_.module_.state_dict(), b.net_.module_.state_dict()
-    assert pa.keys() == pb.keys()
-    for key in pa:
-        assert torch.equal(pa[key], pb[key]), key
+def state(est):
+    module = est.net_.module_ if hasattr(est, "net_") else est.module_
+    return module.state_dict()
+
+
+def assert_same_fit(a, b, X):
+    sa, sb = state(a), state(b)
+    assert sa.keys() == sb.keys()
+    for key in sa:
+        assert torch.equal(sa[key], sb[key]), key
     np.testing.assert_array_equal(
         a.predict_proba_windows(X), b.predict_proba_windows(X)
     )
-    np.testing.assert_array_equal(
-        a.net_.history[:, "train_loss"], b.net_.history[:, "train_loss"]
+
+
+@pytest.mark.parametrize("name", ["cnn", "lstm", "siamese-lstm"])
+def test_bfloat16_fit_is_repeatable_and_float32_outside_training(rows, name):
+    X, y = rows
+    default = tiny(name).fit(X, y)
+    bf16 = tiny(name, train_precision="bfloat16").fit(X, y)
+    assert not torch.is_autocast_enabled("cpu")
+    assert all(v.dtype != torch.bfloat16 for v in state(bf16).values())
+    # A different fit (bfloat16 rounding), repeatable to the bit.
+    assert any(not torch.equal(v, state(default)[k]) for k, v in state(bf16).items())
+    assert_same_fit(bf16, tiny(name, train_precision="bfloat16").fit(X, y), X)
+    proba = bf16.predict_proba_windows(X)
+    assert proba.dtype == np.float64
+    np.testing.assert_allclose(proba.sum(axis=1), 1.0)
+    if name == "siamese-lstm":
+        assert bf16.reference_embeddings_.dtype == torch.float32
+
+
+def test_float32_is_the_default(rows):
+    X, y = rows
+    assert LSTMClassifier().train_precision == "float32"
+    assert SiameseVotingClassifier().train_precision == "float32"
+    assert_same_fit(
+        tiny("lstm").fit(X, y), tiny("lstm", train_precision="float32").fit(X, y), X
     )
 
 
-@pytest.mark.parametrize("cls", [CNNClassifier, LSTMClassifier, ResNetClassifier])
-@pytest.mark.parametrize("n_classes", [2, 3])
-def test_batch_loader_fits_as_skorch_dataloader(rows, monkeypatch, cls, n_classes):
-    # ResNet drops a last batch of one window (batch norm): 7 does that here.
+@pytest.mark.parametrize("name", ["cnn", "siamese-lstm"])
+def test_train_precision_is_validated(rows, name):
     X, y = rows
-    y = y if n_classes == 2 else np.arange(len(y)) % 3
-    new = _fit(cls, X, y)
-    with monkeypatch.context() as m:
-        m.setattr(_neural, "_batch_loader", DataLoader)
-        old = _fit(cls, X, y)
-    assert old.net_.iterator_train is DataLoader
-    assert new.net_.iterator_train is _neural._batch_loader
-    _assert_same_fit(new, old, X)
-
-
-def test_batch_loader_with_side_features_and_warm_start(rows, monkeypatch):
-    X, y = rows
-    rng = np.random.RandomState(0)
-    X = add_side_features(X, [rng.normal(size=(len(w), 2)) for w in X["kinematics"]])
-    new = _fit(LSTMClassifier, X, y, warm_start=True)
-    new.fit(X, y)
-    with monkeypatch.context() as m:
-        m.setattr(_neural, "_batch_loader", DataLoader)
-        old = _fit(LSTMClassifier, X, y, warm_start=True)
-        # A net saved before the batch loader continues with it, unchanged.
-    old.fit(X, y)
-    assert old.net_.iterator_train is _neural._batch_loader
-    _assert_same_fit(new, old, X)
+    with pytest.raises(ValueError, match="train_precision"):
+        tiny(name, train_precision="float16").fit(X, y)
