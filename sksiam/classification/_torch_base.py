@@ -157,7 +157,10 @@ class _TorchWindowClassifier(BaseWindowClassifier):
         """The context the training passes run in (``train_precision``)."""
         if getattr(self, "train_precision", "float32") == "float32":
             return nullcontext()
-        return torch.autocast(device.type, dtype=torch.bfloat16)
+        # The block spans the optimiser steps too, and autocast's cache keeps
+        # the first bfloat16 copy of each weight until the outermost block
+        # exits: cached, every forward pass would use the initial weights.
+        return torch.autocast(device.type, dtype=torch.bfloat16, cache_enabled=False)
 
     def _head_hidden(self):
         return check_sizes("head_hidden", self.head_hidden, allow_empty=True)

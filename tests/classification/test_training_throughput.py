@@ -32,14 +32,22 @@ def rows():
 def tiny(name, **params):
     if name == "siamese-lstm":
         base = {"encoder": "lstm", **ENCODERS["lstm"], "n_pairs": 64}
-        return SiameseVotingClassifier(**base, random_state=0, max_epochs=2, **params)
+        base["random_state"] = 0
+        return SiameseVotingClassifier(**{**base, "max_epochs": 2, **params})
     cls = {"cnn": CNNClassifier, "lstm": LSTMClassifier}[name]
-    return cls(**NETWORKS[cls], max_epochs=2, batch_size=7, random_state=0, **params)
+    base = {**NETWORKS[cls], "max_epochs": 2, "batch_size": 7, "random_state": 0}
+    return cls(**{**base, **params})
 
 
 def state(est):
     module = est.net_.module_ if hasattr(est, "net_") else est.module_
     return module.state_dict()
+
+
+def losses(est):
+    if hasattr(est, "net_"):
+        return np.array(est.net_.history[:, "train_loss"])
+    return np.array(est.loss_curve_)
 
 
 def assert_same_fit(a, b, X):
@@ -67,6 +75,16 @@ def test_bfloat16_fit_is_repeatable_and_float32_outside_training(rows, name):
     np.testing.assert_allclose(proba.sum(axis=1), 1.0)
     if name == "siamese-lstm":
         assert bf16.reference_embeddings_.dtype == torch.float32
+
+
+@pytest.mark.parametrize("name", ["lstm", "siamese-lstm"])
+def test_bfloat16_fit_learns_as_float32(rows, name):
+    # Each forward pass must see the updated weights: with autocast's cache
+    # the bfloat16 copies of the initial weights served every pass.
+    X, y = rows
+    default = tiny(name, lr=1e-2, max_epochs=6).fit(X, y)
+    bf16 = tiny(name, lr=1e-2, max_epochs=6, train_precision="bfloat16").fit(X, y)
+    np.testing.assert_allclose(losses(bf16), losses(default), atol=0.02)
 
 
 def test_float32_is_the_default(rows):
