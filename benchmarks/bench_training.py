@@ -1,7 +1,8 @@
 """Seconds per fit of the quick profile's networks: float32 and bfloat16 training.
 
-Fits each network of ``make_detector(name, "quick")`` (the G*T* model: one
-network on every training window) on the training rows of one LOSO fold,
+Fits each network of ``make_detector(name, "quick")`` (or ``--profile``; the
+G*T* model: one network on every training window) on the training rows of
+one LOSO fold,
 alternating the default fit (``train_precision="float32"``) and the opt-in
 ``train_precision="bfloat16"`` (forward passes under ``torch.autocast`` in
 bfloat16, parameters and optimiser in float32), and prints the CPU seconds per
@@ -56,6 +57,7 @@ def main(argv=None):
     parser.add_argument("--data-home", default=None)
     parser.add_argument("--held-out", type=int, default=1)
     parser.add_argument("--networks", nargs="+", default=list(NETWORKS))
+    parser.add_argument("--profile", default="quick")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args(argv)
@@ -67,7 +69,7 @@ def main(argv=None):
         f"{'ratio':>14}{'AUC f32':>9}{'AUC bf16':>9}"
     )
     for name in args.networks:
-        pipe = make_detector_pipeline(name, "G*T*", "quick")
+        pipe = make_detector_pipeline(name, "G*T*", args.profile)
         pre = pipe[:-1]
         X_train = pre.fit_transform(train)
         X_test = pre.transform(test)
