@@ -60,3 +60,28 @@ def test_former_and_unknown_names():
 def test_parameter_validation(kwargs, match):
     with pytest.raises(InvalidParameterError, match=match):
         make_detector("cnn", **kwargs)
+
+
+def test_leaderboard_profile_builds_every_default_detector():
+    from sksiam.experiments import LEADERBOARD_DETECTORS, PROFILES
+    from sksiam.experiments._leaderboard import _tunes
+
+    profile = PROFILES["leaderboard"]
+    assert profile.inner_folds == 3
+    for name in LEADERBOARD_DETECTORS:
+        est = make_detector(name, "leaderboard", random_state=1)
+        params = est.get_params()
+        for key, value in profile.detectors.get(name, {}).items():
+            if key in params:  # rocket's kernel count sits on its first step
+                assert params[key] == value, (name, key)
+    assert make_detector("cnn", "leaderboard").max_epochs == 2
+    assert make_detector("rocket", "leaderboard").steps[0][1].num_kernels == 2000
+    # The networks and ensembles get no tuned threshold; the rest do.
+    tuned = {n for n in LEADERBOARD_DETECTORS if _tunes(profile, n, None)}
+    assert tuned == {
+        "hgb-summary",
+        "logreg-summary",
+        "rocket",
+        "context",
+        "recommended",
+    }
