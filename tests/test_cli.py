@@ -138,6 +138,14 @@ def test_list_defaults_are_not_extended():
     assert parser.parse_args(["reproduce", "--networks", "cnn"]).networks == ["cnn"]
 
 
+def test_benchmark_defaults_to_the_leaderboard_profile_and_set():
+    parser, _ = cli._build_parser()
+    args = parser.parse_args(["benchmark"])
+    # None: run_leaderboard's default set (rocket only where sktime is there).
+    assert args.profile == "leaderboard" and args.detectors is None
+    assert parser.parse_args(["benchmark", "--detectors", "cnn"]).detectors == ["cnn"]
+
+
 @pytest.mark.parametrize("command", ["reproduce", "benchmark", "demo"])
 def test_n_jobs_zero_names_the_option_and_writes_nothing(command, tmp_path, capsys):
     out = tmp_path / "out"
