@@ -599,7 +599,8 @@ def make_detector_pipeline(
         The context setup (one model per gesture for ``"GST*"``). ``None``
         means ``"G*T*"`` for a detector whose side-feature steps give it the
         gesture as a feature (``"recommended"``, ``"context"``,
-        ``"hgb-rich"``: one model that knows the gesture, as GST* does) and
+        ``"hgb-rich"``, and the ensembles ``"vote"`` and ``"stack"``, whose
+        members do: one model that knows the gesture, as GST* does) and
         ``"GST*"`` otherwise.
     profile : str or Profile, default="quick"
         Hyper-parameters (see :data:`PROFILES`).
@@ -636,7 +637,10 @@ def make_detector_pipeline(
         )
     )
     if setup is None:
-        setup = "G*T*" if reads_gesture(side) else "GST*"
+        members = [
+            v for v in final.get_params(deep=True).values() if hasattr(v, "indicators")
+        ]
+        setup = "G*T*" if reads_gesture(side) or reads_gesture(members) else "GST*"
     return make_pipeline(
         *preprocessing_steps(profile),
         ChannelStandardScaler(),

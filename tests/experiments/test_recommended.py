@@ -49,6 +49,9 @@ def test_pipeline_form_and_default_setup():
     assert pipe.steps[-1][1].by is None  # one model that reads the gesture
     assert make_detector_pipeline("cnn").steps[-1][1].by == "gesture"
     assert make_detector_pipeline("recommended", "GST*").steps[-1][1].by == "gesture"
+    # The ensembles' members read the gesture: one model for all, as G*T*.
+    assert make_detector_pipeline("stack").steps[-1][1].by is None
+    assert make_detector_pipeline("rocket").steps[-1][1].by is None
     with pytest.raises(ValueError, match="'setup' parameter of make_detector_pipe"):
         make_detector_pipeline("recommended", "G**")
 
