@@ -1254,7 +1254,10 @@ def write_leaderboard_figures(predictions, out_dir):
     for (cv, setup), block in predictions.groupby(["cv", "setup"], sort=False):
         fig = Figure(figsize=(10.0, 4.2), layout="constrained")
         ax_roc, ax_pr = fig.subplots(1, 2)
-        for det, windows in block.groupby("detector", sort=False):
+        groups = block.groupby("detector", sort=False)
+        for i, (det, windows) in enumerate(groups):
+            # Ten colours, then the same colours dashed: every curve told apart.
+            style = {"color": f"C{i % 10}", "ls": ("-", "--", ":")[i // 10 % 3]}
             y = windows["label"].to_numpy().astype(int)
             p = windows["proba"].to_numpy(dtype=float)
             if not 0 < y.sum() < len(y):
@@ -1262,8 +1265,10 @@ def write_leaderboard_figures(predictions, out_dir):
             fpr, tpr, _ = roc_curve(y, p)
             precision, recall, _ = precision_recall_curve(y, p)
             auc, ap = roc_auc_score(y, p), average_precision_score(y, p)
-            ax_roc.plot(fpr, tpr, label=f"{det} ({auc:.3f})", lw=1.2)
-            ax_pr.step(recall, precision, where="post", label=f"{det} ({ap:.3f})")
+            ax_roc.plot(fpr, tpr, label=f"{det} ({auc:.3f})", lw=1.2, **style)
+            ax_pr.step(
+                recall, precision, where="post", label=f"{det} ({ap:.3f})", **style
+            )
         ax_roc.plot([0, 1], [0, 1], color="0.7", lw=0.8, ls="--")
         ax_roc.set(xlabel="false positive rate", ylabel="true positive rate")
         ax_roc.set_title(f"ROC, {cv.upper()} {setup} (window AUC)", fontsize=9)
