@@ -246,12 +246,22 @@ def _cached_votes(net, windows, reference_embeddings, batch_size, weights=None):
         from.
     """
     embeddings = _encode(net, windows, _ENCODE_BATCH)
-    step = max(1, batch_size // len(reference_embeddings))
     refs = reference_embeddings[None, :, :]
+    return _chunked_votes(embeddings, refs, batch_size, net.compare, weights)
+
+
+def _chunked_votes(embeddings, references, batch_size, compare, weights=None):
+    """Votes of encoded windows against encoded references, in chunks.
+
+    ``compare(chunk, references)`` gives the logits of the chunk's windows
+    (shape ``(chunk, 1, d)``) against every reference, ``(chunk, n_refs)``;
+    a chunk holds ``max(1, batch_size // n_refs)`` windows.
+    """
+    step = max(1, batch_size // references.shape[-2])
     return _cat(
         [
             _votes(
-                net.compare(embeddings[start : start + step, None, :], refs), weights
+                compare(embeddings[start : start + step, None, :], references), weights
             )
             for start in range(0, len(embeddings), step)
         ]
@@ -932,14 +942,14 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         weights = self._vote_weights()
         if weights is not None:
             weights = torch.as_tensor(weights)
-        step = max(1, self.predict_batch_size // n_refs)
-        votes = []
-        for start in range(0, len(embeddings), step):
-            chunk = embeddings[start : start + step, None, :]
-            pairs = np.abs(chunk - references).reshape(-1, dim)
-            logits = run_backend(head, pairs).reshape(len(chunk), n_refs)
-            votes.append(_votes(logits, weights))
-        return _cat(votes).numpy()
+
+        def compare(chunk, refs):
+            pairs = np.abs(chunk - refs).reshape(-1, dim)
+            return run_backend(head, pairs).reshape(len(chunk), n_refs)
+
+        return _chunked_votes(
+            embeddings, references, self.predict_batch_size, compare, weights
+        ).numpy()
 
     def _vote_weights(self):
         """``reference_weights_``, or None where every vote counts once."""
