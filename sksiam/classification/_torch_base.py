@@ -62,10 +62,12 @@ TRAIN_PRECISION_DOC = """\
     train_precision : {"float32", "bfloat16"}, default="float32"
         Precision of the training passes. ``"bfloat16"`` runs them under
         ``torch.autocast`` in bfloat16 (matrix products and the LSTM layers;
-        parameters, gradients, loss and optimiser stay float32): about twice
-        as fast for the LSTM on a CPU with AMX or AVX-512 BF16, slower for the
-        CNN, and a different fit (see the user guide's performance page for
-        its accuracy). Prediction is float32 either way (see `inference`).
+        parameters, gradients, loss and optimiser stay float32): measured on
+        this project's CPU, 1.2-1.6x as fast for the LSTM and 1.5-2.2x for
+        the Siamese-LSTM, no faster for the CNN encoders, and a different fit
+        (window ROC AUC within 0.03 on two folds; see the performance page of
+        the documentation). Prediction is float32 either way (see
+        `inference`).
 """
 
 
