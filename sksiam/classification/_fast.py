@@ -194,9 +194,8 @@ def _export_onnx(module, shape, path, *, batch=None, opset=None):
     if n_side:
         args += (torch.zeros(n, n_side),)
         names.append("side")
-    dynamic = None if batch is not None else {k: {0: "batch"} for k in names}
-    if dynamic is not None:
-        dynamic["logits"] = {0: "batch"}
+    axes = [*names, "logits"]
+    dynamic = None if batch is not None else {k: {0: "batch"} for k in axes}
     with warnings.catch_warnings():
         # The TorchScript exporter: fast, no onnxscript, deprecated in favour
         # of torch.export's (tens of seconds for the LSTM). Its trace warning
