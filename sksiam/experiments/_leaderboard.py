@@ -497,7 +497,7 @@ def run_leaderboard(
     # Long units first (better load balance); tuned ones fit several models.
     fits = 1 + (profile.inner_folds or 5)
     cost = _LEADERBOARD_COST
-    todo.sort(key=lambda u: -cost.get(u.detector, 1.0) * (plans[u][1] * fits or 1))
+    todo.sort(key=lambda u: -cost.get(u.detector, 1.0) * (fits if plans[u][1] else 1))
     bar = _Progress(len(units), len(units) - len(todo), progress, name="benchmark")
     tasks = (
         delayed(_run_unit)(u, datas[u.cv], *plans[u][:2], profile.inner_folds)

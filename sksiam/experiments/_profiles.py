@@ -296,6 +296,11 @@ def _side_detector(steps, params, random_state):
     return make_pipeline(*steps, WindowClassifier(hgb, features=None))
 
 
+def _context():
+    """The causal context every side-feature detector reads: position, task, gesture."""
+    return WindowContext(indicators=("task", "gesture"))
+
+
 def _build(name, params, random_state, device):
     """The estimator of detector `name` with `params`, unseeded parameters set."""
     params = dict(params)
@@ -326,7 +331,7 @@ def _build(name, params, random_state, device):
             ),
             features="summary",
         )
-    context = WindowContext(indicators=("task", "gesture"))
+    context = _context()
     if name == "context":
         return _side_detector([context], params, random_state)
     if name == "recommended":
@@ -345,8 +350,8 @@ def _build(name, params, random_state, device):
 
 #: The members of the ensemble detectors: (member name, detector name, whether
 #: the member reads the causal context through a WindowContext step first).
-#: Cheap members, so that a fold of an ensemble costs about what one of its
-#: members' costs: the context, the window summaries and the paper's CNN.
+#: Cheap members (the context, the window summaries and the paper's CNN), so
+#: that the ensembles fit in the leaderboard's time.
 _MEMBERS = {
     "vote": (
         ("context", "context", False),
@@ -367,7 +372,7 @@ def _build_ensemble(name, profile, random_state, device):
     for member, detector, with_context in _MEMBERS[name]:
         est = make_detector(detector, profile, random_state=random_state, device=device)
         if with_context:
-            est = make_pipeline(WindowContext(indicators=("task", "gesture")), est)
+            est = make_pipeline(_context(), est)
         members.append((member, est))
     params = dict(profile.detectors.get(name, {}))
     if name == "vote":
