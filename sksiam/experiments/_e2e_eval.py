@@ -194,8 +194,11 @@ def evaluate_end_to_end(
           misrouted and of correctly routed windows, detection delays of the
           erroneous instances (median, quartiles, share detected, share
           detected before the instance ends, and the smallest delay the
-          windowing allows), false alarms per minute of normal motion, and
-          the alarm rate in `other` regions;
+          windowing allows), false alarms per minute of normal motion
+          (``false_alarms_per_minute_*``: alarmed normal windows;
+          ``false_alarm_onsets_per_minute_*``: alarms raised in normal
+          windows, a run of consecutive alarmed windows of a trial counted
+          once, where it begins), and the alarm rate in `other` regions;
         - ``per_gesture``: DataFrame indexed by true gesture (`other`
           included): windows, gesture accuracy, error-detection F1 with
           oracle and predicted gestures, misrouting rate;

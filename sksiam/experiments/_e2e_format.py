@@ -107,8 +107,10 @@ def format_end_to_end(result):
             f"delay median {_fmt(s[f'delay_{mode}_median'], '.2f')} s, quartiles "
             f"{_fmt(s[f'delay_{mode}_q25'], '.2f')}-"
             f"{_fmt(s[f'delay_{mode}_q75'], '.2f')} s; false alarms "
-            f"{_fmt(s[f'false_alarms_per_minute_{mode}'], '.2f')} per minute of "
-            "normal motion."
+            f"{_fmt(s[f'false_alarms_per_minute_{mode}'], '.2f')} alarmed windows "
+            "per minute of normal motion, "
+            f"{_fmt(s[f'false_alarm_onsets_per_minute_{mode}'], '.2f')} alarms "
+            "raised (runs of alarmed windows counted once)."
         )
     lines += [
         f"  smallest possible delay (first window overlapping the instance): "

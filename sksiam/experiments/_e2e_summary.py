@@ -54,6 +54,22 @@ def _detection_delays(windows, instances, alarm, frame_rate):
     return delay, earliest
 
 
+def _alarm_onsets(table, alarm):
+    """Where an alarm is raised: a window alarms and the trial's previous one did not.
+
+    A monitor's alarm stays raised while consecutive windows alarm, so a run
+    of alarmed windows is one alarm for the surgeon, raised at its first
+    window.
+    """
+    order = np.lexsort((table["window"].to_numpy(), table["trial"].to_numpy()))
+    a = np.asarray(alarm, dtype=bool)[order]
+    trial = table["trial"].to_numpy()[order]
+    first = np.r_[True, trial[1:] != trial[:-1]]
+    onset = np.empty_like(a)
+    onset[order] = a & (first | ~np.r_[False, a[:-1]])
+    return onset
+
+
 def _overlap_counts(table, instances):
     counts = np.zeros(len(instances), dtype=int)
     for i, _, _, overlap in _overlapping_windows(table, instances):
@@ -138,6 +154,12 @@ def _summarise(
         alarms = table[f"alarm_{mode}"].to_numpy()
         s[f"false_alarms_per_minute_{mode}"] = (
             float(alarms[normal].sum() / minutes) if minutes else np.nan
+        )
+        # Alarms raised during normal motion (runs of alarmed windows counted
+        # once, where they begin), beside the alarmed windows above.
+        raised = _alarm_onsets(table, alarms)
+        s[f"false_alarm_onsets_per_minute_{mode}"] = (
+            float(raised[normal].sum() / minutes) if minutes else np.nan
         )
     other_minutes = (~labelled).sum() * period / 60.0
     alarms = table["alarm_predicted"].to_numpy()

@@ -227,6 +227,10 @@ def test_delays_and_rates_on_a_hand_made_dataset():
     assert s["normal_windows"] == 8
     assert s["false_alarms_per_minute_oracle"] == pytest.approx(5 / (32 / 60))
     assert s["false_alarms_per_minute_predicted"] == pytest.approx(8 / (32 / 60))
+    # Alarms raised: no more than the alarmed windows, at least one.
+    for mode in ("oracle", "predicted"):
+        raised = s[f"false_alarm_onsets_per_minute_{mode}"]
+        assert 0 < raised <= s[f"false_alarms_per_minute_{mode}"]
     assert s["other_windows"] == 2 and s["other_alarm_share"] == 1.0
     # Gesture accuracy: only fold 2's predicted G2 on C002's two G2 windows.
     assert s["labelled_windows"] == 13
@@ -234,6 +238,25 @@ def test_delays_and_rates_on_a_hand_made_dataset():
     assert s["misrouting"] == pytest.approx(11 / 13)
     assert result.per_gesture.loc["G2", "gesture_accuracy"] == pytest.approx(2 / 4)
     assert result.per_gesture.loc["G1", "gesture_accuracy"] == 0.0
+
+
+def test_alarm_onsets_count_each_run_of_alarmed_windows_once():
+    from sksiam.experiments._e2e_summary import _alarm_onsets
+
+    # Trial A alarms on windows 0-1 and 3-4, trial B on its first window; the
+    # rows are shuffled, so the order comes from the trial and window columns.
+    table = pd.DataFrame(
+        {
+            "trial": ["A"] * 5 + ["B"] * 2,
+            "window": [0, 1, 2, 3, 4, 0, 1],
+            "alarm": [True, True, False, True, True, True, False],
+        }
+    ).sample(frac=1.0, random_state=0)
+    onset = pd.Series(_alarm_onsets(table, table["alarm"]), index=table.index)
+    assert onset[onset].index.sort_values().tolist() == [0, 3, 5]
+    # A run carried across two trials' boundary is two alarms.
+    both = pd.DataFrame({"trial": ["A", "B"], "window": [0, 0], "alarm": [1, 1]})
+    assert _alarm_onsets(both, both["alarm"]).tolist() == [True, True]
 
 
 def test_thresholds_bound_the_f1():
@@ -267,6 +290,7 @@ def test_thresholds_bound_the_f1():
     s = nothing.summary
     assert s["f1_oracle"] == 0.0 and s["detected_oracle"] == 0.0
     assert s["false_alarms_per_minute_oracle"] == 0.0
+    assert s["false_alarm_onsets_per_minute_oracle"] == 0.0
     assert np.isnan(s["delay_oracle_median"])
     text = format_end_to_end(nothing)
     assert "detected 0.0%" in text and "delay median - s" in text
