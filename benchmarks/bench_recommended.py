@@ -34,8 +34,8 @@ def frame_gestures(frame, trial, n_frames, other="other"):
     return g
 
 
-def replay(pipe, frames, gestures, task):
-    monitor = RuntimeMonitor(pipe, context={"task": task})
+def replay(pipe, frames, gestures, context):
+    monitor = RuntimeMonitor(pipe, context=context)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # 'other' frames have no detector
         t0 = time.perf_counter()
@@ -63,14 +63,16 @@ def main():
     trial = args.trial or sorted(set(frame["trial"]) - set(train["trial"]))[0]
     frames = np.asarray(data.trials[trial])
     gestures = frame_gestures(frame, trial, len(frames))
-    task = frame.loc[frame["trial"] == trial, "task"].iloc[0]
+    # What the caller knows of the recording: the task and the operator's skill.
+    first = frame[frame["trial"] == trial].iloc[0]
+    context = {"task": first["task"], "skill": first["skill"]}
     results = {}
     for name, setup in (("recommended", None), ("cnn", "GST*")):
         pipe = sksiam.make_detector(name, setup, profile="quick")
         t0 = time.perf_counter()
         pipe.fit(train, train["error"])
         fit_s = time.perf_counter() - t0
-        latency, total, period = replay(pipe, frames, gestures, task)
+        latency, total, period = replay(pipe, frames, gestures, context)
         results[name] = latency
         print(
             f"{name:12s} fit {fit_s:6.1f} s | {len(latency)} windows of {trial}: "

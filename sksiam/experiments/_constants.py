@@ -26,6 +26,8 @@ BASELINES = ("all-erroneous", "majority", "hgb-summary", "logreg-summary")
 #: inner leave-one-supertrial-out predictions).
 DETECTORS = (
     "context",
+    "context-skill",
+    "stats-context",
     "hgb-rich",
     "resnet",
     "inceptiontime",
@@ -43,9 +45,11 @@ PROTOCOLS = ("leak-free", "carry-over")
 TABLE1_GESTURES = ("G1", "G2", "G3", "G4", "G6")
 
 #: Detectors of ``sksiam benchmark`` (the leaderboard), by default: every one
-#: but ``hgb-rich``, an ablation that fits gradient boosting on three times
-#: the features of ``recommended`` (a quarter of the run's time) for a lower
-#: instance AUC; ``--detectors`` adds it.
+#: but two ablations, ``hgb-rich`` (gradient boosting on three times the
+#: features of ``stats-context``, a quarter of the run's time, for a lower
+#: instance AUC) and ``stats-context`` (``recommended`` without its skill
+#: level and context-only vote, a third of the run's time); ``--detectors``
+#: adds them.
 LEADERBOARD_DETECTORS = (
     "all-erroneous",
     "hgb-summary",
@@ -58,6 +62,7 @@ LEADERBOARD_DETECTORS = (
     "inceptiontime",
     "rocket",
     "context",
+    "context-skill",
     "vote",
     "stack",
     "recommended",

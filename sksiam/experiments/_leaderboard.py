@@ -101,7 +101,7 @@ PREDICTION_COLUMNS = (
 )
 
 #: References of the paired comparisons, when present.
-REFERENCES = ("hgb-summary", "context")
+REFERENCES = ("hgb-summary", "context", "context-skill")
 
 _TASKS = ("Suturing", "Needle_Passing", ALL_TASKS)
 
@@ -272,7 +272,8 @@ def _run_unit(unit, data, detector, tune, inner_folds=None):
 #: detectors beyond the paper), to start the long units first.
 _LEADERBOARD_COST = {
     **_COST,
-    "recommended": 4.0,
+    "recommended": 5.0,
+    "stats-context": 4.0,
     "hgb-rich": 12.0,
     "stack": 7.0,
     "vote": 3.0,
@@ -280,6 +281,7 @@ _LEADERBOARD_COST = {
     "resnet": 3.0,
     "inceptiontime": 3.0,
     "context": 0.4,
+    "context-skill": 0.4,
 }
 
 #: Detectors whose probabilities are constant: no threshold to tune.
@@ -805,7 +807,7 @@ def summarize_leaderboard(
         Resamples of the trials.
     confidence : float, default=0.95
         Level of the intervals.
-    references : sequence of str, default=("hgb-summary", "context")
+    references : sequence of str, default=("hgb-summary", "context", "context-skill")
         Detectors every other one is compared with, when present.
     random_state : int, default=0
         Seed of the resamples.

@@ -5,7 +5,8 @@ from numbers import Integral
 from types import MappingProxyType
 
 from sklearn.base import clone
-from sklearn.ensemble import HistGradientBoostingClassifier
+from sklearn.compose import ColumnTransformer
+from sklearn.ensemble import HistGradientBoostingClassifier, VotingClassifier
 from sklearn.linear_model import LogisticRegression
 from sklearn.pipeline import Pipeline, make_pipeline
 from sklearn.preprocessing import StandardScaler
@@ -21,6 +22,7 @@ from ..classification import (
     WindowClassifier,
 )
 from ..compose import WindowStackingClassifier, WindowVotingClassifier
+from ..datasets._jigsaws import TASKS
 from ..transformations import (
     ChannelStandardScaler,
     Downsample,
@@ -301,6 +303,54 @@ def _context():
     return WindowContext(indicators=("task", "gesture"))
 
 
+#: The context of ``context-skill`` and ``recommended``: the task, the gesture
+#: and the operator's skill level (JIGSAWS' self-proclaimed N/I/E, known to
+#: the caller before the trial), with fixed categories so that the context
+#: columns are the last ones, however many values a training fold holds.
+_SKILL_CATEGORIES = {
+    "task": sorted(TASKS),
+    "gesture": [f"G{i}" for i in range(1, 16)],
+    "skill": ["E", "I", "N"],
+}
+
+
+def _skill_context():
+    return WindowContext(
+        indicators=tuple(_SKILL_CATEGORIES), categories=_SKILL_CATEGORIES
+    )
+
+
+def _recommended(params, random_state):
+    """Soft vote of gradient boosting on every side feature and on the context alone.
+
+    The context-only member (position, task, gesture, skill: the last columns
+    of the side features) is a smooth prior that the many-feature model
+    alone does not learn.
+    """
+    n_context = 1 + sum(len(v) for v in _SKILL_CATEGORIES.values())
+    context_only = ColumnTransformer(
+        [("context", "passthrough", list(range(-n_context, 0)))]
+    )
+    vote = VotingClassifier(
+        [
+            (
+                "kinematics",
+                HistGradientBoostingClassifier(**params, random_state=random_state),
+            ),
+            (
+                "context",
+                make_pipeline(
+                    context_only,
+                    HistGradientBoostingClassifier(**params, random_state=random_state),
+                ),
+            ),
+        ],
+        voting="soft",
+    )
+    steps = [WindowStatistics(), _skill_context()]
+    return make_pipeline(*steps, WindowClassifier(vote, features=None))
+
+
 def _build(name, params, random_state, device):
     """The estimator of detector `name` with `params`, unseeded parameters set."""
     params = dict(params)
@@ -334,8 +384,12 @@ def _build(name, params, random_state, device):
     context = _context()
     if name == "context":
         return _side_detector([context], params, random_state)
-    if name == "recommended":
+    if name == "context-skill":
+        return _side_detector([_skill_context()], params, random_state)
+    if name == "stats-context":
         return _side_detector([WindowStatistics(), context], params, random_state)
+    if name == "recommended":
+        return _recommended(params, random_state)
     if name == "hgb-rich":
         steps = [WindowStatistics(), InstanceHistory(), context]
         return _side_detector(steps, params, random_state)
@@ -431,10 +485,17 @@ def make_detector(
         ``"hgb-summary"`` (gradient boosting) and ``"logreg-summary"``
         (standard-scaled logistic regression), both on
         :func:`~sksiam.classification.window_summary_features`, or one of
-        :data:`~sksiam.experiments.DETECTORS` (``"context"``,
-        ``"recommended"``, ``"hgb-rich"``, ``"resnet"``, ``"inceptiontime"``,
-        ``"rocket"``, and the ensembles ``"vote"`` and ``"stack"``, whose
-        members are built by this function with the same profile).
+        :data:`~sksiam.experiments.DETECTORS` (``"context"``;
+        ``"context-skill"``, the context with the operator's skill level;
+        ``"stats-context"``, rich window statistics with the context;
+        ``"recommended"``, a soft vote of gradient boosting on the rich
+        statistics with the skill context and on that context alone;
+        ``"hgb-rich"``, ``"resnet"``, ``"inceptiontime"``, ``"rocket"``, and
+        the ensembles ``"vote"`` and ``"stack"``, whose members are built by
+        this function with the same profile). The detectors that read the
+        skill level need a ``skill`` column in X (``load_jigsaws`` has one)
+        and, in a :class:`~sksiam.runtime.RuntimeMonitor`, the task and skill
+        in its ``context``.
     profile : {"quick", "paper", "leaderboard", "demo"} or Profile, \
             default="quick"
         Hyper-parameters to use (see :data:`PROFILES`): ``"paper"`` the
@@ -476,6 +537,9 @@ def make_detector(
     'all_erroneous'
     >>> [name for name, _ in make_detector("stack").estimators]
     ['context', 'hgb', 'logreg']
+    >>> vote = make_detector("recommended").steps[-1][1].estimator
+    >>> [name for name, _ in vote.estimators]
+    ['kinematics', 'context']
     >>> make_detector("logreg")
     Traceback (most recent call last):
     ...
@@ -604,9 +668,9 @@ def make_detector_pipeline(
         The context setup (one model per gesture for ``"GST*"``). ``None``
         means ``"G*T*"`` for a detector whose side-feature steps give it the
         gesture as a feature (``"recommended"``, ``"context"``,
-        ``"hgb-rich"``, and the ensembles ``"vote"`` and ``"stack"``, whose
-        members do: one model that knows the gesture, as GST* does) and
-        ``"GST*"`` otherwise.
+        ``"context-skill"``, ``"stats-context"``, ``"hgb-rich"``, and the
+        ensembles ``"vote"`` and ``"stack"``, whose members do: one model
+        that knows the gesture, as GST* does) and ``"GST*"`` otherwise.
     profile : str or Profile, default="quick"
         Hyper-parameters (see :data:`PROFILES`).
     random_state : int, default=0

@@ -35,16 +35,25 @@ def allow_list():
     """
     import skorch
     import torch
-    from sklearn import dummy, ensemble, frozen, linear_model, pipeline, preprocessing
+    from sklearn import (
+        compose,
+        dummy,
+        ensemble,
+        frozen,
+        linear_model,
+        pipeline,
+        preprocessing,
+    )
     from sklearn import tree as sktree
     from sklearn.base import BaseEstimator
 
-    from .. import classification, compose, networks, transformations
+    from .. import classification, networks, transformations
+    from .. import compose as sksiam_compose
 
     # Every public, concrete estimator of sksiam's own subpackages (their
     # ``__init__`` only stores parameters).
     estimators = {}
-    for subpackage in (classification, compose, transformations):
+    for subpackage in (classification, sksiam_compose, transformations):
         for name in subpackage.__all__:
             obj = getattr(subpackage, name)
             if (
@@ -55,9 +64,17 @@ def allow_list():
                 estimators[f"{subpackage.__name__}.{name}"] = obj
     for module, names in [
         (pipeline, ["Pipeline"]),
-        (preprocessing, ["LabelEncoder", "StandardScaler"]),
+        (compose, ["ColumnTransformer"]),
+        (preprocessing, ["FunctionTransformer", "LabelEncoder", "StandardScaler"]),
         (linear_model, ["LogisticRegression"]),
-        (ensemble, ["HistGradientBoostingClassifier", "RandomForestClassifier"]),
+        (
+            ensemble,
+            [
+                "HistGradientBoostingClassifier",
+                "RandomForestClassifier",
+                "VotingClassifier",
+            ],
+        ),
         (sktree, ["DecisionTreeClassifier"]),
         (dummy, ["DummyClassifier"]),
         (frozen, ["FrozenEstimator"]),

@@ -11,6 +11,7 @@ import math
 import warnings
 
 import numpy as np
+from sklearn.utils import Bunch
 
 from ._allowlist import BIT_GENERATORS, class_path, lookup, lookup_ref, sksiam_networks
 from ._archive import ARRAY_NAME, read_array
@@ -243,6 +244,23 @@ def _decode_scalar(reader, node, where):
 @_decodes("tuple")
 def _decode_tuple(reader, node, where):
     return tuple(_items(reader, node, where))
+
+
+@_decodes("bunch")
+def _decode_bunch(reader, node, where):
+    out = Bunch()
+    out.update(_decode_dict(reader, node, where))
+    return out
+
+
+@_decodes("slice")
+def _decode_slice(reader, node, where):
+    parts = _items(reader, node, where)
+    if len(parts) != 3 or not all(p is None or type(p) is int for p in parts):
+        raise ModelFileError(
+            f"{where}: a slice must hold three integers or nulls; got {parts!r}."
+        )
+    return slice(*parts)
 
 
 @_decodes("set")

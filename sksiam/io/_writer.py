@@ -14,6 +14,7 @@ import inspect
 import math
 
 import numpy as np
+from sklearn.utils import Bunch
 
 from ._allowlist import BIT_GENERATORS, class_path, ref_path, reverse_allow_list
 from ._networks import SKORCH_REBUILT, architecture, module_builders, quiet_rng, torch
@@ -155,6 +156,19 @@ def _encode_dict(value, writer, where):
         for k, v in value.items()
     ]
     return {"__kind__": "dict", "items": items}
+
+
+@_exactly(Bunch)
+def _encode_bunch(value, writer, where):
+    # VotingClassifier's named_estimators_: a dict with attribute access.
+    return {**_encode_dict(dict(value), writer, where), "__kind__": "bunch"}
+
+
+@encode.register(slice)
+def _encode_slice(value, writer, where):
+    # A fitted ColumnTransformer's output_indices_ holds slices.
+    parts = (value.start, value.stop, value.step)
+    return {"__kind__": "slice", "items": writer.items(parts, where)}
 
 
 @_exactly(set)

@@ -161,9 +161,9 @@ class WindowContext(_SideTransformer):
       window of a row, plus the row's ``window_offset`` column when X has
       one). Never the instance's total duration, which lies in the future at
       runtime.
-    * for each column of `indicators` (e.g. ``"task"``, ``"gesture"``), one
-      0/1 indicator per value seen in ``fit``; a value not seen in ``fit``
-      gets all zeros.
+    * for each column of `indicators` (e.g. ``"task"``, ``"gesture"``,
+      ``"skill"``), one 0/1 indicator per category (by default the values
+      seen in ``fit``); a value that is not a category gets all zeros.
 
     Parameters
     ----------
@@ -171,12 +171,19 @@ class WindowContext(_SideTransformer):
         Add the position feature.
     indicators : tuple of str, default=()
         Columns of X to encode as indicators (known to the caller or the
-        gesture classifier at runtime).
+        gesture classifier at runtime). A streaming monitor must be given
+        each of them (other than the gesture) in its ``context``.
+    categories : "auto" or dict, default="auto"
+        ``"auto"``: the sorted values of each indicator column seen in
+        ``fit``. A dict gives each indicator column its list of categories,
+        so that the number and order of the features are fixed before
+        ``fit`` (as :class:`~sklearn.preprocessing.OneHotEncoder`'s
+        ``categories``); ``fit`` then refuses a value outside them.
 
     Attributes
     ----------
     categories_ : dict
-        Column -> sorted values seen in ``fit``.
+        Column -> its categories, in feature order.
     n_channels_in_ : int
         Channels of the windows seen in ``fit``.
     n_side_in_ : int
@@ -192,16 +199,25 @@ class WindowContext(_SideTransformer):
     >>> Xt = WindowContext(indicators=("task",)).fit_transform(X)
     >>> Xt["side_features"][0].tolist()
     [[0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [2.0, 0.0, 1.0]]
+
+    Fixed categories fix the features, whatever the rows hold:
+
+    >>> ctx = WindowContext(indicators=("task",),
+    ...                     categories={"task": ["Suturing", "Knot_Tying"]})
+    >>> ctx.fit(X[:1]).get_feature_names_out().tolist()
+    ['position', 'task=Suturing', 'task=Knot_Tying']
     """
 
     _parameter_constraints: dict = {
         "position": ["boolean"],
         "indicators": [tuple, list],
+        "categories": [StrOptions({"auto"}), dict],
     }
 
-    def __init__(self, position=True, indicators=()):
+    def __init__(self, position=True, indicators=(), categories="auto"):
         self.position = position
         self.indicators = indicators
+        self.categories = categories
 
     def _fit_rows(self, X, stacks):
         cols = list(self.indicators)
@@ -210,7 +226,25 @@ class WindowContext(_SideTransformer):
                 "WindowContext(position=False, indicators=()) adds no feature; "
                 "enable position or name indicator columns."
             )
-        self.categories_ = {c: sorted(set(self._column(X, c))) for c in cols}
+        if self.categories == "auto":
+            self.categories_ = {c: sorted(set(self._column(X, c))) for c in cols}
+            return
+        missing = [c for c in cols if c not in self.categories]
+        if missing:
+            raise ValueError(
+                f"WindowContext: categories has no list for the indicator "
+                f"column(s) {missing}; give one per column of indicators={cols}."
+            )
+        self.categories_ = {c: list(self.categories[c]) for c in cols}
+        for c in cols:
+            values = self._column(X, c)
+            known = np.isin(values, np.asarray(self.categories_[c], dtype=object))
+            if not known.all():
+                i = int(np.flatnonzero(~known)[0])
+                raise ValueError(
+                    f"WindowContext: X row {i} has {c}={values[i]!r}, which is not "
+                    f"among the categories {self.categories_[c]} given for {c!r}."
+                )
 
     def _column(self, X, col):
         if not isinstance(X, pd.DataFrame) or col not in X.columns:
@@ -288,7 +322,26 @@ class _ContextStream:
     def reset(self):
         self.count = -1
 
+    @property
+    def context_columns(self):
+        """The columns this stream reads from the caller's context (the
+        indicators; the gesture comes with every window)."""
+        return tuple(c for c in self.step.indicators if c != "gesture")
+
+    def check_context(self, context):
+        """Raise, naming them, if `context` lacks indicator columns."""
+        missing = [c for c in self.step.indicators if c not in context]
+        if missing:
+            raise ValueError(
+                f"WindowContext encodes {missing} as indicators, but the "
+                f"stream's context has no value for them (it has "
+                f"{sorted(context)}): give them as context, e.g. "
+                f"RuntimeMonitor(..., context={{{missing[0]!r}: ...}})."
+            )
+
     def push(self, stack, side, *, new_instance, context):
+        if self.count < 0:
+            self.check_context(context)
         self.count = 0 if (new_instance or self.count < 0) else self.count + 1
         parts = [] if side is None else [np.asarray(side, dtype=float)]
         if self.step.position:

@@ -72,7 +72,10 @@ def test_monitor_mode_is_a_replay_of_the_fitted_pipeline(bunch):
     w = result.windows
     trial = w.loc[w.fold == 2, "trial"].iloc[0]
     ours = w[w.trial == trial]
-    monitor = RuntimeMonitor(result.models[1])
+    # Its WindowContext encodes the task: the monitor must be told it.
+    with pytest.raises(ValueError, match=r"encodes \['task'\] as indicators"):
+        RuntimeMonitor(result.models[1])
+    monitor = RuntimeMonitor(result.models[1], context={"task": "Suturing"})
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UnknownKeyWarning)
         oracle = list(
@@ -309,7 +312,7 @@ def test_gesture_indicators_use_predicted_gestures_without_routing(bunch):
     assert 0 < result.summary["gesture_accuracy"] < 1
     trial = w.loc[w.fold == 1, "trial"].iloc[0]
     events = list(
-        RuntimeMonitor(result.models[0]).replay(
+        RuntimeMonitor(result.models[0], context={"task": "Suturing"}).replay(
             bunch.trials[trial], context={"task": "Suturing"}
         )
     )

@@ -83,5 +83,6 @@ def test_leaderboard_profile_builds_every_default_detector():
         "logreg-summary",
         "rocket",
         "context",
+        "context-skill",
         "recommended",
     }

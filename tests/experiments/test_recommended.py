@@ -68,14 +68,34 @@ def test_recommended_takes_load_jigsaws_rows(fitted, synthetic):
     assert proba.shape == (len(synthetic.frame), 2)
     windows, rows = predict_proba_windows(fitted, synthetic.frame)
     assert len(windows) == len(rows) and rows.max() == len(synthetic.frame) - 1
-    # It learns from the window statistics and the context (position, task, gesture).
+    # It learns from the window statistics and the context (position, task,
+    # gesture, skill), whose fixed categories make the context the last columns.
     stats, context = fitted.steps[-3][1], fitted.steps[-2][1]
     final = fitted.steps[-1][1].estimators_[None]
-    n_context = (
-        1 + synthetic.frame["task"].nunique() + synthetic.frame["gesture"].nunique()
-    )
+    n_context = len(context.get_feature_names_out()) - len(stats._feature_names())
+    assert n_context == 1 + 2 + 15 + 3
     assert final.n_side_features_ == len(stats._feature_names()) + n_context
-    assert list(context.get_feature_names_out())[-n_context] == "position"
+    names = list(context.get_feature_names_out())
+    assert names[-n_context] == "position" and names[-1] == "skill=N"
+    # The vote: one model reads every side feature, the other the context alone.
+    vote = final.estimator_
+    kinematics, context_only = (
+        vote.named_estimators_["kinematics"],
+        vote.named_estimators_["context"],
+    )
+    assert kinematics.n_features_in_ == final.n_side_features_
+    assert context_only[-1].n_features_in_ == n_context
+    side = np.concatenate(
+        list(fitted[:-1].transform(synthetic.frame.iloc[:3])["side_features"])
+    )
+    np.testing.assert_allclose(
+        vote.predict_proba(side),
+        (
+            kinematics.predict_proba(side)
+            + context_only[-1].predict_proba(side[:, -n_context:])
+        )
+        / 2,
+    )
 
 
 def test_recommended_saves_and_loads(fitted, synthetic, tmp_path):
@@ -97,7 +117,11 @@ def test_recommended_streams_as_in_batch(fitted, synthetic):
     longest = int(synthetic.frame["kinematics"].map(len).to_numpy().argmax())
     row = synthetic.frame.iloc[[longest]]
     frames = row["kinematics"].iloc[0]
-    monitor = RuntimeMonitor(fitted, context={"task": row["task"].iloc[0]})
+    # The monitor must be told the task and the operator's skill level.
+    with pytest.raises(ValueError, match=r"encodes \['task', 'skill'\] as indicators"):
+        list(RuntimeMonitor(fitted).replay(frames, gestures=["G1"] * len(frames)))
+    context = {"task": row["task"].iloc[0], "skill": row["skill"].iloc[0]}
+    monitor = RuntimeMonitor(fitted, context=context)
     events = list(
         monitor.replay(frames, gestures=[row["gesture"].iloc[0]] * len(frames))
     )
@@ -122,3 +146,33 @@ def test_ensembles_and_rocket_fit_the_rows_as_they_are(name, synthetic):
         assert final.n_side_features_ > 84  # 84 kernel features and the context
     else:
         assert [n for n, _ in make_detector(name).estimators] == final.names_
+
+
+def test_recommended_through_sksiam_monitor(fitted, synthetic, tmp_path, capsys):
+    import json
+
+    from sksiam.cli import main
+    from sksiam.utils import KINEMATICS_FEATURE_NAMES
+
+    longest = int(synthetic.frame["kinematics"].map(len).to_numpy().argmax())
+    row = synthetic.frame.iloc[[longest]]
+    frames = row["kinematics"].iloc[0]
+    gesture, task, skill = row[["gesture", "task", "skill"]].iloc[0]
+    path = tmp_path / "trial.csv"
+    lines = [",".join(["gesture", *KINEMATICS_FEATURE_NAMES])]
+    lines += [",".join([gesture, *(f"{v:.17g}" for v in f)]) for f in frames]
+    path.write_text("\n".join(lines) + "\n")
+    model = skio.save(fitted, tmp_path / "recommended.skm")
+    argv = ["monitor", "--model", str(model), "--task", task, str(path)]
+    assert main([*argv, "--context", f"skill={skill}"]) == 0
+    records = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    monitor = RuntimeMonitor(fitted, context={"task": task, "skill": skill})
+    events = list(monitor.replay(frames, gestures=[gesture] * len(frames)))
+    assert len(records) == len(events) > 0
+    np.testing.assert_allclose(
+        [r["probability"] for r in records], [e.probability for e in events], atol=1e-6
+    )
+    # Without the skill level the command stops at once, naming what to give.
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "'skill'" in err and "--context KEY=VALUE" in err

@@ -806,3 +806,32 @@ def test_save_stores_containers_of_plain_types_only(tmp_path):
         clf.estimator.constant = value
         with pytest.raises(TypeError, match=rf"\.constant: an object of type .*{name}"):
             save(clf, tmp_path / "m.skm")
+
+
+def test_round_trip_vote_on_chosen_columns_and_bad_slices(tmp_path):
+    """A soft vote whose member reads some columns (slices and a Bunch inside)."""
+    from sklearn.compose import ColumnTransformer
+    from sklearn.ensemble import HistGradientBoostingClassifier, VotingClassifier
+    from sklearn.pipeline import make_pipeline
+
+    rng = np.random.RandomState(0)
+    X, y = rng.normal(size=(60, 5)), np.arange(60) % 2
+    last = ColumnTransformer([("last", "passthrough", [-2, -1])])
+    vote = VotingClassifier(
+        [
+            ("all", HistGradientBoostingClassifier(max_iter=5)),
+            ("last", make_pipeline(last, HistGradientBoostingClassifier(max_iter=5))),
+        ],
+        voting="soft",
+    ).fit(X, y)
+    path = save(vote, tmp_path / "v.skm")
+    loaded = load(path)
+    np.testing.assert_array_equal(loaded.predict_proba(X), vote.predict_proba(X))
+    assert sorted(loaded.named_estimators_) == ["all", "last"]
+
+    def bad_slice(manifest):
+        _find(manifest["root"], "slice")["items"] = [0, "1", None]
+        return manifest
+
+    with pytest.raises(ModelFileError, match="a slice must hold three integers"):
+        load(_rewrite(path, manifest=bad_slice))

@@ -100,6 +100,36 @@ def test_context_position_and_indicators(windowed):
     assert ctx.transform(unseen)[SIDE_FEATURES].iloc[0][:, 1:].sum() == 0.0
 
 
+def test_context_fixed_categories(windowed):
+    seen = sorted(windowed["gesture"].unique())
+    given = ["G99", *reversed(seen)]
+    ctx = WindowContext(indicators=("gesture",), categories={"gesture": given})
+    # Fitted on one gesture's rows, the features are still one per category.
+    one = windowed[windowed["gesture"] == seen[0]]
+    names = list(ctx.fit(one).get_feature_names_out())
+    assert names == ["position"] + [f"gesture={g}" for g in given]
+    s = ctx.transform(windowed)[SIDE_FEATURES]
+    for g, feats in zip(windowed["gesture"], s, strict=True):
+        assert feats[0, 1:].tolist() == [float(g == c) for c in given]
+    with pytest.raises(ValueError, match=r"row \d+ has gesture='G\d+', which is not"):
+        WindowContext(indicators=("gesture",), categories={"gesture": seen[:1]}).fit(
+            windowed
+        )
+    with pytest.raises(
+        ValueError, match=r"no list for the indicator column\(s\) \['task'\]"
+    ):
+        WindowContext(indicators=("task",), categories={"gesture": seen}).fit(windowed)
+
+
+def test_context_stream_needs_its_indicators_in_the_context(windowed):
+    stream = WindowContext(indicators=("task", "gesture")).fit(windowed).stream()
+    window = windowed["kinematics"].iloc[0][:1]
+    with pytest.raises(ValueError, match=r"no value for them \(it has \['gesture'\]\)"):
+        stream.push(window, None, new_instance=True, context={"gesture": "G1"})
+    context = {"gesture": "G1", "task": windowed["task"].iloc[0]}
+    assert stream.push(window, None, new_instance=True, context=context)[0, 0] == 0.0
+
+
 @pytest.mark.parametrize("cut_window", [0, 2, 4])
 def test_causal_frames_after_a_window_do_not_change_it(synthetic, cut_window):
     """Cutting or changing an instance after window k leaves windows 0..k alone."""
