@@ -243,8 +243,12 @@ class _NeuralWindowClassifier(_TorchWindowClassifier):
         move_skorch_net(net, device)
         return net
 
+    #: Whether the network has batch normalisation, which cannot train on a
+    #: last batch of one window.
+    _batch_norm = False
+
     def _drop_last(self, n_windows):
-        return False
+        return self._batch_norm and _drop_single_last(n_windows, self.batch_size)
 
     def _predict_proba_windows(self, windows, side=None):
         n_side = getattr(self, "n_side_features_", 0)
@@ -469,6 +473,7 @@ class CNNClassifier(_NeuralWindowClassifier):
     }
 
     _supports_side = True
+    _batch_norm = True
 
     def __init__(
         self,
@@ -512,9 +517,6 @@ class CNNClassifier(_NeuralWindowClassifier):
         self.verbose = verbose
         self.aggregate = aggregate
         self.warm_start = warm_start
-
-    def _drop_last(self, n_windows):
-        return _drop_single_last(n_windows, self.batch_size)
 
 
 class LSTMClassifier(_NeuralWindowClassifier):
@@ -682,6 +684,7 @@ class ResNetClassifier(_NeuralWindowClassifier):
     }
 
     _supports_side = True
+    _batch_norm = True
 
     def __init__(
         self,
@@ -721,9 +724,6 @@ class ResNetClassifier(_NeuralWindowClassifier):
         self.verbose = verbose
         self.aggregate = aggregate
         self.warm_start = warm_start
-
-    def _drop_last(self, n_windows):
-        return _drop_single_last(n_windows, self.batch_size)
 
 
 class InceptionTimeClassifier(_NeuralWindowClassifier):
@@ -807,6 +807,7 @@ class InceptionTimeClassifier(_NeuralWindowClassifier):
     }
 
     _supports_side = True
+    _batch_norm = True
 
     def __init__(
         self,
@@ -850,9 +851,6 @@ class InceptionTimeClassifier(_NeuralWindowClassifier):
         self.verbose = verbose
         self.aggregate = aggregate
         self.warm_start = warm_start
-
-    def _drop_last(self, n_windows):
-        return _drop_single_last(n_windows, self.batch_size)
 
 
 # The placeholder sits at the docstrings' own indentation, as the block's lines
