@@ -654,8 +654,9 @@ register_command(
         "folds for all, a fresh model per fold and a decision threshold tuned on "
         "the training rows; writes leaderboard.csv/.md (window and instance ROC "
         "AUC, average precision, F1, MCC with bootstrap intervals over trials), "
-        "paired.csv (each detector against hgb-summary and context) and ROC / "
-        "precision-recall figures. Quote setup names in a shell: --setups 'GST*'."
+        "paired.csv (each detector against hgb-summary, context and context-skill) "
+        "and ROC / precision-recall figures. Quote setup names in a shell: "
+        "--setups 'GST*'."
     ),
     add_arguments=_add_benchmark_arguments,
 )(_run("run_benchmark"))
