@@ -15,10 +15,13 @@ NETWORKS = ("cnn", "lstm", "siamese-cnn", "siamese-lstm")
 BASELINES = ("all-erroneous", "majority", "hgb-summary", "logreg-summary")
 
 #: Detectors beyond the paper: ``context`` (gradient boosting on the causal
-#: context alone: position in the gesture, task and gesture), ``recommended``
-#: (gradient boosting on rich window statistics and that context; see the
-#: docs), ``hgb-rich`` (the same plus running aggregates over the instance
-#: so far), ``resnet`` and ``inceptiontime`` (modern time-series networks),
+#: context alone: position in the gesture, task and gesture),
+#: ``context-skill`` (the same with the operator's skill level),
+#: ``stats-context`` (gradient boosting on rich window statistics and the
+#: context), ``recommended`` (a soft vote of gradient boosting on the rich
+#: statistics with the skill context and on that context alone; see the
+#: docs), ``hgb-rich`` (``stats-context`` plus running aggregates over the
+#: instance so far), ``resnet`` and ``inceptiontime`` (modern time-series networks),
 #: ``rocket`` (sktime's MiniRocket features and the context, logistic
 #: regression), ``vote`` (soft vote of ``context``, ``logreg-summary`` and a
 #: CNN that reads the context through its head) and ``stack`` (``context``,

@@ -22,7 +22,7 @@ from ..classification import (
     WindowClassifier,
 )
 from ..compose import WindowStackingClassifier, WindowVotingClassifier
-from ..datasets._jigsaws import TASKS
+from ..datasets._jigsaws import _SKILLS, TASKS
 from ..transformations import (
     ChannelStandardScaler,
     Downsample,
@@ -310,7 +310,7 @@ def _context():
 _SKILL_CATEGORIES = {
     "task": sorted(TASKS),
     "gesture": [f"G{i}" for i in range(1, 16)],
-    "skill": ["E", "I", "N"],
+    "skill": sorted(_SKILLS),
 }
 
 

@@ -584,11 +584,12 @@ class RuntimeMonitor:
                 )
             self._detector.check_context(self.context)
             # Side-feature streams that read the context (the task or skill
-            # indicators of WindowContext) need it before the first window.
+            # indicators of WindowContext) are checked before the first
+            # window; the gesture comes with every window.
             for stage in self._window_stages:
-                stream = getattr(stage, "stream", None)
-                if getattr(stream, "context_columns", ()):
-                    stream.check_context({**self.context, "gesture": None})
+                check = getattr(getattr(stage, "stream", None), "check_context", None)
+                if check is not None:
+                    check({**self.context, "gesture": None})
         for stage in [*self._frame_stages, self._windows, *self._window_stages]:
             stage.reset()
         self.n_frames_seen = 0

@@ -322,12 +322,6 @@ class _ContextStream:
     def reset(self):
         self.count = -1
 
-    @property
-    def context_columns(self):
-        """The columns this stream reads from the caller's context (the
-        indicators; the gesture comes with every window)."""
-        return tuple(c for c in self.step.indicators if c != "gesture")
-
     def check_context(self, context):
         """Raise, naming them, if `context` lacks indicator columns."""
         missing = [c for c in self.step.indicators if c not in context]
