@@ -24,6 +24,7 @@ from ..utils import check_side_features
 from ..utils._predict import _resolve_window_estimator
 from ..utils._predict import predict_proba_windows as _predict_proba_windows
 from ..utils._windows import _check_row_labels, _holds_stacks
+from ._streams import detector_stream
 
 __all__ = ["WindowStackingClassifier", "WindowVotingClassifier"]
 
@@ -314,10 +315,56 @@ class _BaseWindowEnsemble(MetaEstimatorMixin, ClassifierMixin, _BaseComposition)
         proba = self.predict_proba(X)
         return self.classes_[proba.argmax(axis=1)]
 
+    def stream(self):
+        """The streaming form: one window at a time, as the runtime monitor needs.
+
+        Every member streams in its own form (a Pipeline member runs its
+        window steps, e.g. a :class:`~sksiam.transformations.WindowContext`
+        that counts the windows of the gesture instance, then its detector),
+        and the members' probabilities are combined as in
+        :meth:`predict_proba_windows`.
+
+        Returns
+        -------
+        stream : object
+            With ``reset()``, ``check_context(context)`` and ``push(stack,
+            side, *, new_instance, context)`` returning the class
+            probabilities of the window, shape (1, n_classes).
+        """
+        check_is_fitted(self)
+        owner = type(self).__name__
+        return _EnsembleStream(
+            self, [detector_stream(est, owner=owner) for est in self.estimators_]
+        )
+
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
         tags.input_tags.three_d_array = True
         return tags
+
+
+class _EnsembleStream:
+    def __init__(self, ensemble, members):
+        self.ensemble = ensemble
+        self.members = members
+
+    def reset(self):
+        for member in self.members:
+            member.reset()
+
+    def check_context(self, context):
+        for member in self.members:
+            member.check_context(context)
+
+    def push(self, stack, side, *, new_instance, context):
+        probas = [
+            np.asarray(
+                m.push(stack, side, new_instance=new_instance, context=context),
+                dtype=float,
+            )
+            for m in self.members
+        ]
+        return self.ensemble._combine(probas, side)
 
 
 class WindowVotingClassifier(_BaseWindowEnsemble):
@@ -441,7 +488,10 @@ class WindowVotingClassifier(_BaseWindowEnsemble):
 
     def _proba_windows(self, X):
         probas, rows = self._member_windows(X)
-        return np.average(np.stack(probas), axis=0, weights=self._weights), rows
+        return self._combine(probas, None), rows
+
+    def _combine(self, probas, side):
+        return np.average(np.stack(probas), axis=0, weights=self._weights)
 
 
 class WindowStackingClassifier(_BaseWindowEnsemble):
@@ -557,12 +607,14 @@ class WindowStackingClassifier(_BaseWindowEnsemble):
             probas = [p[:, 1:] for p in probas]
         return np.hstack(probas)
 
-    def _with_side(self, meta, X, rows, *, fitting):
+    def _with_side(self, meta, side, *, fitting):
         if not self.passthrough_side:
             return meta
-        side = check_side_features(
-            X, rows, n_side=None if fitting else self.n_side_features_
-        )
+        if side is not None and not fitting and side.shape[1] != self.n_side_features_:
+            raise ValueError(
+                f"WindowStackingClassifier: the windows carry {side.shape[1]} side "
+                f"features, but it was fitted with {self.n_side_features_}."
+            )
         if side is None:
             raise ValueError(
                 "WindowStackingClassifier(passthrough_side=True): X carries no side "
@@ -632,7 +684,8 @@ class WindowStackingClassifier(_BaseWindowEnsemble):
             probas.append(np.concatenate(fold_probas)[order])
             rows_list.append(rows[order])
         rows = self._same_windows(names, rows_list, "the held-out rows")
-        meta = self._with_side(self._meta_features(probas), X, rows, fitting=True)
+        side = check_side_features(X, rows) if self.passthrough_side else None
+        meta = self._with_side(self._meta_features(probas), side, fitting=True)
         if not self.passthrough_side:
             self.n_side_features_ = 0
         final = self.final_estimator
@@ -646,8 +699,16 @@ class WindowStackingClassifier(_BaseWindowEnsemble):
 
     def _proba_windows(self, X):
         probas, rows = self._member_windows(X)
-        meta = self._with_side(self._meta_features(probas), X, rows, fitting=False)
+        side = (
+            check_side_features(X, rows, n_side=self.n_side_features_)
+            if self.passthrough_side
+            else None
+        )
+        return self._combine(probas, side), rows
+
+    def _combine(self, probas, side):
+        meta = self._with_side(self._meta_features(probas), side, fitting=False)
         proba = self.final_estimator_.predict_proba(meta)
         out = np.zeros((len(proba), len(self.classes_)))
         out[:, np.searchsorted(self.classes_, self.final_estimator_.classes_)] = proba
-        return out, rows
+        return out

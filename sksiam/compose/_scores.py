@@ -11,7 +11,6 @@ from sklearn.utils.validation import (
     check_is_fitted,
 )
 
-from ..classification._base import window_proba_function
 from ..model_selection import LeaveOneSupertrialOut
 from ..transformations._base import _RowsOutputMixin
 from ..utils import (
@@ -21,6 +20,7 @@ from ..utils import (
     window_rows,
 )
 from ..utils._predict import predict_proba_windows
+from ._streams import detector_stream
 
 __all__ = ["CrossFitScores"]
 
@@ -259,12 +259,17 @@ class _ScoreStream:
     def __init__(self, step):
         self.pos_label = step.pos_label
         self.estimator = step.estimator_
-        self.proba = window_proba_function(step.estimator_, owner="CrossFitScores")
+        self.detector = detector_stream(step.estimator_, owner="CrossFitScores")
 
     def reset(self):
-        pass
+        self.detector.reset()
+
+    def check_context(self, context):
+        self.detector.check_context(context)
 
     def push(self, stack, side, *, new_instance, context):
-        proba = self.proba(stack, side, context)
+        proba = self.detector.push(
+            stack, side, new_instance=new_instance, context=context
+        )
         score = _positive(self.estimator, proba, self.pos_label)[:, None]
         return score if side is None else np.concatenate([side, score], axis=1)

@@ -1,6 +1,5 @@
 """RuntimeMonitor: a fitted sksiam pipeline run on a stream of kinematics frames."""
 
-import inspect
 import math
 import time
 import warnings
@@ -15,6 +14,12 @@ from sklearn.utils.validation import check_is_fitted
 from ..classification import BaseWindowClassifier
 from ..classification._base import _unfrozen, window_proba_function
 from ..compose import GestureRouter, UnknownKeyWarning
+from ..compose._streams import (
+    WindowChain,
+    detector_stream,
+    is_side_stream,
+    pipeline_steps,
+)
 from ..transformations import EulerFeatures, SlidingWindows
 from ..utils import KINEMATICS, KINEMATICS_FEATURE_NAMES
 
@@ -123,60 +128,15 @@ def events_to_frame(events):
     return pd.DataFrame([asdict(e) for e in events], columns=columns)
 
 
-# ----------------------------------------------------------------- stages
-# The steps stream in their own streaming form (``step.stream()``, see
-# sksiam/transformations/_streaming.py); these adapt the other window steps.
-
-
-class _TransformStage:
-    """A transformer of window stacks without a streaming form, on one row."""
-
-    def __init__(self, step):
-        self.step = step
-
-    def reset(self):
-        pass
-
-    def push(self, stack):
-        return np.asarray(self.step.transform([stack])[0], dtype=float)
-
-
-class _SideStage:
-    """A side-feature step in its own streaming form (``step.stream()``)."""
-
-    def __init__(self, stream):
-        self.stream = stream
-
-    def reset(self):
-        self.stream.reset()
-
-    def push(self, stack):
-        # The stack passes unchanged; the features wait for the gesture.
-        return stack
-
-
-def _is_side_stream(stream):
-    """Whether `stream` has the side-feature shape, ``push(stack, side, *, ...)``.
-
-    The side-feature steps (WindowContext, CrossFitScores, ...) add features
-    that depend on the gesture instance and routing context, which the
-    monitor gives them.
-    """
-    return "new_instance" in inspect.signature(stream.push).parameters
-
-
-def _window_stage(step):
-    if not hasattr(step, "stream"):
-        return _TransformStage(step)
-    stream = step.stream()
-    return _SideStage(stream) if _is_side_stream(stream) else stream
-
-
 # --------------------------------------------------------------- detectors
 
 
 def _monitor_proba(estimator):
     return window_proba_function(estimator, owner="RuntimeMonitor")
+
+
+def _monitor_stream(estimator):
+    return detector_stream(estimator, owner="RuntimeMonitor")
 
 
 def _item(value):
@@ -198,9 +158,12 @@ class _Detector:
         self.pos_label = pos_label
         self.gesture_classifier = None
         self.warned = set()  # keys without a detector already warned about
+        # The detectors' streams, each reset with the monitor (an ensemble's
+        # members count the windows of the gesture instance, for instance).
+        self.streams = []
         if self.router is None:
             self.columns = ()
-            self.single = self._positive(final, _monitor_proba(final))
+            self.single = self._positive(final)
             return
         check_is_fitted(self.router, "estimators_")
         self.columns = self.router.key_columns
@@ -232,17 +195,28 @@ class _Detector:
         except KeyError:
             return None
         if id(est) not in self._by_model:
-            self._by_model[id(est)] = self._positive(est, _monitor_proba(est))
+            self._by_model[id(est)] = self._positive(est)
         return self._by_model[id(est)]
 
-    def _positive(self, estimator, proba):
-        """``stack -> P(pos_label)`` of one window."""
+    def _positive(self, estimator):
+        """``(stack, side, new_instance, context) -> P(pos_label)`` of one window."""
         classes = list(_unfrozen(estimator).classes_)
         if self.pos_label not in classes:
             # A detector trained on normal windows only (single-class key).
-            return lambda stack, side: 0.0
+            return lambda stack, side, new_instance, context: 0.0
         j = classes.index(self.pos_label)
-        return lambda stack, side: float(proba(stack, side)[0, j])
+        stream = _monitor_stream(estimator)
+        self.streams.append(stream)
+
+        def positive(stack, side, new_instance, context):
+            proba = stream.push(stack, side, new_instance=new_instance, context=context)
+            return float(proba[0, j])
+
+        return positive
+
+    def reset(self):
+        for stream in self.streams:
+            stream.reset()
 
     @property
     def uses_gesture(self):
@@ -259,8 +233,13 @@ class _Detector:
             )
 
     def check_context(self, context):
-        """Raise if a routing column other than gesture has no value."""
-        missing = [c for c in self.columns if c != "gesture" and c not in context]
+        """Raise if a routing column other than gesture has no value.
+
+        The detectors' own streams (e.g. an ensemble member's
+        WindowContext) check theirs too; `context` has ``gesture`` set,
+        to None before the first window.
+        """
+        missing = [c for c in self.columns if c not in ("gesture", *context)]
         if missing:
             raise ValueError(
                 f"RuntimeMonitor: the pipeline routes windows by {list(self.columns)} "
@@ -268,6 +247,8 @@ class _Detector:
                 f"e.g. RuntimeMonitor(..., context={{{missing[0]!r}: ...}}) or "
                 "reset(context=...)."
             )
+        for stream in self.streams:
+            stream.check_context(context)
 
     def gesture_of(self, stack, gesture, context):
         """Return (gesture, gesture_source) of one window."""
@@ -279,11 +260,11 @@ class _Detector:
             return self.gesture_classifier(stack, context), "predicted"
         return None, "none"
 
-    def __call__(self, stack, side, gesture, source, context):
+    def __call__(self, stack, side, gesture, source, context, new_instance):
         """Return the error probability of one window."""
-        if self.router is None:
-            return self.single(stack, side)
         values = {**context, "gesture": gesture}
+        if self.router is None:
+            return self.single(stack, side, new_instance, values)
         if len(self.columns) == 0:
             key = None
         elif len(self.columns) == 1:
@@ -306,14 +287,10 @@ class _Detector:
                     stacklevel=4,
                 )
             return math.nan
-        return fn(stack, side)
+        return fn(stack, side, new_instance, values)
 
 
 # ----------------------------------------------------------------- monitor
-
-
-def _is_passthrough(step):
-    return isinstance(step, str) and step == "passthrough"
 
 
 class RuntimeMonitor:
@@ -490,11 +467,7 @@ class RuntimeMonitor:
                 "Downsample, SlidingWindows, ..., a window-protocol classifier); "
                 f"got {type(pipeline).__name__}."
             )
-        steps = [
-            (name, step)
-            for name, step in pipeline.steps
-            if step is not None and not _is_passthrough(step)
-        ]
+        steps = pipeline_steps(pipeline)
         positions = [
             i for i, (_, step) in enumerate(steps) if isinstance(step, SlidingWindows)
         ]
@@ -525,13 +498,13 @@ class RuntimeMonitor:
             check_is_fitted(step)
         self._frame_stages = [step.stream() for _, step in steps[:w]]
         for (name, step), stream in zip(steps[:w], self._frame_stages, strict=True):
-            if _is_side_stream(stream):
+            if is_side_stream(stream):
                 refuse(name, step)
         windows = steps[w][1]
         self.window, self.stride = int(windows.window), int(windows.stride)
         self.factor = math.prod(stage.factor for stage in self._frame_stages)
         self._windows = windows.stream()
-        self._window_stages = [_window_stage(step) for _, step in steps[w + 1 : -1]]
+        self._chain = WindowChain([step for _, step in steps[w + 1 : -1]])
         first = steps[0][1]
         self.n_columns = int(first.n_channels_in_)
         # Only the columns the first step reads matter (finiteness included).
@@ -582,15 +555,13 @@ class RuntimeMonitor:
                 raise ValueError(
                     "RuntimeMonitor: give the gesture to update(), not in context."
                 )
-            self._detector.check_context(self.context)
             # Side-feature streams that read the context (the task or skill
             # indicators of WindowContext) are checked before the first
             # window; the gesture comes with every window.
-            for stage in self._window_stages:
-                check = getattr(getattr(stage, "stream", None), "check_context", None)
-                if check is not None:
-                    check({**self.context, "gesture": None})
-        for stage in [*self._frame_stages, self._windows, *self._window_stages]:
+            first = {**self.context, "gesture": None}
+            self._detector.check_context(first)
+            self._chain.check_context(first)
+        for stage in [*self._frame_stages, self._windows, self._chain, self._detector]:
             stage.reset()
         self.n_frames_seen = 0
         self.n_windows = 0
@@ -803,20 +774,18 @@ class RuntimeMonitor:
 
     def _emit(self, window, done, gesture, t0):
         k = self.n_windows
-        stack = window[None]
-        side_inputs = []  # (side stage, the stack as it reaches that stage)
-        for stage in self._window_stages:
-            if isinstance(stage, _SideStage):
-                side_inputs.append((stage, stack))
-            stack = stage.push(stack)
+        stack, pending = self._chain.windows(window[None])
         gesture, source = self._detector.gesture_of(stack, gesture, self.context)
         # A new gesture instance begins where the window's gesture changes.
         new_instance = k == 0 or gesture != self._last_gesture
         self._last_gesture = gesture
-        side, values = None, {**self.context, "gesture": gesture}
-        for stage, s in side_inputs:
-            side = stage.stream.push(s, side, new_instance=new_instance, context=values)
-        p = self._detector(stack, side, gesture, source, self.context)
+        side = self._chain.side(
+            pending,
+            None,
+            new_instance=new_instance,
+            context={**self.context, "gesture": gesture},
+        )
+        p = self._detector(stack, side, gesture, source, self.context, new_instance)
         start = k * self.stride * self.factor
         held = sum(1 for f in self._held if start <= f <= done)
         next_start = (k + 1) * self.stride * self.factor

@@ -31,8 +31,9 @@ from sksiam.transformations import (
     Downsample,
     EulerFeatures,
     SlidingWindows,
+    WindowContext,
 )
-from sksiam.utils import add_side_features, window_rows
+from sksiam.utils import SIDE_FEATURES, add_side_features, window_rows
 
 
 def _windowing(stride=5):
@@ -336,6 +337,82 @@ def test_stacking_errors(data):
         )
     with pytest.raises(ValueError, match="LeaveOneSupertrialOut needs the supertrial"):
         WindowStackingClassifier(_members()[:1]).fit(list(Xw["kinematics"]), y)
+
+
+# ---------------------------------------------------------------- streaming
+
+
+def _streamed(stream, X, rows):
+    """`stream`'s window probabilities of `rows` of X, one window at a time."""
+    out = []
+    for i in rows:
+        row = X.iloc[i]
+        stack = row["kinematics"]
+        side = row.get(SIDE_FEATURES)
+        context = {"task": row["task"], "gesture": row["gesture"]}
+        for k in range(len(stack)):
+            out.append(
+                stream.push(
+                    stack[k : k + 1],
+                    None if side is None else side[k : k + 1],
+                    new_instance=k == 0,
+                    context=context,
+                )[0]
+            )
+    return np.array(out)
+
+
+@pytest.mark.parametrize("Ensemble", [WindowVotingClassifier, WindowStackingClassifier])
+def test_stream_equals_batch_over_instances(data, Ensemble):
+    _, Xw, y = data
+    rng = np.random.RandomState(0)
+    Xs = add_side_features(Xw, [rng.normal(size=(len(k), 2)) for k in Xw["kinematics"]])
+    members = [
+        ("summary", WindowClassifier(features="summary")),
+        # Counts the windows of each gesture instance: state the stream keeps.
+        (
+            "context",
+            make_pipeline(
+                WindowContext(indicators=("gesture",)),
+                WindowClassifier(
+                    HistGradientBoostingClassifier(max_iter=20, random_state=0),
+                    features=None,
+                ),
+            ),
+        ),
+    ]
+    params = {"passthrough_side": True} if Ensemble is WindowStackingClassifier else {}
+    model = Ensemble(members, **params).fit(Xs, y)
+    rows = np.argsort(Xs["kinematics"].map(len).to_numpy())[-4:]  # the longest
+    expected = model.predict_proba_windows(Xs.iloc[rows])
+    stream = model.stream()
+    stream.check_context({"task": "Suturing", "gesture": None})
+    np.testing.assert_allclose(_streamed(stream, Xs, rows), expected, rtol=1e-6)
+    stream.reset()
+    np.testing.assert_allclose(
+        _streamed(stream, Xs, rows[:1]),
+        expected[: len(Xs["kinematics"].iloc[rows[0]])],
+        rtol=1e-6,
+    )
+    with pytest.raises(ValueError, match=r"WindowContext encodes \['gesture'\]"):
+        model.stream().check_context({"task": "Suturing"})
+    if Ensemble is WindowStackingClassifier:
+        with pytest.raises(ValueError, match="1 side features.*fitted with 2"):
+            stream.push(
+                Xs["kinematics"].iloc[0][:1],
+                np.zeros((1, 1)),
+                new_instance=True,
+                context={"gesture": "G1"},
+            )
+
+
+def test_a_member_that_cuts_its_own_windows_does_not_stream(data):
+    X, _, y = data
+    vote = WindowVotingClassifier(
+        [("pipe", make_pipeline(*_windowing(), WindowClassifier(features="summary")))]
+    ).fit(X, y)
+    with pytest.raises(ValueError, match=r"own windows \(step 'slidingwindows'\)"):
+        vote.stream()
 
 
 # ----------------------------------------------------------------------- io

@@ -214,8 +214,12 @@ def test_cross_val_score_runs(synthetic, y):
         # Not a bare window classifier: the stream goes through a one-row frame
         # with the context columns the router routes by.
         GestureRouter(WindowClassifier(features="summary"), by="gesture"),
+        # A pipeline whose WindowContext counts the windows of each instance.
+        make_pipeline(
+            WindowContext(indicators=("task",)), WindowClassifier(features="summary")
+        ),
     ],
-    ids=["classifier", "router"],
+    ids=["classifier", "router", "pipeline"],
 )
 @pytest.mark.parametrize("data", ["windowed", "stats"])
 def test_stream_equals_transform(request, y, detector, data):

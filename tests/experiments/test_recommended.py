@@ -146,6 +146,20 @@ def test_ensembles_and_rocket_fit_the_rows_as_they_are(name, synthetic):
         assert final.n_side_features_ > 84  # 84 kernel features and the context
     else:
         assert [n for n, _ in make_detector(name).estimators] == final.names_
+    # They stream in the monitor as in batch: the members' WindowContext
+    # counts the windows of the gesture instance (the task comes as context).
+    longest = int(X["kinematics"].map(len).to_numpy().argmax())
+    row = X.iloc[[longest]]
+    frames = row["kinematics"].iloc[0]
+    monitor = RuntimeMonitor(pipe, context={"task": row["task"].iloc[0]})
+    events = list(monitor.replay(frames, gestures=row["gesture"].iloc[0]))
+    batch, _ = predict_proba_windows(pipe, row)
+    assert len(events) == len(batch) > 1
+    np.testing.assert_allclose(
+        [e.probability for e in events], batch[:, 1], rtol=1e-6, atol=1e-6
+    )
+    with pytest.raises(ValueError, match=r"encodes \['task'"):
+        RuntimeMonitor(pipe)
 
 
 def test_recommended_through_sksiam_monitor(fitted, synthetic, tmp_path, capsys):
