@@ -32,6 +32,7 @@ from ._e2e_models import (
     _detector_name,
     _fit_monitor_model,
     _fit_window_router,
+    _nested_side_steps,
     _replay_trials,
     _routed_proba,
     _side_steps,
@@ -288,7 +289,7 @@ def evaluate_end_to_end(
     # side-feature step reads them (G*T* with gesture indicators): the
     # "predicted" figures then use the gesture classifier's, not the oracle's.
     predicts_gesture = routes_by_gesture or (
-        monitor_mode and reads_gesture([step for _, step in side_steps])
+        monitor_mode and reads_gesture(_nested_side_steps(detector))
     )
     if gesture_classifier is None:
         gesture_classifier = GestureClassifier()

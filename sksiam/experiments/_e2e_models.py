@@ -68,18 +68,37 @@ def _detector_name(detector):
 
 
 def _side_steps(detector):
-    """The steps before a Pipeline detector's last, when one has ``stream()``.
+    """The side-feature steps a detector runs before its final estimator, or None.
 
-    Such steps (the side-feature steps of :mod:`sksiam.transformations`,
-    :class:`~sksiam.compose.CrossFitScores`) read the gesture instance's
-    structure, so the detector is evaluated in monitor mode; None otherwise.
+    A Pipeline detector's steps before its last, when one has ``stream()``
+    (the side-feature steps of :mod:`sksiam.transformations`,
+    :class:`~sksiam.compose.CrossFitScores`); ``[]`` for a detector whose
+    members carry such steps (the ``vote`` and ``stack`` ensembles, whose
+    members count the windows of the gesture instance). Either reads the
+    gesture instance's structure, so the detector is evaluated in monitor
+    mode; None otherwise.
     """
-    if not isinstance(detector, Pipeline) or len(detector.steps) < 2:
-        return None
-    steps = detector.steps[:-1]
-    if not any(hasattr(step, "stream") for _, step in steps):
-        return None
-    return steps
+    if isinstance(detector, Pipeline) and len(detector.steps) >= 2:
+        steps = detector.steps[:-1]
+        if any(hasattr(step, "stream") for _, step in steps):
+            return steps
+    if _nested_side_steps(detector):
+        return []
+    return None
+
+
+def _nested_side_steps(detector):
+    """The side-feature steps anywhere inside `detector` (members included)."""
+    return [
+        value
+        for value in detector.get_params(deep=True).values()
+        if hasattr(value, "stream") and hasattr(value, "transform")
+    ]
+
+
+def _final_step(detector):
+    """The estimator the router of monitor mode wraps: a Pipeline's last step."""
+    return detector.steps[-1][1] if isinstance(detector, Pipeline) else detector
 
 
 def _fit_window_router(
@@ -134,11 +153,11 @@ def _fit_monitor_model(
         )
         frozen = FrozenEstimator(gc)
     router = GestureRouter(
-        clone(detector.steps[-1][1]), by=by, gesture_classifier=frozen
+        clone(_final_step(detector)), by=by, gesture_classifier=frozen
     )
     tail = Pipeline(
         [
-            *((name, clone(step)) for name, step in detector.steps[:-1]),
+            *((name, clone(step)) for name, step in _side_steps(detector)),
             ("detect", router),
         ]
     )

@@ -10,7 +10,7 @@ from sklearn.pipeline import make_pipeline
 
 from sksiam import cli
 from sksiam.classification import TrivialWindowClassifier, WindowClassifier
-from sksiam.compose import CrossFitScores, UnknownKeyWarning
+from sksiam.compose import CrossFitScores, UnknownKeyWarning, WindowVotingClassifier
 from sksiam.datasets import make_surgical_kinematics
 from sksiam.experiments import evaluate_end_to_end, format_end_to_end, make_detector
 from sksiam.runtime import RuntimeMonitor
@@ -103,6 +103,39 @@ def test_monitor_mode_is_a_replay_of_the_fitted_pipeline(bunch):
     model = result.models[1]
     assert model[-1].keys_ == COMMON
     assert [name for name, _ in model.steps][-2:] == ["windowcontext", "detect"]
+
+
+def test_an_ensemble_with_side_steps_in_its_members_runs_in_monitor_mode(bunch):
+    # In the windows path each stream window would be a row of its own, and
+    # the member's WindowContext would count every window as the first of
+    # its instance; in monitor mode the members stream as in batch.
+    vote = WindowVotingClassifier(
+        [("context", context_detector()), ("plain", WindowClassifier())]
+    )
+    result = evaluate_end_to_end(
+        bunch,
+        detector=vote,
+        gesture_classifier=MAJORITY,
+        gestures=COMMON,
+        return_models=True,
+    )
+    assert result.params["mode"] == "monitor"
+    assert result.params["detector"] == "WindowVotingClassifier"
+    w = result.windows
+    trial = w.loc[w.fold == 1, "trial"].iloc[0]
+    monitor = RuntimeMonitor(result.models[0], context={"task": "Suturing"})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UnknownKeyWarning)
+        events = list(
+            monitor.replay(
+                bunch.trials[trial], gestures=oracle_gestures(bunch, trial, COMMON)
+            )
+        )
+    np.testing.assert_allclose(
+        [e.probability for e in events],
+        w.loc[w.trial == trial, "proba_oracle"],
+        equal_nan=True,
+    )
 
 
 def test_monitor_mode_with_history_and_scores_runs_every_setup(bunch):
