@@ -330,6 +330,25 @@ class _BaseWindowEnsemble(MetaEstimatorMixin, ClassifierMixin, _BaseComposition)
             With ``reset()``, ``check_context(context)`` and ``push(stack,
             side, *, new_instance, context)`` returning the class
             probabilities of the window, shape (1, n_classes).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from sksiam.classification import TrivialWindowClassifier, WindowClassifier
+        >>> from sksiam.compose import WindowVotingClassifier
+        >>> rng = np.random.RandomState(0)
+        >>> y = np.arange(20) % 2
+        >>> X = [rng.normal(size=(3, 2, 8)) + yi for yi in y]
+        >>> vote = WindowVotingClassifier(
+        ...     [("flat", WindowClassifier()), ("prior", TrivialWindowClassifier())]
+        ... ).fit(X, y)
+        >>> stream = vote.stream()
+        >>> streamed = np.vstack([
+        ...     stream.push(w[None], None, new_instance=k == 0, context={})
+        ...     for k, w in enumerate(X[1])
+        ... ])
+        >>> bool(np.allclose(streamed, vote.predict_proba_windows([X[1]])))
+        True
         """
         check_is_fitted(self)
         owner = type(self).__name__
