@@ -16,9 +16,9 @@ way. The composition lives here, once:
   ``reset()`` and ``push(stack, side, *, new_instance, context)``. A detector
   with a ``stream()`` method of its own (the window ensembles) gives its
   own; a Pipeline of window steps and a detector is its chain then its
-  detector; anything else is called through
-  :func:`~sksiam.classification._base.window_proba_function`, which keeps
-  no state.
+  detector; a GestureRouter streams each key's model; anything else is
+  called through :func:`~sksiam.classification._base.window_proba_function`,
+  which keeps no state.
 """
 
 import inspect
@@ -30,6 +30,7 @@ from sklearn.pipeline import Pipeline
 
 from ..classification._base import _unfrozen, window_proba_function
 from ..transformations import SlidingWindows
+from ._router import GestureRouter
 
 __all__ = []
 
@@ -143,6 +144,65 @@ class _ProbaStream:
         return self.proba(stack, side, context)
 
 
+class _RouterStream:
+    """A GestureRouter: a stream per routing key, the key from the context.
+
+    Each key's model streams in its own form, so a per-key pipeline's
+    side-feature steps keep their state; the probabilities are aligned to
+    the router's classes, as its batch prediction aligns them.
+    """
+
+    def __init__(self, router, owner):
+        self.router = router
+        self.owner = owner
+        self.columns = router.key_columns
+        self.classes = np.asarray(router.classes_)
+        self.streams = {}
+        # Without the gesture it routes by, the router predicts it: its
+        # stateless batch path does (its gesture classifier included).
+        self.predicting = _ProbaStream(router, owner)
+
+    def reset(self):
+        for stream, _ in self.streams.values():
+            stream.reset()
+
+    def check_context(self, context):
+        missing = [c for c in self.columns if c not in ("gesture", *context)]
+        if missing:
+            raise ValueError(
+                f"{self.owner}: a GestureRouter routes windows by "
+                f"{list(self.columns)} but the context has no value for {missing}."
+            )
+        for stream, _ in self.streams.values():
+            stream.check_context(context)
+
+    def push(self, stack, side, *, new_instance, context):
+        if any(context.get(c) is None for c in self.columns):
+            return self.predicting.push(
+                stack, side, new_instance=new_instance, context=context
+            )
+        values = tuple(context[c] for c in self.columns)
+        key = None if not values else values[0] if len(values) == 1 else values
+        stream = self.streams.get(key)
+        if stream is None:
+            try:
+                est = self.router.estimator_for(key)
+            except KeyError as exc:
+                raise ValueError(f"{self.owner}: {exc.args[0]}") from None
+            stream = self.streams[key] = (
+                detector_stream(est, owner=self.owner),
+                np.searchsorted(self.classes, _unfrozen(est).classes_),
+            )
+        member, columns = stream
+        proba = np.asarray(
+            member.push(stack, side, new_instance=new_instance, context=context),
+            dtype=float,
+        )
+        out = np.zeros((len(proba), len(self.classes)))
+        out[:, columns] = proba
+        return out
+
+
 class _PipelineStream:
     """A Pipeline of window steps ending in a detector."""
 
@@ -182,8 +242,9 @@ def detector_stream(estimator, *, owner):
     ----------
     estimator : fitted estimator
         A window-protocol detector, a Pipeline of window steps ending in one,
-        a fitted search of either, or an estimator with its own ``stream()``
-        (the window ensembles); a ``FrozenEstimator`` of any of these.
+        a GestureRouter of either, a fitted search of any of these, or an
+        estimator with its own ``stream()`` (the window ensembles); a
+        ``FrozenEstimator`` of any of these.
     owner : str
         The caller, named in errors.
 
@@ -199,6 +260,8 @@ def detector_stream(estimator, *, owner):
         est = est.best_estimator_
     if is_classifier(est) and hasattr(est, "stream"):
         return est.stream()
+    if isinstance(est, GestureRouter):
+        return _RouterStream(est, owner)
     if isinstance(est, Pipeline):
         return _PipelineStream(est, owner)
     return _ProbaStream(est, owner)

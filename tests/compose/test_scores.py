@@ -218,8 +218,13 @@ def test_cross_val_score_runs(synthetic, y):
         make_pipeline(
             WindowContext(indicators=("task",)), WindowClassifier(features="summary")
         ),
+        # Such a pipeline per gesture: each key's model streams in its form.
+        GestureRouter(
+            make_pipeline(WindowContext(), WindowClassifier(features="summary")),
+            by="gesture",
+        ),
     ],
-    ids=["classifier", "router", "pipeline"],
+    ids=["classifier", "router", "pipeline", "router-of-pipelines"],
 )
 @pytest.mark.parametrize("data", ["windowed", "stats"])
 def test_stream_equals_transform(request, y, detector, data):
@@ -237,6 +242,18 @@ def test_stream_equals_transform(request, y, detector, data):
                 stack[k : k + 1], side, new_instance=k == 0, context=context
             )
             np.testing.assert_allclose(got[0], batch.iloc[i][k], rtol=1e-6, atol=1e-7)
+
+
+def test_router_stream_names_an_unknown_key(windowed, y):
+    router = GestureRouter(WindowClassifier(features="summary"), by="gesture")
+    stream = CrossFitScores(router).fit(windowed, y).stream()
+    stack = windowed["kinematics"].iloc[0][:1]
+    with pytest.raises(ValueError, match=r"CrossFitScores: GestureRouter: key 'G99'"):
+        stream.push(stack, None, new_instance=True, context={"gesture": "G99"})
+    with pytest.raises(ValueError, match=r"routes windows by \['gesture', 'task'\]"):
+        CrossFitScores(
+            GestureRouter(WindowClassifier(features="summary"), by=("gesture", "task"))
+        ).fit(windowed, y).stream().check_context({"gesture": None})
 
 
 def test_monitor_equals_batch(synthetic, y):
