@@ -128,6 +128,19 @@ def pipeline_steps(pipeline):
     ]
 
 
+def routing_key(columns, values):
+    """The routing key of a window whose context is `values` (a dict).
+
+    None for no columns, the value itself for one, a tuple for several: the
+    keys :meth:`GestureRouter.route_keys` gives and ``keys_`` holds.
+    """
+    if not columns:
+        return None
+    if len(columns) == 1:
+        return values[columns[0]]
+    return tuple(values[c] for c in columns)
+
+
 class _ProbaStream:
     """A detector that keeps no state between windows."""
 
@@ -181,8 +194,7 @@ class _RouterStream:
             return self.predicting.push(
                 stack, side, new_instance=new_instance, context=context
             )
-        values = tuple(context[c] for c in self.columns)
-        key = None if not values else values[0] if len(values) == 1 else values
+        key = routing_key(self.columns, context)
         stream = self.streams.get(key)
         if stream is None:
             try:

@@ -19,6 +19,7 @@ from ..compose._streams import (
     detector_stream,
     is_side_stream,
     pipeline_steps,
+    routing_key,
 )
 from ..transformations import EulerFeatures, SlidingWindows
 from ..utils import KINEMATICS, KINEMATICS_FEATURE_NAMES
@@ -265,12 +266,7 @@ class _Detector:
         values = {**context, "gesture": gesture}
         if self.router is None:
             return self.single(stack, side, new_instance, values)
-        if len(self.columns) == 0:
-            key = None
-        elif len(self.columns) == 1:
-            key = values[self.columns[0]]
-        else:
-            key = tuple(values[c] for c in self.columns)
+        key = routing_key(self.columns, values)
         if key not in self.by_key:
             self.by_key[key] = self._function_for(key)
         fn = self.by_key[key]

@@ -59,6 +59,19 @@ def oracle_gestures(bunch, trial, gestures, other="other"):
     return out.tolist()
 
 
+def oracle_replay(monitor, bunch, trial):
+    """The events of `trial` replayed with its oracle gestures, task Suturing."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UnknownKeyWarning)
+        return list(
+            monitor.replay(
+                bunch.trials[trial],
+                gestures=oracle_gestures(bunch, trial, COMMON),
+                context={"task": "Suturing"},
+            )
+        )
+
+
 def test_monitor_mode_is_a_replay_of_the_fitted_pipeline(bunch):
     result = evaluate_end_to_end(
         bunch,
@@ -76,15 +89,7 @@ def test_monitor_mode_is_a_replay_of_the_fitted_pipeline(bunch):
     with pytest.raises(ValueError, match=r"encodes \['task'\] as indicators"):
         RuntimeMonitor(result.models[1])
     monitor = RuntimeMonitor(result.models[1], context={"task": "Suturing"})
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UnknownKeyWarning)
-        oracle = list(
-            monitor.replay(
-                bunch.trials[trial],
-                gestures=oracle_gestures(bunch, trial, COMMON),
-                context={"task": "Suturing"},
-            )
-        )
+    oracle = oracle_replay(monitor, bunch, trial)
     predicted = list(monitor.replay(bunch.trials[trial], context={"task": "Suturing"}))
     # Same windows as stream_windows, same probabilities, frame by frame.
     assert [e.end_frame for e in oracle] == ours["end_frame"].tolist()
@@ -124,13 +129,7 @@ def test_an_ensemble_with_side_steps_in_its_members_runs_in_monitor_mode(bunch):
     w = result.windows
     trial = w.loc[w.fold == 1, "trial"].iloc[0]
     monitor = RuntimeMonitor(result.models[0], context={"task": "Suturing"})
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UnknownKeyWarning)
-        events = list(
-            monitor.replay(
-                bunch.trials[trial], gestures=oracle_gestures(bunch, trial, COMMON)
-            )
-        )
+    events = oracle_replay(monitor, bunch, trial)
     np.testing.assert_allclose(
         [e.probability for e in events],
         w.loc[w.trial == trial, "proba_oracle"],
