@@ -1,0 +1,112 @@
+"""The paper profile's LSTM-family units trained in bfloat16, beside a float32 run.
+
+Runs the units of ``lstm`` and ``siamese-lstm`` of the paper profile (every
+setup, every LOSO fold, the same seeds as ``sksiam reproduce``) with the
+opt-in ``train_precision="bfloat16"`` into ``--out``, then reads a finished
+float32 run of the paper profile (``--float32``, the ``--out`` folder of
+``sksiam reproduce --profile paper``) and prints, per detector, the unit time
+of each and their ratio, the whole profile's unit time with the bfloat16
+units in place of the float32 ones, and how far each Table I cell moves:
+pooled micro window F1 and mean window ROC AUC per setup, task and detector.
+Resumes: units already in ``--out`` are kept.
+
+Example (the figures of the performance page)::
+
+    OMP_NUM_THREADS=1 sksiam reproduce --data-home DIR --out PAPER \\
+        --profile paper --n-jobs 2 --no-figures --quiet
+    OMP_NUM_THREADS=1 python benchmarks/bench_paper_precision.py \\
+        --data-home DIR --float32 PAPER --out PAPER_BF16 --n-jobs 2
+"""
+
+import argparse
+import dataclasses
+import json
+import pathlib
+import warnings
+
+import numpy as np
+import pandas as pd
+
+from sksiam.datasets import load_jigsaws
+from sksiam.experiments import PROFILES, run_experiments
+from sksiam.experiments._constants import TABLE1_GESTURES
+
+NETWORKS = ("lstm", "siamese-lstm")
+
+
+def unit_seconds(out):
+    """Unit time by detector of a finished run folder."""
+    seconds = {}
+    for path in pathlib.Path(out, "units").glob("*.json"):
+        detector = path.name.split("__")[1]
+        seconds[detector] = (
+            seconds.get(detector, 0.0) + json.loads(path.read_text())["seconds"]
+        )
+    return seconds
+
+
+def cells(results):
+    """Pooled micro window F1 and mean window ROC AUC per setup, task, detector."""
+    g = results.groupby(["setup", "task", "network"])
+    counts = g[["window_tp", "window_fp", "window_fn"]].sum()
+    f1 = (
+        2
+        * counts.window_tp
+        / (2 * counts.window_tp + counts.window_fp + counts.window_fn)
+    )
+    return pd.DataFrame({"f1": f1, "auc": g["window_roc_auc"].mean()})
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--data-home", required=True)
+    parser.add_argument("--float32", required=True, help="a paper-profile run folder")
+    parser.add_argument("--out", required=True)
+    parser.add_argument("--n-jobs", type=int, default=1)
+    args = parser.parse_args()
+
+    paper = PROFILES["paper"]
+    detectors = {k: dict(v) for k, v in paper.detectors.items()}
+    for name in NETWORKS:
+        detectors[name]["train_precision"] = "bfloat16"
+    profile = dataclasses.replace(paper, name="paper-bf16", detectors=detectors)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        bunch = load_jigsaws(args.data_home, gestures=TABLE1_GESTURES)
+    run_experiments(
+        bunch.data,
+        np.asarray(bunch.target),
+        args.out,
+        networks=NETWORKS,
+        profile=profile,
+        n_jobs=args.n_jobs,
+        resume=True,
+        progress=False,
+    )
+
+    f32, bf16 = unit_seconds(args.float32), unit_seconds(args.out)
+    for name in NETWORKS:
+        print(
+            f"{name:13s} unit time float32 {f32[name]:7.0f} s  bfloat16 "
+            f"{bf16[name]:7.0f} s  ratio {f32[name] / bf16[name]:.2f}x"
+        )
+    total = sum(f32.values())
+    mixed = total - sum(f32[n] for n in NETWORKS) + sum(bf16[n] for n in NETWORKS)
+    print(
+        f"paper profile unit time: float32 {total:.0f} s, with bfloat16 "
+        f"LSTM-family units {mixed:.0f} s (ratio {total / mixed:.2f}x)"
+    )
+    base = pd.read_csv(pathlib.Path(args.float32, "results.csv"))
+    a = cells(base[base["network"].isin(NETWORKS)])
+    b = cells(pd.read_csv(pathlib.Path(args.out, "results.csv")))
+    moved = (b - a).dropna()
+    print(moved.round(3).rename(columns=lambda c: f"{c} change").to_string())
+    print(
+        f"{len(moved)} cells: F1 change mean {moved.f1.mean():+.3f}, largest "
+        f"{moved.f1.abs().max():.3f}; ROC AUC change mean {moved.auc.mean():+.3f}, "
+        f"largest {moved.auc.abs().max():.3f}"
+    )
+
+
+if __name__ == "__main__":
+    main()
