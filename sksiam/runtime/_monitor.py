@@ -261,9 +261,11 @@ class _Detector:
             return self.gesture_classifier(stack, context), "predicted"
         return None, "none"
 
-    def __call__(self, stack, side, gesture, source, context, new_instance):
-        """Return the error probability of one window."""
-        values = {**context, "gesture": gesture}
+    def __call__(self, stack, side, values, source, new_instance):
+        """Return the error probability of one window.
+
+        `values` is the window's context with its gesture.
+        """
         if self.router is None:
             return self.single(stack, side, new_instance, values)
         key = routing_key(self.columns, values)
@@ -775,13 +777,11 @@ class RuntimeMonitor:
         # A new gesture instance begins where the window's gesture changes.
         new_instance = k == 0 or gesture != self._last_gesture
         self._last_gesture = gesture
+        values = {**self.context, "gesture": gesture}
         side = self._chain.side(
-            pending,
-            None,
-            new_instance=new_instance,
-            context={**self.context, "gesture": gesture},
+            pending, None, new_instance=new_instance, context=values
         )
-        p = self._detector(stack, side, gesture, source, self.context, new_instance)
+        p = self._detector(stack, side, values, source, new_instance)
         start = k * self.stride * self.factor
         held = sum(1 for f in self._held if start <= f <= done)
         next_start = (k + 1) * self.stride * self.factor
