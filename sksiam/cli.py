@@ -782,7 +782,23 @@ def _add_end_to_end_arguments(parser):
     _add_out(
         parser,
         default=None,
-        help="write the tables as CSV here (default: none are written)",
+        help="write the tables as CSV here, and each fold as soon as it is done "
+        "(folds/), so that --resume continues a stopped run (default: none are "
+        "written)",
+    )
+    parser.add_argument(
+        "--n-jobs",
+        type=_n_jobs,
+        default=1,
+        metavar="N",
+        help="folds fitted in parallel (default: 1; -1: every core); the results "
+        "are the same with the same torch threads per job (OMP_NUM_THREADS)",
+    )
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue a run in --out: read back the folds already finished with "
+        "the same configuration, fit the others",
     )
 
 

@@ -219,6 +219,11 @@ def run_end_to_end(args):
     from ._end_to_end import evaluate_end_to_end, format_end_to_end
     from ._profiles import make_detector
 
+    if args.resume and args.out is None:
+        raise ValueError(
+            "--resume continues a run in --out, which holds its finished folds; "
+            "give --out DIR."
+        )
     cvs = {"loso": LeaveOneSupertrialOut, "louo": LeaveOneUserOut}
     options = dict(
         profile=args.profile, device=args.device, random_state=args.random_state
@@ -247,6 +252,9 @@ def run_end_to_end(args):
         alarm_recall=args.alarm_recall,
         gestures=args.gestures,
         verbose=1,
+        n_jobs=args.n_jobs,
+        out_dir=args.out,
+        resume=args.resume,
     )
     print(format_end_to_end(result))
     if args.out is not None:

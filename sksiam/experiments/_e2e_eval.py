@@ -8,12 +8,14 @@ detector of the gesture a classifier predicts. :func:`evaluate_end_to_end`
 scores that system, with leave-one-supertrial-out over whole trials.
 """
 
+import os
 import sys
 import time
-from numbers import Real
+from numbers import Integral, Real
 
 import numpy as np
 import pandas as pd
+from joblib import delayed
 from sklearn.base import clone
 from sklearn.pipeline import Pipeline
 from sklearn.utils import Bunch
@@ -37,6 +39,7 @@ from ._e2e_models import (
     _routed_proba,
     _side_steps,
 )
+from ._e2e_store import FoldStore, data_fingerprint, run_config
 from ._e2e_summary import (
     _detection_delays,
     _overlap_counts,
@@ -50,6 +53,7 @@ from ._e2e_threshold import (
     _recall_threshold,
 )
 from ._profiles import reads_gesture
+from ._runner import _parallel_results
 from ._streams import _TRIAL_COLUMNS, _check_preprocessing, stream_windows
 
 __all__ = ["evaluate_end_to_end"]
@@ -70,6 +74,9 @@ __all__ = ["evaluate_end_to_end"]
         "frame_rate": [Interval(Real, 0, None, closed="neither")],
         "return_models": ["boolean"],
         "verbose": ["verbose"],
+        "n_jobs": [Integral, None],
+        "out_dir": [str, os.PathLike, None],
+        "resume": ["boolean"],
     },
     prefer_skip_nested_validation=False,
 )
@@ -88,6 +95,9 @@ def evaluate_end_to_end(
     frame_rate=30.0,
     return_models=False,
     verbose=0,
+    n_jobs=None,
+    out_dir=None,
+    resume=False,
 ):
     """Score a runtime monitor end to end: gesture recognition, then detection.
 
@@ -180,6 +190,26 @@ def evaluate_end_to_end(
         :class:`~sksiam.runtime.RuntimeMonitor`.
     verbose : int, default=0
         Print one line per fold on stderr when positive.
+    n_jobs : int, default=None
+        Folds fitted in parallel (joblib; None is one at a time, -1 every
+        core). Each fold's models are seeded as in a sequential run, so the
+        results are the same to the bit wherever every job has the same
+        number of torch threads: joblib's process workers get
+        ``cpu_count // n_jobs`` threads each, a sequential run torch's
+        default (every core), so set ``OMP_NUM_THREADS`` (e.g. to 1) to
+        compare runs with different `n_jobs`; otherwise float rounding can
+        change a few of a network's predictions.
+    out_dir : str or path-like, default=None
+        Store each finished fold (its window probabilities, predicted
+        gestures and threshold) in ``<out_dir>/folds/foldK.json`` as soon as
+        it is done, with the configuration that produced it, so that a
+        stopped run continues with `resume`. A folder that already holds
+        fold files is an error unless `resume`.
+    resume : bool, default=False
+        With `out_dir`: read back the folds stored there with the same
+        configuration (detector, gesture classifier, setup, preprocessing,
+        splitter, threshold rule, data and fold) and fit only the others.
+        Not with `return_models` (stored folds keep no models).
 
     Returns
     -------
@@ -335,29 +365,61 @@ def evaluate_end_to_end(
     proba_oracle = np.full(n, np.nan)
     proba_predicted = np.full(n, np.nan)
     fold_threshold = {}
-    inner_folds, inner_instances = [], []
-    models, fold_rows = [], []
+    inner_folds, inner_instances = {}, {}
+    models, fold_rows = {}, []
     # Name what each fold holds out (the supertrial of LOSO, the surgeon of
     # LOUO) when the splitter reads a column.
     group_col = getattr(cv, "_column", None)
     splits = list(cv.split(windows.drop(columns=KINEMATICS), run.error))
+    store = _fold_store(
+        out_dir,
+        resume,
+        return_models,
+        detector=detector,
+        gesture_classifier=run.gesture_classifier,
+        setup=setup,
+        preprocessing=repr(run.preprocessing),
+        cv=repr(cv),
+        threshold="recall" if recall_mode else float(threshold),
+        alarm_recall=float(alarm_recall) if recall_mode else None,
+        gestures=None if gestures is None else sorted(kept),
+        other=other,
+        frame_rate=float(frame_rate),
+        data=data_fingerprint(windows, frame),
+    )
+    done, todo = [], []
     for fold, (train, test) in enumerate(splits, start=1):
-        t0 = time.perf_counter()
-        fold_of[test] = fold
-        oracle, routed, gestures_seen, model = _run_fold(
-            run, train, test, return_models=return_models
+        stored = None if store is None else store.load(fold, test)
+        if stored is None:
+            todo.append((fold, train, test))
+        else:
+            done.append(stored)
+    tasks = (
+        delayed(_fold_job)(
+            run,
+            fold,
+            train,
+            test,
+            return_models=return_models,
+            alarm_recall=alarm_recall if recall_mode else None,
         )
-        proba_oracle[test], proba_predicted[test] = oracle, routed
+        for fold, train, test in todo
+    )
+    finished = _parallel_results(tasks, n_jobs, None, None) if todo else ()
+    for result in (*((r, True) for r in done), *((r, False) for r in finished)):
+        result, loaded = result
+        fold, test = result["fold"], result["test"]
+        if store is not None and not loaded:
+            store.save(result)
+        fold_of[test] = fold
+        proba_oracle[test], proba_predicted[test] = result["oracle"], result["routed"]
         if predicts_gesture:
-            predicted[test] = gestures_seen
-        if return_models:
-            models.append(model)
+            predicted[test] = result["gestures"]
+        models[fold] = result["model"]
         if recall_mode:
-            fold_threshold[fold], folds_i, maxima_i = _fold_threshold(
-                run, train, alarm_recall, fold
-            )
-            inner_folds.append(folds_i)
-            inner_instances.append(maxima_i)
+            fold_threshold[fold] = result["threshold"]
+            inner_folds[fold] = result["inner_folds"]
+            inner_instances[fold] = result["inner_instances"]
         held_out = ""
         if group_col is not None and group_col in windows.columns:
             held_out = ", ".join(
@@ -366,12 +428,20 @@ def evaluate_end_to_end(
         fold_rows.append((fold, held_out, test))
         if verbose:
             chosen = f"; threshold {fold_threshold[fold]:.4f}" if recall_mode else ""
+            how = (
+                f"read from {store.dir}"
+                if loaded
+                else f"done in {result['seconds']:.1f} s"
+            )
             print(
                 f"end-to-end {setup}: fold {fold}/{len(splits)} (held out: "
-                f"{group_col} {held_out}) done in {time.perf_counter() - t0:.1f} s"
-                + chosen,
+                f"{group_col} {held_out}) {how}" + chosen,
                 file=sys.stderr,
             )
+    fold_rows.sort(key=lambda row: row[0])
+    models = [models[fold] for fold, _, _ in fold_rows]
+    inner_folds = [inner_folds[fold] for fold in sorted(inner_folds)]
+    inner_instances = [inner_instances[fold] for fold in sorted(inner_instances)]
 
     if recall_mode:
         # Each window alarms at its own fold's threshold (inf: in no fold).
@@ -499,6 +569,51 @@ def _run_fold(run, train, test, *, return_models):
         prep = clone(run.preprocessing).fit([first_trial])
         model = Pipeline([*prep.steps, ("scale", scaler), ("detect", router)])
     return oracle, routed, gestures, model
+
+
+def _fold_job(run, fold, train, test, *, return_models, alarm_recall):
+    """One fold, start to end: its models, test probabilities and threshold.
+
+    `alarm_recall` is None unless the threshold is set by the recall rule.
+    Returns a dict (what :class:`~sksiam.experiments._e2e_store.FoldStore`
+    stores).
+    """
+    t0 = time.perf_counter()
+    oracle, routed, gestures, model = _run_fold(
+        run, train, test, return_models=return_models
+    )
+    result = {
+        "fold": fold,
+        "test": np.asarray(test),
+        "oracle": oracle,
+        "routed": routed,
+        "gestures": gestures,
+        "model": model,
+        "threshold": None,
+        "inner_folds": None,
+        "inner_instances": None,
+    }
+    if alarm_recall is not None:
+        threshold, inner, maxima = _fold_threshold(run, train, alarm_recall, fold)
+        result.update(threshold=threshold, inner_folds=inner, inner_instances=maxima)
+    result["seconds"] = time.perf_counter() - t0
+    return result
+
+
+def _fold_store(out_dir, resume, return_models, **config):
+    """The run's :class:`FoldStore`, or None without `out_dir`."""
+    if out_dir is None:
+        if resume:
+            raise ValueError(
+                "resume=True continues a run stored in out_dir; give out_dir."
+            )
+        return None
+    if resume and return_models:
+        raise ValueError(
+            "return_models=True needs every fold's fitted models, which stored "
+            "folds do not keep; use resume=False (or a new out_dir) with it."
+        )
+    return FoldStore(out_dir, run_config(**config), resume=resume)
 
 
 def _fold_threshold(run, train, alarm_recall, fold):

@@ -410,14 +410,22 @@ def _unit_config(fmt, detector, **fields):
         "format": fmt,
         "sksiam": __version__,
         "detector": repr(detector),
-        "detector_params": {
-            k: v
-            for k, v in detector.get_params(deep=True).items()
-            if not hasattr(v, "get_params")
-        },
+        "detector_params": plain_params(detector),
         **fields,
     }
     return json.loads(json.dumps(config, sort_keys=True, default=repr))
+
+
+def plain_params(estimator):
+    """`estimator`'s deep parameters that are not estimators themselves.
+
+    With its repr, what a stored result records of the estimator that made it.
+    """
+    return {
+        k: v
+        for k, v in estimator.get_params(deep=True).items()
+        if not hasattr(v, "get_params")
+    }
 
 
 def _units_to_run(units, configs, units_dir, out_dir, resume):
