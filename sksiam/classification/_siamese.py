@@ -944,7 +944,7 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
             weights = torch.as_tensor(weights)
 
         def compare(chunk, refs):
-            pairs = np.abs(chunk - refs).reshape(-1, dim)
+            pairs = SiameseNet.pair_features(chunk, refs).reshape(-1, dim)
             return run_backend(head, pairs).reshape(len(chunk), n_refs)
 
         return _chunked_votes(

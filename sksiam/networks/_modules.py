@@ -643,8 +643,17 @@ class SiameseNet(nn.Module):
     def encode(self, x):
         return self.encoder(x)
 
+    @staticmethod
+    def pair_features(e1, e2):
+        """What the head reads of a pair of embeddings: ``|e1 - e2|``.
+
+        Tensors or arrays alike, so the inference backends that run the head
+        outside torch form the same input.
+        """
+        return abs(e1 - e2)
+
     def compare(self, e1, e2):
-        return self.head(torch.abs(e1 - e2)).squeeze(-1)
+        return self.head(self.pair_features(e1, e2)).squeeze(-1)
 
     def forward(self, x1, x2):
         return self.compare(self.encode(x1), self.encode(x2))
