@@ -11,6 +11,7 @@ scores that system, with leave-one-supertrial-out over whole trials.
 import os
 import sys
 import time
+from itertools import chain
 from numbers import Integral, Real
 
 import numpy as np
@@ -406,8 +407,9 @@ def evaluate_end_to_end(
         for fold, train, test in todo
     )
     finished = _parallel_results(tasks, n_jobs, None, None) if todo else ()
-    for result in (*((r, True) for r in done), *((r, False) for r in finished)):
-        result, loaded = result
+    # Lazily: each fold is stored (and reported) as soon as it finishes.
+    every = chain(((r, True) for r in done), ((r, False) for r in finished))
+    for result, loaded in every:
         fold, test = result["fold"], result["test"]
         if store is not None and not loaded:
             store.save(result)

@@ -98,6 +98,34 @@ def test_a_stopped_run_resumes_from_its_stored_folds(
     assert_same_result(sequential, again)
 
 
+def test_each_fold_is_stored_as_it_finishes(bunch, sequential, tmp_path, monkeypatch):
+    out = tmp_path / "run"
+    real = _e2e_eval._fold_job
+
+    def stops_at_fold_3(run, fold, *args, **kwargs):
+        if fold == 3:
+            raise KeyboardInterrupt  # the run is stopped during fold 3
+        return real(run, fold, *args, **kwargs)
+
+    monkeypatch.setattr(_e2e_eval, "_fold_job", stops_at_fold_3)
+    with pytest.raises(KeyboardInterrupt):
+        evaluate_end_to_end(bunch, out_dir=out, **settings())
+    assert sorted(p.name for p in (out / "folds").iterdir()) == [
+        "fold1.json",
+        "fold2.json",
+    ]
+    ran = []
+
+    def counting(run, fold, *args, **kwargs):
+        ran.append(fold)
+        return real(run, fold, *args, **kwargs)
+
+    monkeypatch.setattr(_e2e_eval, "_fold_job", counting)
+    resumed = evaluate_end_to_end(bunch, out_dir=out, resume=True, **settings())
+    assert ran == [3]
+    assert_same_result(sequential, resumed)
+
+
 def test_stored_folds_of_another_configuration_rerun(bunch, tmp_path, count_fits):
     out = tmp_path / "run"
     evaluate_end_to_end(bunch, out_dir=out, **settings())
