@@ -341,16 +341,28 @@ def _add_random_state(parser, *, help):
     )
 
 
-def _add_units(parser):
-    """Options of the commands that run units (setup x detector x fold)."""
+def _add_n_jobs(parser, *, what, note=""):
     parser.add_argument(
         "--n-jobs",
         type=_n_jobs,
         default=1,
         metavar="N",
-        help="units (setup x detector x fold) run in parallel (default: 1; -1: "
-        "every core)",
+        help=f"{what} run in parallel (default: 1; -1: every core){note}",
     )
+
+
+def _add_resume(parser, *, what):
+    parser.add_argument(
+        "--resume",
+        action="store_true",
+        help=f"continue a run in --out: skip the {what} already finished with the "
+        "same configuration",
+    )
+
+
+def _add_units(parser):
+    """Options of the commands that run units (setup x detector x fold)."""
+    _add_n_jobs(parser, what="units (setup x detector x fold)")
     _add_random_state(
         parser, help="base seed; every unit's seed derives from it and the unit"
     )
@@ -377,12 +389,7 @@ def _add_execution(parser):
         default=None,
         help="address of a dask.distributed scheduler, with --backend dask",
     )
-    parser.add_argument(
-        "--resume",
-        action="store_true",
-        help="continue a run in --out: skip the units already finished with the "
-        "same configuration",
-    )
+    _add_resume(parser, what="units")
     parser.add_argument(
         "--no-figures", action="store_true", help="do not write the figures"
     )
@@ -786,20 +793,13 @@ def _add_end_to_end_arguments(parser):
         "(folds/), so that --resume continues a stopped run (default: none are "
         "written)",
     )
-    parser.add_argument(
-        "--n-jobs",
-        type=_n_jobs,
-        default=1,
-        metavar="N",
-        help="folds fitted in parallel (default: 1; -1: every core); the results "
-        "are the same with the same torch threads per job (OMP_NUM_THREADS)",
+    _add_n_jobs(
+        parser,
+        what="folds",
+        note="; runs agree to the bit with the same torch threads per job "
+        "(OMP_NUM_THREADS)",
     )
-    parser.add_argument(
-        "--resume",
-        action="store_true",
-        help="continue a run in --out: read back the folds already finished with "
-        "the same configuration, fit the others",
-    )
+    _add_resume(parser, what="folds")
 
 
 register_command(
