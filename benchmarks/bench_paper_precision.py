@@ -28,8 +28,8 @@ import numpy as np
 import pandas as pd
 
 from sksiam.datasets import load_jigsaws
-from sksiam.experiments import PROFILES, run_experiments
-from sksiam.experiments._constants import TABLE1_GESTURES
+from sksiam.experiments import PROFILES, run_experiments, summarize_results
+from sksiam.experiments._constants import ALL_GESTURES, TABLE1_GESTURES
 
 NETWORKS = ("lstm", "siamese-lstm")
 
@@ -46,15 +46,22 @@ def unit_seconds(out):
 
 
 def cells(results):
-    """Pooled micro window F1 and mean window ROC AUC per setup, task, detector."""
-    g = results.groupby(["setup", "task", "network"])
-    counts = g[["window_tp", "window_fp", "window_fn"]].sum()
-    f1 = (
-        2
-        * counts.window_tp
-        / (2 * counts.window_tp + counts.window_fp + counts.window_fn)
-    )
-    return pd.DataFrame({"f1": f1, "auc": g["window_roc_auc"].mean()})
+    """Pooled micro window F1 and mean window ROC AUC per setup, task, detector.
+
+    The F1 is :func:`~sksiam.experiments.summarize_results`' pooled micro F1
+    (every test window of every fold); the ROC AUC the mean over the folds of
+    the all-gesture rows' window ROC AUC.
+    """
+    blocks = [
+        (setup, task, False)
+        for setup, task in results[["setup", "task"]].drop_duplicates().to_numpy()
+    ]
+    summary = summarize_results(results, blocks=blocks, paper=False)
+    micro = summary[summary["gesture"] == "micro"]
+    f1 = micro.set_index(["setup", "task", "network"])["f1_pooled"]
+    whole = results[results["gesture"] == ALL_GESTURES]
+    auc = whole.groupby(["setup", "task", "network"])["window_roc_auc"].mean()
+    return pd.DataFrame({"f1": f1, "auc": auc})
 
 
 def main():
