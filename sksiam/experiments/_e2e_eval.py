@@ -386,7 +386,7 @@ def evaluate_end_to_end(
         gestures=None if gestures is None else sorted(kept),
         other=other,
         frame_rate=float(frame_rate),
-        data=data_fingerprint(windows, frame),
+        data=lambda: data_fingerprint(windows, frame),
     )
     done, todo = [], []
     for fold, (train, test) in enumerate(splits, start=1):
@@ -602,8 +602,11 @@ def _fold_job(run, fold, train, test, *, return_models, alarm_recall):
     return result
 
 
-def _fold_store(out_dir, resume, return_models, **config):
-    """The run's :class:`FoldStore`, or None without `out_dir`."""
+def _fold_store(out_dir, resume, return_models, *, data, **config):
+    """The run's :class:`FoldStore`, or None without `out_dir`.
+
+    `data` gives the data's fingerprint, computed only where folds are stored.
+    """
     if out_dir is None:
         if resume:
             raise ValueError(
@@ -615,7 +618,7 @@ def _fold_store(out_dir, resume, return_models, **config):
             "return_models=True needs every fold's fitted models, which stored "
             "folds do not keep; use resume=False (or a new out_dir) with it."
         )
-    return FoldStore(out_dir, run_config(**config), resume=resume)
+    return FoldStore(out_dir, run_config(**config, data=data()), resume=resume)
 
 
 def _fold_threshold(run, train, alarm_recall, fold):

@@ -22,7 +22,13 @@ import numpy as np
 import pandas as pd
 
 from ..utils import KINEMATICS
-from ._runner import _atomic_write, _config_hash, _unit_config, plain_params
+from ._runner import (
+    _atomic_write,
+    _config_hash,
+    _unit_config,
+    check_resume,
+    plain_params,
+)
 
 __all__ = []
 
@@ -84,13 +90,8 @@ class FoldStore:
         self.out_dir = Path(out_dir)
         self.dir = self.out_dir / "folds"
         self.config = config
-        stored = sorted(self.dir.glob("fold*.json")) if self.dir.is_dir() else []
-        if stored and not resume:
-            raise ValueError(
-                f"{str(self.out_dir)!r} already holds {len(stored)} finished fold(s) "
-                "of an earlier end-to-end run; pass resume=True (--resume) to "
-                "continue it, or choose another output folder."
-            )
+        stored = list(self.dir.glob("fold*.json")) if self.dir.is_dir() else []
+        check_resume(self.out_dir, len(stored), "fold", resume)
 
     def _path(self, fold):
         return self.dir / f"fold{fold}.json"

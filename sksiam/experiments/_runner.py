@@ -428,19 +428,23 @@ def plain_params(estimator):
     }
 
 
+def check_resume(out_dir, n_stored, what, resume):
+    """Refuse to write over `n_stored` finished `what`s in `out_dir` unless `resume`."""
+    if n_stored and not resume:
+        raise ValueError(
+            f"{str(out_dir)!r} already holds {n_stored} finished {what}(s) of an "
+            "earlier run; pass resume=True (--resume) to continue it, or choose "
+            "another output folder."
+        )
+
+
 def _units_to_run(units, configs, units_dir, out_dir, resume):
     """The config hash of every unit, and the units not yet finished with it.
 
     Finished units in `out_dir` are an error unless `resume`.
     """
     hashes = {u: _config_hash(configs[u]) for u in units}
-    stored = sorted(units_dir.glob("*.json"))
-    if stored and not resume:
-        raise ValueError(
-            f"{str(out_dir)!r} already holds {len(stored)} finished unit(s) of an "
-            "earlier run; pass resume=True (--resume) to continue it, or choose "
-            "another output folder."
-        )
+    check_resume(out_dir, len(list(units_dir.glob("*.json"))), "unit", resume)
     todo = [u for u in units if not _is_done(units_dir, u, hashes[u])]
     return hashes, todo
 

@@ -190,7 +190,8 @@ class _Detector:
                 )
 
     def _function_for(self, key):
-        """``stack, side -> P(pos_label)`` of the router's model for `key`."""
+        """The P(pos_label) function of the router's model for `key` (see
+        :meth:`_positive`), or None where the router has no model for it."""
         try:
             est = self.router.estimator_for(key)
         except KeyError:
