@@ -226,6 +226,19 @@ class _NeuralWindowClassifier(_TorchWindowClassifier):
                 f"{self.classes_.tolist()} (the positive class must stay the same). "
                 "Use warm_start=False for a new network."
             )
+        built = self._module_kwargs()
+        rebuilt = sorted(k for k, v in built.items() if params.get(f"module__{k}") != v)
+        if rebuilt:
+            raise ValueError(
+                f"{type(self).__name__}(warm_start=True) continues training the "
+                "fitted network, but its architecture parameters changed since it "
+                "was built: "
+                + ", ".join(
+                    f"{k} {params.get(f'module__{k}')!r} -> {built[k]!r}"
+                    for k in rebuilt
+                )
+                + ". Use warm_start=False for a new network."
+            )
         changed = {k: v for k, v in training.items() if params.get(k) != v}
         # skorch's set_params refuses iterator parameters on an initialised
         # net; the iterator reads them from the instance when it is built.
@@ -373,7 +386,8 @@ _COMMON_PARAMS_DOC = """\
         continues training the fitted network from its current weights and
         optimizer state (with the current `lr`, `batch_size` and `max_epochs`)
         instead of building a new one;
-        the windows must have the same shape and classes as before. It
+        the windows must have the same shape and classes as before, and the
+        architecture parameters the same values (a change raises). It
         reproduces protocols where one model keeps training from fold to fold
         (see ``sksiam reproduce --audit carry-over``), which leaks each
         fold's test data into later folds' models. Keep it False for

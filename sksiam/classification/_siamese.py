@@ -523,13 +523,13 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         ``pos_label``.
     warm_start : bool, default=False
         An audit tool, not for model selection: when True, a second ``fit``
-        continues training the fitted network from its current weights (with
-        a new Adam optimizer; the architecture of the first fit is kept, and
-        the windows must have the same shape) instead of building a new one;
-        the references are those of the new training windows. It reproduces
-        protocols where one model keeps training from fold to fold (see
-        ``sksiam reproduce --audit carry-over``), which leaks each fold's test
-        data into later folds' models. Keep it False for cross-validation.
+        continues training the fitted network from its current weights, with
+        a new Adam optimizer, instead of building a new one; the architecture
+        parameters must be unchanged (a change raises) and the windows of the
+        same shape, and the references are those of the new training windows.
+        It reproduces protocols where one model keeps training from fold to
+        fold (see ``sksiam reproduce --audit carry-over``), which leaks each
+        fold's test data into later folds' models. Keep it False for cross-validation.
 
     Attributes
     ----------
@@ -703,6 +703,18 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         self.pos_label = pos_label
         self.warm_start = warm_start
 
+    def _architecture_values(self, head_hidden):
+        """The architecture parameters a warm fit must find unchanged."""
+        values = {"head_hidden": head_hidden, "head_dropout": self.head_dropout}
+        if isinstance(self.encoder, str):
+            values["encoder"] = self.encoder
+            values.update(
+                self._architecture(
+                    ENCODER_PARAMS[self.encoder], deprecated="encoder_params"
+                )
+            )
+        return values
+
     def _build_encoder(self, n_channels, window):
         if isinstance(self.encoder, nn.Module):
             if isinstance(self.encoder_params, dict) and self.encoder_params:
@@ -803,6 +815,20 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
                 f"{windows.shape[1]} x {windows.shape[2]}. Use warm_start=False "
                 "for a new network."
             )
+        architecture = self._architecture_values(head_hidden)
+        built = getattr(self, "_built_architecture", None) if warm else None
+        if built is not None and built != architecture:
+            raise ValueError(
+                f"{type(self).__name__}(warm_start=True) continues training the "
+                "fitted network, but its architecture parameters changed since it "
+                "was built: "
+                + ", ".join(
+                    f"{k} {built.get(k)!r} -> {architecture.get(k)!r}"
+                    for k in sorted(set(built) | set(architecture))
+                    if built.get(k) != architecture.get(k)
+                )
+                + ". Use warm_start=False for a new network."
+            )
         X = torch.tensor(windows, device=device)
         y_t = torch.as_tensor(erroneous)
         generator = torch.Generator().manual_seed(seed)
@@ -862,6 +888,7 @@ class SiameseVotingClassifier(_TorchWindowClassifier):
         if self.max_references is not None and self.max_references < len(ref_idx):
             ref_idx = np.sort(rng.choice(ref_idx, self.max_references, replace=False))
         self.module_ = net
+        self._built_architecture = architecture
         self._set_references(
             windows,
             ref_idx,

@@ -31,6 +31,7 @@ from sklearn.utils.validation import (
 from ..classification import TrivialWindowClassifier
 from ..utils import SIDE_FEATURES, natural_sort_key
 from ..utils._predict import predict_proba_windows as _predict_proba_windows
+from ..utils._predict import predict_windows as _predict_windows
 from ..utils._windows import _check_row_labels
 
 __all__ = ["GestureRouter", "UnknownKeyWarning", "SETUPS"]
@@ -388,6 +389,9 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
         **fit_params : dict
             Metadata such as ``sample_weight``; an array with one entry per
             row is indexed so that each key's model gets its rows' entries.
+            Only for an `estimator` whose ``fit`` takes them: sksiam's window
+            classifiers take no fit parameters (no ``sample_weight``), so
+            with them any fit parameter is refused by their ``fit``.
 
             - If ``enable_metadata_routing=False`` (default): passed to the
               ``fit`` of every key's model (and of the fallback model), not
@@ -579,6 +583,19 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
             out[idx] = est.predict(_rows(Xr, idx))
         return out
 
+    def _window_answers(self, X, predict):
+        """`predict` (window answers and rows) of every routed model, in row order."""
+        check_is_fitted(self)
+        answers, rows = [], []
+        for est, idx, Xr in self._route(X):
+            # A routed pipeline may make the windows itself: take each window's
+            # row from the routed model, then put the windows back in row order.
+            answer, key_rows = predict(est, _rows(Xr, idx))
+            answers.append(answer)
+            rows.append(key_rows if isinstance(idx, slice) else idx[key_rows])
+        order = np.argsort(np.concatenate(rows), kind="stable")
+        return np.concatenate(answers)[order]
+
     @available_if(_estimator_has("predict_proba"))
     def predict_proba_windows(self, X):
         """Class probabilities of every window, from its row's key's model.
@@ -593,20 +610,22 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
         proba : ndarray of shape (n_windows, n_classes)
             Window probabilities, row after row.
         """
-        check_is_fitted(self)
-        probas, rows = [], []
-        for est, idx, Xr in self._route(X):
-            # A routed pipeline may make the windows itself: take each window's
-            # row from the routed model, then put the windows back in row order.
-            proba, key_rows = _predict_proba_windows(est, _rows(Xr, idx))
-            probas.append(self._expand_proba(est, proba))
-            rows.append(key_rows if isinstance(idx, slice) else idx[key_rows])
-        order = np.argsort(np.concatenate(rows), kind="stable")
-        return np.concatenate(probas)[order]
+
+        def predict(est, Xk):
+            proba, rows = _predict_proba_windows(est, Xk)
+            return self._expand_proba(est, proba), rows
+
+        return self._window_answers(X, predict)
 
     @available_if(_estimator_has("predict_proba"))
     def predict_windows(self, X):
-        """Class label of every window.
+        """Class label of every window, from its row's key's model.
+
+        Each key's model labels its windows as it labels rows: a threshold
+        classifier (:class:`~sksiam.compose.WindowThresholdClassifierCV`,
+        scikit-learn's ``FixedThresholdClassifier`` or
+        ``TunedThresholdClassifierCV``) by its threshold, another model by
+        its most probable class.
 
         Parameters
         ----------
@@ -618,8 +637,64 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
         y_windows : ndarray of shape (n_windows,)
             Predicted window labels, row after row.
         """
-        proba = self.predict_proba_windows(X)
-        return self.classes_[proba.argmax(axis=1)]
+        return self._window_answers(X, _predict_windows)
+
+    @available_if(_estimator_has("predict_proba"))
+    def predict_log_proba(self, X):
+        """Logarithm of the class probabilities of every row.
+
+        Parameters
+        ----------
+        X : DataFrame (or array when ``by=None``)
+            Rows.
+
+        Returns
+        -------
+        log_proba : ndarray of shape (n_rows, n_classes)
+            ``log`` of :meth:`predict_proba` (``-inf`` for a class a key's
+            model never saw).
+        """
+        with np.errstate(divide="ignore"):
+            return np.log(self.predict_proba(X))
+
+    @available_if(_estimator_has("decision_function"))
+    def decision_function(self, X):
+        """Decision function of every row, from its key's model.
+
+        Parameters
+        ----------
+        X : DataFrame (or array when ``by=None``)
+            Rows.
+
+        Returns
+        -------
+        scores : ndarray of shape (n_rows,) or (n_rows, n_classes)
+            As the routed models return them; every key's model must know
+            all the classes of ``fit``.
+
+        Raises
+        ------
+        ValueError
+            If a row's key's model was fitted on fewer classes (a key with one
+            class only, or a multi-class key without some class): its scores
+            would not be comparable.
+        """
+        check_is_fitted(self)
+        out = None
+        for est, idx, Xr in self._route(X):
+            classes = np.asarray(getattr(est, "classes_", [])).tolist()
+            if classes != self.classes_.tolist():
+                raise ValueError(
+                    "GestureRouter.decision_function: a key's model was fitted on "
+                    f"the classes {classes}, not all of {self.classes_.tolist()}; "
+                    "use predict_proba, which "
+                    "puts each model's classes in their columns."
+                )
+            scores = np.asarray(est.decision_function(_rows(Xr, idx)))
+            if out is None:
+                out = np.zeros((_n_rows(X), *scores.shape[1:]))
+            out[idx] = scores
+        return out
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()

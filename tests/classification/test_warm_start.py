@@ -92,6 +92,26 @@ def test_warm_refit_on_other_window_shapes_is_an_error(name):
         clf.fit(*_data(window=10))
 
 
+_CHANGED_ARCHITECTURE = {
+    "cnn": {"conv_channels": (6,), "head_hidden": (2,)},
+    "lstm": {"hidden_sizes": (5,), "head_dropout": 0.5},
+    "siamese": {"conv_channels": (6,)},
+}
+
+
+@pytest.mark.parametrize("name", sorted(TINY))
+def test_warm_refit_with_another_architecture_is_an_error(name):
+    X, y = _data()
+    clf = clone(TINY[name]).set_params(random_state=0, warm_start=True).fit(X, y)
+    clf.set_params(lr=1e-3).fit(X, y)  # training parameters may change
+    clf.set_params(**_CHANGED_ARCHITECTURE[name])
+    # The network would keep its layers while get_params describes others.
+    with pytest.raises(ValueError, match="architecture parameters changed") as exc:
+        clf.fit(X, y)
+    for key in _CHANGED_ARCHITECTURE[name]:
+        assert key in str(exc.value)
+
+
 def test_warm_neural_refit_with_new_classes_is_an_error():
     X, y = _data()
     clf = clone(TINY["cnn"]).set_params(random_state=0, warm_start=True).fit(X, y)

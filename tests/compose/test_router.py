@@ -66,6 +66,71 @@ def test_window_protocol_through_router_keeps_window_order():
     assert set(router.predict_windows(X)) <= {0, 1}
 
 
+def test_window_labels_follow_each_key_models_threshold():
+    from sklearn.model_selection import FixedThresholdClassifier
+
+    from sksiam.metrics import predict_windows, window_f1_scorer
+
+    X, y = _frame()
+    thresholds = {"G1": 0.05, "G2": 0.95, "G3": 0.5}
+    router = GestureRouter(
+        FixedThresholdClassifier(WindowClassifier(), threshold=0.5)
+    ).fit(X, y)
+    for key, t in thresholds.items():
+        router.estimators_[key].set_params(threshold=t)
+    labels, rows = router.predict_windows(X), window_rows(X)
+    proba = router.predict_proba_windows(X)[:, 1]
+    for key, t in thresholds.items():
+        in_key = (X["gesture"] == key).to_numpy()[rows]
+        # Each key's window labels are its model's, by its threshold ...
+        assert np.array_equal(labels[in_key], (proba[in_key] >= t).astype(int))
+        expected, _ = predict_windows(router.estimators_[key], X[X["gesture"] == key])
+        assert np.array_equal(labels[in_key], expected)
+    # ... which the thresholds change here (not the most probable class).
+    assert not np.array_equal(labels, (proba > 0.5).astype(int))
+    single = router.estimators_["G1"]
+    assert window_f1_scorer(
+        router, X[X["gesture"] == "G1"], y[X["gesture"] == "G1"]
+    ) == (window_f1_scorer(single, X[X["gesture"] == "G1"], y[X["gesture"] == "G1"]))
+
+
+def test_decision_function_and_log_proba_follow_the_inner_estimator():
+    from sklearn.svm import LinearSVC
+
+    rng = np.random.RandomState(0)
+    X = pd.DataFrame(rng.normal(size=(60, 3)), columns=["a", "b", "c"])
+    X["gesture"] = np.array(["G1", "G2"])[np.arange(60) % 2]
+    y = (X["a"] > 0).astype(int).to_numpy()
+    features = ["a", "b", "c"]
+
+    class Svc(LinearSVC):
+        def fit(self, X, y):
+            return super().fit(X[features], y)
+
+        def decision_function(self, X):
+            return super().decision_function(X[features])
+
+    router = GestureRouter(Svc()).fit(X, y)
+    assert not hasattr(router, "predict_proba")
+    scores = router.decision_function(X)
+    for key in ("G1", "G2"):
+        rows = (X["gesture"] == key).to_numpy()
+        np.testing.assert_array_equal(
+            scores[rows], router.estimators_[key].decision_function(X[rows])
+        )
+    Xa = X[features].to_numpy()
+    lr = GestureRouter(LogisticRegression(), by=None).fit(Xa, y)
+    np.testing.assert_allclose(lr.predict_log_proba(Xa), np.log(lr.predict_proba(Xa)))
+    assert hasattr(GestureRouter(LogisticRegression()), "decision_function")
+    assert not hasattr(GestureRouter(WindowClassifier()), "decision_function")
+    # A key whose model misses one of the classes has no comparable scores.
+    y3 = y.copy()
+    y3[((X["gesture"] == "G2") & (X["b"] > 0)).to_numpy()] = 2
+    router = GestureRouter(Svc()).fit(X, y3)
+    with pytest.raises(ValueError, match="fitted on the classes \\[0, 1\\]"):
+        router.decision_function(X)
+
+
 def test_unknown_key_error_names_it_and_fallback_warns():
     X, y = _frame()
     train = X["gesture"] != "G3"
