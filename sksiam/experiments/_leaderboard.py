@@ -801,8 +801,8 @@ def summarize_leaderboard(
     Parameters
     ----------
     predictions : DataFrame
-        One line per test window, :data:`PREDICTION_COLUMNS` (``read_csv`` of
-        a leaderboard's ``predictions.csv``).
+        One line per test window: ``read_csv`` of a leaderboard's
+        ``predictions.csv``.
     n_bootstraps : int, default=1000
         Resamples of the trials.
     confidence : float, default=0.95
@@ -1018,9 +1018,8 @@ def error_mode_scores(predictions, frame, *, modes=ERROR_MODES):
     Parameters
     ----------
     predictions : DataFrame
-        One line per test window, :data:`PREDICTION_COLUMNS` (``read_csv`` of
-        a leaderboard's ``predictions.csv``); ``row`` is a position in
-        `frame`.
+        One line per test window (``read_csv`` of a leaderboard's
+        ``predictions.csv``); ``row`` is a position in `frame`.
     frame : DataFrame
         The rows the benchmark ran on: ``load_jigsaws(home,
         gestures=...).frame`` (or ``.data``) with the same gestures, with the
@@ -1236,7 +1235,7 @@ def write_leaderboard_figures(predictions, out_dir):
     Parameters
     ----------
     predictions : DataFrame
-        The stored window predictions (:data:`PREDICTION_COLUMNS`).
+        The stored window predictions (``predictions.csv``).
     out_dir : path-like
         Where to write.
 

@@ -658,7 +658,7 @@ def make_detector_pipeline(
     then a :class:`~sksiam.compose.GestureRouter` of its final estimator for
     `setup`. This is the form the Table I runner and the leaderboard fit in
     every fold, and the one :class:`~sksiam.runtime.RuntimeMonitor` streams.
-    Also available as :func:`sksiam.make_detector`.
+    Also available as ``sksiam.make_detector``.
 
     Parameters
     ----------
