@@ -307,27 +307,40 @@ class _CsvRows:
                 "names of sksiam.utils.KINEMATICS_FEATURE_NAMES, optionally "
                 "'gesture'); the first line holds numbers."
             )
-        self.header = names
-        self.gesture = names.index("gesture") if "gesture" in names else None
-        self.has_gestures = self.gesture is not None
+        gesture = names.index("gesture") if "gesture" in names else None
         kinematics = list(KINEMATICS_FEATURE_NAMES)
-        if self.n_columns == len(kinematics) and set(kinematics) <= set(names):
-            self.columns = [names.index(c) for c in kinematics]
-        else:
-            self.columns = [i for i, n in enumerate(names) if n != "gesture"]
-            if len(self.columns) != self.n_columns:
-                missing = [c for c in kinematics if c not in names]
+        if self.n_columns == len(kinematics):
+            # The JIGSAWS layout: every column by its name, never by position
+            # (a misspelt name would otherwise shift the blocks silently).
+            missing = [c for c in kinematics if c not in names]
+            if missing:
+                unknown = [n for n in names if n not in kinematics and n != "gesture"]
                 raise _BadLine(
-                    f"the CSV header has {len(self.columns)} value columns but the "
-                    f"model reads {self.n_columns}"
+                    f"the CSV header lacks {len(missing)} of the model's "
+                    f"{len(kinematics)} kinematics columns: {missing[:5]}"
+                    f"{' ...' if len(missing) > 5 else ''}"
                     + (
-                        f"; missing kinematics columns: {missing[:5]}"
-                        f"{' ...' if len(missing) > 5 else ''}."
-                        if self.n_columns == len(kinematics)
-                        else "."
+                        f" (it has other columns, which are ignored: {unknown[:5]}"
+                        f"{' ...' if len(unknown) > 5 else ''})"
+                        if unknown
+                        else ""
                     )
+                    + "; the names are those of sksiam.utils.KINEMATICS_FEATURE_NAMES."
                 )
-        self.names = [names[i] for i in self.columns]
+            columns = [names.index(c) for c in kinematics]
+        else:
+            # A pipeline fitted on other features: its columns in file order.
+            columns = [i for i, n in enumerate(names) if n != "gesture"]
+            if len(columns) != self.n_columns:
+                raise _BadLine(
+                    f"the CSV header has {len(columns)} value columns but the "
+                    f"model reads {self.n_columns}."
+                )
+        self.gesture, self.has_gestures = gesture, gesture is not None
+        self.columns = columns
+        self.names = [names[i] for i in columns]
+        # Last: a header that is refused stays unset, and the run stops on it.
+        self.header = names
 
     def parse(self, line):
         if not line.strip():

@@ -267,6 +267,38 @@ def test_usage_errors_name_the_file_or_option(
     assert code == 2 and "line 1: CSV input needs a header" in err
 
 
+def csv_text(header, frames, order):
+    return (
+        ",".join(header)
+        + "\n"
+        + "".join(",".join(f"{row[i]:.17g}" for i in order) + "\n" for row in frames)
+    )
+
+
+@pytest.mark.parametrize("on_error", ["skip", "stop"])
+def test_a_csv_header_that_does_not_name_every_column_stops_the_run(
+    monkeypatch, capsys, fitted, model_file, trial, on_error
+):
+    # The two patient-side blocks swapped: by name, the frames are the same.
+    order = [*range(38), *range(57, 76), *range(38, 57)]
+    header = [COLUMNS[i] for i in order]
+    argv = ["--model", model_file, "--format", "csv", "--on-error", on_error, "-"]
+    code, records, _ = run(monkeypatch, capsys, argv, csv_text(header, trial, order))
+    assert code == 0
+    assert_same_events(records, list(RuntimeMonitor(fitted).replay(trial)))
+    # One misspelt name must not make the columns be read by position.
+    typo = ["mtml_pos_x", *header[1:]]
+    code, records, err = run(monkeypatch, capsys, argv, csv_text(typo, trial, order))
+    assert code == 2 and records == []
+    assert "line 1: the CSV header lacks 1 of the model's 76" in err
+    assert "MTML_pos_x" in err and "mtml_pos_x" in err
+    # Nor may a missing one, whatever --on-error says (every line depends on it).
+    short = list(range(75))
+    text = csv_text(COLUMNS[:75], trial, short)
+    code, records, err = run(monkeypatch, capsys, argv, text)
+    assert code == 2 and records == [] and "PSMR_gripper" in err
+
+
 # ---------------------------------------------------------------- real data
 
 
