@@ -249,6 +249,20 @@ class _Detector:
                 f"e.g. RuntimeMonitor(..., context={{{missing[0]!r}: ...}}) or "
                 "reset(context=...)."
             )
+        if self.router is not None and self.router.unknown_key != "fallback":
+            # A fixed routing value no key holds (a misspelt task) would leave
+            # every window without a detector.
+            for i, col in enumerate(self.columns):
+                value = context.get(col)
+                if col == "gesture" or value is None:
+                    continue
+                known = [k[i] if isinstance(k, tuple) else k for k in self.router.keys_]
+                if value not in known:
+                    raise ValueError(
+                        f"RuntimeMonitor: the context gives {col}={value!r}, but "
+                        f"the pipeline's GestureRouter has no model for it (its "
+                        f"{col} values: {sorted(set(known), key=str)})."
+                    )
         for stream in self.streams:
             stream.check_context(context)
 

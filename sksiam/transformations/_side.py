@@ -13,6 +13,7 @@ window at a time and whether a new gesture instance began with it, and gives
 the same features as the batch transform.
 """
 
+import warnings
 from numbers import Integral
 
 import numpy as np
@@ -163,7 +164,12 @@ class WindowContext(_SideTransformer):
       runtime.
     * for each column of `indicators` (e.g. ``"task"``, ``"gesture"``,
       ``"skill"``), one 0/1 indicator per category (by default the values
-      seen in ``fit``); a value that is not a category gets all zeros.
+      seen in ``fit``); a value that is not a category gets all zeros, with
+      a ``UserWarning`` naming it in ``transform``; the streaming form
+      (:meth:`stream`, as :class:`~sksiam.runtime.RuntimeMonitor` runs it)
+      refuses such a value in the context the caller fixes for the stream
+      (a misspelt task or skill level), the gesture excepted, which may be
+      one outside the labelled gestures.
 
     Parameters
     ----------
@@ -275,6 +281,23 @@ class WindowContext(_SideTransformer):
     def _row_features(self, X, stacks, side):
         offsets = self._offsets(X, len(stacks))
         columns = {c: self._column(X, c) for c in self.indicators}
+        unknown = {
+            c: pd.unique(v[~np.isin(v, np.asarray(self.categories_[c], dtype=object))])
+            for c, v in columns.items()
+        }
+        unknown = {c: v.tolist() for c, v in unknown.items() if len(v)}
+        if unknown:
+            warnings.warn(
+                "WindowContext: values not seen in fit get all-zero indicators: "
+                + "; ".join(
+                    f"{c}={v[:5]}{' ...' if len(v) > 5 else ''} (known: "
+                    f"{self.categories_[c]})"
+                    for c, v in unknown.items()
+                )
+                + ".",
+                UserWarning,
+                stacklevel=4,
+            )
         out = []
         for i, s in enumerate(stacks):
             parts = []
@@ -332,6 +355,19 @@ class _ContextStream:
                 f"{sorted(context)}): give them as context, e.g. "
                 f"RuntimeMonitor(..., context={{{missing[0]!r}: ...}})."
             )
+        # The gesture may change with every window (and be one the detector
+        # never saw, outside the labelled gestures): only the values the
+        # caller gives for the whole stream are checked.
+        for col in self.step.indicators:
+            value = context.get(col)
+            if col == "gesture" or value is None:
+                continue
+            if value not in self.step.categories_[col]:
+                raise ValueError(
+                    f"WindowContext: the context gives {col}={value!r}, which is "
+                    f"not among the values seen in fit {self.step.categories_[col]}"
+                    "; its indicators would all be zero."
+                )
 
     def push(self, stack, side, *, new_instance, context):
         if self.count < 0:

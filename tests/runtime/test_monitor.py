@@ -369,6 +369,11 @@ def test_task_context_for_gsts(synthetic):
     np.testing.assert_allclose([e.probability for e in events], expected, atol=1e-6)
     monitor.reset(context={"task": "Needle_Passing"})
     assert monitor.context == {"task": "Needle_Passing"}
+    # A task no key holds would leave every window without a detector.
+    with pytest.raises(ValueError, match=r"task='suturing'.*no model for it"):
+        RuntimeMonitor(pipe, context={"task": "suturing"})
+    with pytest.raises(ValueError, match=r"task='suturing'"):
+        monitor.reset(context={"task": "suturing"})
 
 
 def test_unknown_gesture_gets_nan_or_the_fallback(synthetic):

@@ -95,9 +95,10 @@ def test_context_position_and_indicators(windowed):
     shifted = windowed.assign(window_offset=3)
     s = ctx.transform(shifted)[SIDE_FEATURES].iloc[0]
     np.testing.assert_array_equal(s[:, 0], 3 + np.arange(len(s)))
-    # A gesture not seen in fit gets all-zero indicators.
+    # A gesture not seen in fit gets all-zero indicators, and a warning.
     unseen = windowed.assign(gesture="G99")
-    assert ctx.transform(unseen)[SIDE_FEATURES].iloc[0][:, 1:].sum() == 0.0
+    with pytest.warns(UserWarning, match=r"gesture=\['G99'\] \(known: \['G"):
+        assert ctx.transform(unseen)[SIDE_FEATURES].iloc[0][:, 1:].sum() == 0.0
 
 
 def test_context_fixed_categories(windowed):
@@ -128,6 +129,18 @@ def test_context_stream_needs_its_indicators_in_the_context(windowed):
         stream.push(window, None, new_instance=True, context={"gesture": "G1"})
     context = {"gesture": "G1", "task": windowed["task"].iloc[0]}
     assert stream.push(window, None, new_instance=True, context=context)[0, 0] == 0.0
+    # A fixed value it never saw (a misspelt task) is refused, not encoded as
+    # zeros; a gesture outside the labelled ones may come with any window.
+    stream.reset()
+    with pytest.raises(ValueError, match="task='suturing', which is not among"):
+        stream.push(
+            window, None, new_instance=True, context={**context, "task": "suturing"}
+        )
+    stream.reset()
+    other = stream.push(
+        window, None, new_instance=True, context={**context, "gesture": "G99"}
+    )
+    assert other[0, 1:].sum() == 1.0  # the task's indicator only
 
 
 @pytest.mark.parametrize("cut_window", [0, 2, 4])
