@@ -239,6 +239,14 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
                 f"GestureRouter(by={self.by!r}): X has no column(s) {missing}; "
                 f"columns are {list(X.columns)}."
             )
+        for col in cols:
+            absent = pd.isna(X[col]).to_numpy()
+            if absent.any():
+                raise ValueError(
+                    f"GestureRouter(by={self.by!r}): X row {int(np.argmax(absent))} "
+                    f"has no {col!r} ({int(absent.sum())} row(s) in all); every row "
+                    "needs a key to be routed."
+                )
         if len(cols) == 1:
             return X[cols[0]].to_numpy(dtype=object)
         keys = np.empty(len(X), dtype=object)

@@ -221,11 +221,18 @@ def _read_bytes(path):
 def _diagnose(path, raw):
     """Find the first bad line of a kinematics file and raise about it."""
     text = raw.decode("utf-8", errors="replace")
-    n_lines = 0
+    n_lines, blank = 0, None
     for lineno, line in enumerate(text.splitlines(), 1):
         fields = line.split()
         if not fields:
+            blank = blank or lineno
             continue
+        if blank is not None:
+            raise ValueError(
+                f"{path}, line {blank}: an empty line before the frames end (the "
+                "file holds one frame a line, so every later frame would move up "
+                "one); remove it."
+            )
         n_lines += 1
         if len(fields) != _N_COLUMNS:
             raise ValueError(
@@ -256,8 +263,15 @@ def _parse_kinematics(path):
     try:
         # Not fixed-width: pandas' C engine; anything odd
         # (short lines come back as NaN) is diagnosed line by line below.
+        # Blank lines at the end are allowed; any other one comes back as a
+        # row of NaN, for the diagnosis (skipped, it would shift the frames).
         arr = pd.read_csv(
-            io.BytesIO(raw), sep=r"\s+", header=None, dtype=np.float64, engine="c"
+            io.BytesIO(raw.rstrip()),
+            sep=r"\s+",
+            header=None,
+            dtype=np.float64,
+            engine="c",
+            skip_blank_lines=False,
         ).to_numpy()
     except (ValueError, pd.errors.EmptyDataError):
         _diagnose(path, raw)
@@ -407,6 +421,13 @@ def _read_label_file(path, task, *, allow_missing):
         where = f"{path}, line {lineno}"
         if not any(cell.strip() for cell in row):
             continue  # an empty trailing row
+        extra = [c for c in row[len(header) :] if c.strip()]
+        if extra:
+            raise ValueError(
+                f"{where}: {len(row)} cells, but the header has {len(header)} "
+                f"columns; the cells beyond it ({extra[:3]}) would be ignored "
+                "(a shifted label?)."
+            )
         cells = row + [""] * (len(header) - len(row))
         clip, label = cells[clip_col].strip(), cells[label_col].strip()
         base = re.split(r"[\\/]", clip)[-1]
@@ -800,7 +821,9 @@ Label-file variants understood
 - clip names Needle_Passing_B001_... and NeedlePassing_B001_...;
 - Windows (CRLF) and Unix line ends, trailing empty columns, empty cells
   (read as <NA> in mode files only);
-- files whose name ends in _DRAFT: skipped unless include_drafts=True.
+- Error_specific files whose name ends in _DRAFT: skipped unless
+  include_drafts=True; a consensus file (error_*_G<n>) ending in _DRAFT is
+  never read, since a draft never changes `error`.
 A label must be 0 or 1; duplicate or overlapping instances, clips outside
 their trial, and unparseable clip names are errors that name file and line.
 

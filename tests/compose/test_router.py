@@ -158,6 +158,16 @@ def test_single_class_key_policy():
         GestureRouter(WindowClassifier(), single_class="error").fit(X, y)
 
 
+def test_a_row_without_a_key_is_a_clear_error():
+    X, y = _frame()
+    holes = X.assign(gesture=X["gesture"].where(np.arange(len(X)) % 5 > 0))
+    with pytest.raises(ValueError, match=r"row 0 has no 'gesture' \(10 row\(s\)"):
+        GestureRouter(WindowClassifier()).fit(holes, y)
+    router = GestureRouter(WindowClassifier(), by=("task", "gesture")).fit(X, y)
+    with pytest.raises(ValueError, match=r"row 0 has no 'gesture'"):
+        router.predict_proba(holes)
+
+
 def test_missing_by_column_is_a_clear_error():
     X, y = _frame()
     with pytest.raises(ValueError, match="no column"):

@@ -228,6 +228,24 @@ def test_kinematics_wrong_column_count(tree):
         _load(root)
 
 
+@pytest.mark.parametrize("where", [0, 6])
+def test_kinematics_empty_line_before_the_end_is_an_error(tree, where):
+    # Skipped, it would move every later frame up one, and the labels' frame
+    # ranges with them; at the end of the file it is harmless.
+    root, kin = tree
+    path = root / "Suturing/kinematics/AllGestures/Suturing_B002.txt"
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join([*lines, "", "  "]) + "\n")
+    bunch = _load(root)
+    np.testing.assert_array_equal(bunch.trials["Suturing_B002"], kin["Suturing_B002"])
+    lines.insert(where, "   ")
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(
+        ValueError, match=rf"Suturing_B002.txt, line {where + 1}: an empty line"
+    ):
+        _load(root)
+
+
 def test_kinematics_non_numeric_field(tree):
     root, kin = tree
     path = root / "Suturing/kinematics/AllGestures/Suturing_B001.txt.gz"
@@ -331,6 +349,21 @@ def test_label_task_mismatch(tree):
     root, _ = tree
     _append_row(root, S_G2, [9, "/x/Needle_Passing_B001_50_55.avi", 0])
     with pytest.raises(ValueError, match=r"line 6: .*names task 'Needle_Passing'"):
+        _load(root)
+
+
+def test_label_row_with_more_cells_than_the_header(tree):
+    root, _ = tree
+    path = root / S_G2
+    rows = list(csv.reader(path.open(newline="")))
+    before = _load(root).frame
+    # Empty cells past the header are harmless; a value there is a shifted row.
+    rows[1] += ["", " "]
+    _write_csv(path, rows[0], rows[1:])
+    pd.testing.assert_frame_equal(_load(root).frame, before)
+    rows[2] += ["1"]
+    _write_csv(path, rows[0], rows[1:])
+    with pytest.raises(ValueError, match=r"line 3: 4 cells, but the header has 3"):
         _load(root)
 
 
