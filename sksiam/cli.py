@@ -36,6 +36,7 @@ import sys
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 from . import __version__
 from ._cli_types import number_type, positive_int
@@ -310,8 +311,17 @@ def _add_data_home(parser):
     )
 
 
+def _out_dir(text):
+    """A folder to write in: refused early when a file is in its place."""
+    if Path(text).exists() and not Path(text).is_dir():
+        raise argparse.ArgumentTypeError(f"{text} is a file, not a folder")
+    return text
+
+
 def _add_out(parser, *, default, help):
-    parser.add_argument("--out", metavar="DIR", default=default, help=help)
+    parser.add_argument(
+        "--out", metavar="DIR", type=_out_dir, default=default, help=help
+    )
 
 
 def _add_profile(parser, *, default, help):
@@ -772,7 +782,7 @@ def _add_end_to_end_arguments(parser):
     parser.add_argument(
         "--alarm-recall",
         type=_share,
-        default=0.8,
+        default=None,
         metavar="R",
         help="share of erroneous training instances that must alarm, with "
         "--threshold recall (default: 0.8)",

@@ -198,6 +198,30 @@ def test_bad_values_are_usage_errors(argv, message, capsys):
     assert err.startswith(f"usage: sksiam {argv[0]} ") and message in err
 
 
+def test_an_out_folder_taken_by_a_file_is_refused_before_anything_runs(
+    tmp_path, capsys
+):
+    taken = tmp_path / "taken"
+    taken.write_text("")
+    for command in ("reproduce", "benchmark", "demo", "end-to-end"):
+        assert cli.main([command, "--out", str(taken)]) == 2
+        assert f"argument --out: {taken} is a file, not a folder" in (
+            capsys.readouterr().err
+        )
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--alarm-recall", "0.5"], "add --threshold recall (the threshold is 0.5"),
+        (["--data-home", "x"], "--synthetic runs on generated data and reads no"),
+    ],
+)
+def test_end_to_end_options_without_effect_are_refused(argv, message, capsys):
+    assert cli.main(["end-to-end", "--synthetic", *argv]) == 2
+    assert message in capsys.readouterr().err
+
+
 def test_register_parser_runs_what_the_parser_sets():
     def add_parser(subparsers):
         parser = subparsers.add_parser("echo-seed", help="Print a seed.")

@@ -224,6 +224,17 @@ def run_end_to_end(args):
             "--resume continues a run in --out, which holds its finished folds; "
             "give --out DIR."
         )
+    if args.alarm_recall is not None and args.threshold != "recall":
+        raise ValueError(
+            "--alarm-recall sets the share of erroneous training instances that "
+            "alarm under --threshold recall; add --threshold recall (the threshold "
+            f"is {args.threshold} now)."
+        )
+    if args.synthetic and args.data_home is not None:
+        raise ValueError(
+            "--synthetic runs on generated data and reads no --data-home; give "
+            "one of them."
+        )
     cvs = {"loso": LeaveOneSupertrialOut, "louo": LeaveOneUserOut}
     options = dict(
         profile=args.profile, device=args.device, random_state=args.random_state
@@ -249,7 +260,7 @@ def run_end_to_end(args):
         setup=args.setup,
         cv=cvs[args.cv](),
         threshold=args.threshold,
-        alarm_recall=args.alarm_recall,
+        alarm_recall=0.8 if args.alarm_recall is None else args.alarm_recall,
         gestures=args.gestures,
         verbose=1,
         n_jobs=args.n_jobs,
