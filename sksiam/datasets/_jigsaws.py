@@ -670,8 +670,10 @@ def load_jigsaws(
     cache_dir = _cache_dir(cache)
 
     labels, paths, skills, read_files, drafts = [], {}, {}, [], []
+    metas, kin_dirs = {}, {}
     for task in tasks:
         where = _task_paths(home, task)
+        metas[task], kin_dirs[task] = where["meta"], where["kinematics"]
         task_skills = _read_meta(where["meta"])
         files = _kinematics_files(where["kinematics"], task)
         if not files:
@@ -703,9 +705,12 @@ def load_jigsaws(
     has_kin = labels["trial"].isin(paths)
     lacking_meta_kin = [t for t in lacking_meta if t in paths]
     if lacking_meta_kin:
+        task_of = dict(zip(labels["trial"], labels["task"], strict=True))
+        files = sorted({str(metas[task_of[t]]) for t in lacking_meta_kin})
         raise ValueError(
-            f"Labelled trial(s) {lacking_meta_kin} have no line in their meta file "
-            f"(meta_file_<Task>.txt), so their skill level is unknown."
+            f"{len(lacking_meta_kin)} labelled trial(s) have no line in their meta "
+            f"file {', '.join(files)}, so their skill level is unknown: "
+            f"{lacking_meta_kin[:5]}{' ...' if len(lacking_meta_kin) > 5 else ''}."
         )
     labels["skill"] = labels["trial"].map(skills)
 
@@ -716,11 +721,25 @@ def load_jigsaws(
     if len(missing):
         counts = missing.groupby("trial").size()
         names = ", ".join(f"{t} ({n} instances)" for t, n in counts.items())
+        task_of = dict(zip(missing["trial"], missing["task"], strict=True))
+        # A file of the trial under another name (.gz, .TXT) is not read.
+        misnamed = [
+            f.name
+            for t in counts.index
+            for f in sorted(kin_dirs[task_of[t]].glob(f"{t}*"))
+            if f.is_file()
+        ]
+        hint = (
+            f" {kin_dirs[task_of[counts.index[0]]]} holds {misnamed[:3]}, not read: "
+            "a kinematics file is named <trial>.txt or <trial>.txt.gz."
+            if misnamed
+            else ""
+        )
         warnings.warn(
             f"{len(counts)} labelled trial(s) have no kinematics file and were "
             f"left out: {names}; {len(missing)} labelled gesture instances in all. "
             "They are listed in bunch.missing and counted by "
-            "sksiam.datasets.summarize.",
+            f"sksiam.datasets.summarize.{hint}",
             MissingKinematicsWarning,
             stacklevel=2,
         )

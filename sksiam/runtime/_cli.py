@@ -275,9 +275,12 @@ class _JigsawsRows:
         if not fields:
             return None
         if len(fields) != self.n_columns:
+            hint = " The line holds commas: CSV input needs --format csv." * (
+                "," in line
+            )
             raise _BadLine(
                 f"expected {self.n_columns} whitespace-separated values (the JIGSAWS "
-                f"kinematics layout), got {len(fields)}."
+                f"kinematics layout), got {len(fields)}.{hint}"
             )
         return _floats(fields, self.names), None
 

@@ -402,6 +402,26 @@ def test_meta_file_bad_skill(tree):
         _load(root)
 
 
+def test_meta_file_without_a_trial_names_the_file(tree):
+    root, _ = tree
+    meta = root / "Suturing" / "meta_file_Suturing.txt"
+    lines = meta.read_text().splitlines(keepends=True)
+    meta.write_text("".join(line for line in lines if "Suturing_B002" not in line))
+    with pytest.raises(ValueError, match=r"1 labelled trial\(s\) have no line") as e:
+        _load(root)
+    assert str(meta) in str(e.value) and "Suturing_B002" in str(e.value)
+
+
+def test_a_misnamed_kinematics_file_is_named_in_the_warning(tree):
+    root, _ = tree
+    folder = root / "Suturing/kinematics/AllGestures"
+    (folder / "Suturing_B001.txt.gz").rename(folder / "Suturing_B001.gz")
+    with pytest.warns(MissingKinematicsWarning, match=r"Suturing_B001 \(") as record:
+        load_jigsaws(root, cache=False)
+    message = str(record[0].message)
+    assert "holds ['Suturing_B001.gz'], not read" in message
+
+
 # --------------------------------------------------------------------- cache
 
 
@@ -618,14 +638,6 @@ def test_real_draft_file(real, data_home):
     assert got.isna().sum() == expected.isna().sum() > 0
     assert (got.fillna(-1).to_numpy() == expected.fillna(-1).to_numpy()).all()
     assert "drafts included" in bunch.DESCR
-
-
-def test_meta_file_lacking_a_labelled_trial(tree):
-    root, _ = tree
-    meta = root / "Suturing" / "meta_file_Suturing.txt"
-    meta.write_bytes(meta.read_bytes().replace(b"Suturing_B002", b"Suturing_B009"))
-    with pytest.raises(ValueError, match=r"\['Suturing_B002'\] have no line in"):
-        _load(root)
 
 
 def test_summarize_orders_gestures_naturally():

@@ -198,15 +198,16 @@ def test_bad_lines_are_skipped_with_their_line_number(
     monkeypatch, capsys, fitted, model_file, trial
 ):
     lines = text_lines(trial).splitlines(keepends=True)
-    bad = {4: "1 2 3\n", 9: lines[9].replace(" ", " x", 1), 20: "\n"}
+    bad = {4: "1 2 3\n", 9: lines[9].replace(" ", " x", 1), 20: "\n", 30: "1,2,3\n"}
     damaged = [bad.get(i, line) for i, line in enumerate(lines)]
     argv = ["--model", model_file, "--batch", 4]
     code, records, err = run(monkeypatch, capsys, argv, "".join(damaged))
     assert code == 0
     assert "line 5: expected 76 whitespace-separated values" in err
     assert "line 10: column 2: 'x" in err and "Line skipped." in err
-    assert "skipped 2 bad line(s)" in err  # the blank line is not bad
-    kept = np.delete(trial, [4, 9, 20], axis=0)
+    assert "line 31: expected 76" in err and "CSV input needs --format csv" in err
+    assert "skipped 3 bad line(s)" in err  # the blank line is not bad
+    kept = np.delete(trial, [4, 9, 20, 30], axis=0)
     assert_same_events(records, list(RuntimeMonitor(fitted).replay(kept)))
     # --on-error stop: exit code 2 after the events before the bad line.
     late = lines[:150] + ["oops\n"] + lines[150:]
