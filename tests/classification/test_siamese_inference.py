@@ -158,3 +158,21 @@ def test_a_model_saved_before_the_option_predicts_in_float32(fitted, windows):
     np.testing.assert_array_equal(
         old.predict_proba_windows(X), fitted.predict_proba_windows(X)
     )
+
+
+def test_pair_features_in_place_equal_the_absolute_difference():
+    from sksiam.networks import SiameseNet
+
+    rng = np.random.RandomState(0)
+    e1, e2 = rng.normal(size=(5, 1, 8)), rng.normal(size=(1, 7, 8))
+    kept = e1.copy()
+    expected = np.abs(e1 - e2)
+    t1, t2 = torch.tensor(e1), torch.tensor(e2)
+    with torch.no_grad():
+        np.testing.assert_array_equal(SiameseNet.pair_features(t1, t2), expected)
+    np.testing.assert_array_equal(SiameseNet.pair_features(e1, e2), expected)
+    np.testing.assert_array_equal(e1, kept)  # the inputs stay as they were
+    # Where a gradient is needed the difference is not overwritten.
+    t1.requires_grad_(True)
+    SiameseNet.pair_features(t1, t2).sum().backward()
+    np.testing.assert_array_equal(t1.grad, np.sign(e1 - e2).sum(axis=1, keepdims=True))
