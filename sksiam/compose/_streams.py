@@ -89,12 +89,18 @@ class WindowChain:
         for stage in self.stages:
             stage.reset()
 
-    def check_context(self, context):
-        """Let the side streams that read the context refuse a missing value."""
+    def check_context(self, context, *, values=False):
+        """Let the side streams that read the context refuse a missing value.
+
+        With `values`, also one they never saw in fit (for steps fitted on
+        every training row, before any router).
+        """
         for stage in self.stages:
-            check = getattr(getattr(stage, "stream", None), "check_context", None)
-            if check is not None:
-                check(context)
+            stream = getattr(stage, "stream", None)
+            for name in ("check_context", "check_values")[: 1 + values]:
+                check = getattr(stream, name, None)
+                if check is not None:
+                    check(context)
 
     def windows(self, stack):
         """Push `stack` through the steps: the stack out, and the side inputs.

@@ -573,7 +573,7 @@ class RuntimeMonitor:
             # window; the gesture comes with every window.
             first = {**self.context, "gesture": None}
             self._detector.check_context(first)
-            self._chain.check_context(first)
+            self._chain.check_context(first, values=True)
         for stage in [*self._frame_stages, self._windows, self._chain, self._detector]:
             stage.reset()
         self.n_frames_seen = 0

@@ -165,11 +165,12 @@ class WindowContext(_SideTransformer):
     * for each column of `indicators` (e.g. ``"task"``, ``"gesture"``,
       ``"skill"``), one 0/1 indicator per category (by default the values
       seen in ``fit``); a value that is not a category gets all zeros, with
-      a ``UserWarning`` naming it in ``transform``; the streaming form
-      (:meth:`stream`, as :class:`~sksiam.runtime.RuntimeMonitor` runs it)
-      refuses such a value in the context the caller fixes for the stream
-      (a misspelt task or skill level), the gesture excepted, which may be
-      one outside the labelled gestures.
+      a ``UserWarning`` naming it in ``transform``; a
+      :class:`~sksiam.runtime.RuntimeMonitor` refuses at its start such a
+      value of the context the caller fixes for the stream (a misspelt task
+      or skill level) where the step saw every training row (before any
+      router), the gesture excepted, which may be one outside the labelled
+      gestures.
 
     Parameters
     ----------
@@ -355,9 +356,15 @@ class _ContextStream:
                 f"{sorted(context)}): give them as context, e.g. "
                 f"RuntimeMonitor(..., context={{{missing[0]!r}: ...}})."
             )
-        # The gesture may change with every window (and be one the detector
-        # never saw, outside the labelled gestures): only the values the
-        # caller gives for the whole stream are checked.
+
+    def check_values(self, context):
+        """Raise, naming it, if a fixed context value was not seen in fit.
+
+        For a step that saw every training row (not one routed key's rows).
+        The gesture may change with every window (and be one the detector
+        never saw, outside the labelled gestures): only the values the
+        caller gives for the whole stream are checked.
+        """
         for col in self.step.indicators:
             value = context.get(col)
             if col == "gesture" or value is None:

@@ -376,6 +376,23 @@ def test_task_context_for_gsts(synthetic):
         monitor.reset(context={"task": "suturing"})
 
 
+def test_context_values_are_checked_where_every_row_was_seen():
+    import sksiam
+    from sksiam.datasets import make_surgical_kinematics
+
+    X = make_surgical_kinematics(n_surgeons=2, n_trials=2, random_state=0).frame
+    # The side steps before the router saw both tasks: a misspelt one is refused.
+    rec = sksiam.make_detector("context", "G*T*", profile="demo").fit(X, X["error"])
+    with pytest.raises(ValueError, match="task='suturing', which is not among"):
+        RuntimeMonitor(rec, context={"task": "suturing"})
+    # Each key's members under GSTS saw one task: each task is still accepted.
+    vote = sksiam.make_detector("vote", "GSTS", profile="demo").fit(X, X["error"])
+    for task in ("Suturing", "Needle_Passing"):
+        RuntimeMonitor(vote, context={"task": task})
+    with pytest.raises(ValueError, match="no model for it"):
+        RuntimeMonitor(vote, context={"task": "suturing"})
+
+
 def test_unknown_gesture_gets_nan_or_the_fallback(synthetic):
     trial = spinning_trial(synthetic, n_frames=100)
     monitor = RuntimeMonitor(router_pipeline(synthetic))

@@ -131,11 +131,9 @@ def test_context_stream_needs_its_indicators_in_the_context(windowed):
     assert stream.push(window, None, new_instance=True, context=context)[0, 0] == 0.0
     # A fixed value it never saw (a misspelt task) is refused, not encoded as
     # zeros; a gesture outside the labelled ones may come with any window.
-    stream.reset()
     with pytest.raises(ValueError, match="task='suturing', which is not among"):
-        stream.push(
-            window, None, new_instance=True, context={**context, "task": "suturing"}
-        )
+        stream.check_values({**context, "task": "suturing"})
+    stream.check_values({**context, "gesture": "G99"})
     stream.reset()
     other = stream.push(
         window, None, new_instance=True, context={**context, "gesture": "G99"}
