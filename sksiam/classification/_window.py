@@ -155,8 +155,15 @@ class WindowClassifier(BaseWindowClassifier):
         self.estimator_ = est.fit(self._featurize(windows, side), y)
 
     def _predict_proba_windows(self, windows, side=None):
+        inner = self.estimator_.classes_.astype(int)
+        out = np.zeros((len(windows), len(self.classes_)))
+        if len(inner) == 1:
+            # Fitted on one class (an inner fold of a small key, say): that
+            # class, whatever the model's predict_proba shape (scikit-learn's
+            # gradient boosting gives two columns even then).
+            out[:, inner[0]] = 1.0
+            return out
         proba = self.estimator_.predict_proba(self._featurize(windows, side))
         # The inner model may have seen a subset of the encoded classes only.
-        out = np.zeros((len(windows), len(self.classes_)))
-        out[:, self.estimator_.classes_.astype(int)] = proba
+        out[:, inner] = proba
         return out

@@ -678,6 +678,16 @@ class WindowStackingClassifier(_BaseWindowEnsemble):
                 "of the training rows (every row held out exactly once), so that "
                 "every window gets one out-of-fold prediction."
             )
+        for k, (train, _) in enumerate(folds):
+            held = np.unique(y[train])
+            if len(held) < len(self.classes_):
+                raise ValueError(
+                    f"WindowStackingClassifier: the training rows of inner fold {k} "
+                    f"of cv hold the classes {held.tolist()} only, not all of "
+                    f"{self.classes_.tolist()}, so its members cannot learn them; "
+                    "give cv fewer folds or fit on more rows (under a GestureRouter, "
+                    "a key with few instances)."
+                )
         # Fold-major: job k is fold k // n_members, member k % n_members.
         jobs = [(est, train, test) for train, test in folds for _, est in members]
         results = Parallel(n_jobs=self.n_jobs)(

@@ -61,8 +61,14 @@ class UnknownKeyWarning(UserWarning):
     """
 
 
-def _fit_one(estimator, X, y, params):
-    return estimator.fit(X, y, **params)
+def _fit_one(estimator, X, y, params, key=None):
+    try:
+        return estimator.fit(X, y, **params)
+    except ValueError as exc:
+        if key is None:
+            raise
+        # Which key's rows the model could not be fitted on.
+        raise ValueError(f"GestureRouter, the model of key {key!r}: {exc}") from exc
 
 
 def _estimator_has(attr):
@@ -473,7 +479,7 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
                 est = clone(self.estimator)
             jobs.append((key, est, _rows(X, idx), y_key, params))
         fitted = Parallel(n_jobs=self.n_jobs)(
-            delayed(_fit_one)(est, Xk, yk, pk) for _, est, Xk, yk, pk in jobs
+            delayed(_fit_one)(est, Xk, yk, pk, key) for key, est, Xk, yk, pk in jobs
         )
         self.estimators_ = {
             key: est for (key, *_), est in zip(jobs, fitted, strict=True)

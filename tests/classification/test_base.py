@@ -48,3 +48,20 @@ def test_rows_and_windows_agree():
 def test_aggregate_rows_by_hand(how, expected):
     p = np.array([[0.9, 0.1], [0.3, 0.7], [0.2, 0.8]])
     np.testing.assert_allclose(aggregate_rows(p, np.array([0, 0, 1]), 2, how), expected)
+
+
+def test_window_classifier_fitted_on_one_class_predicts_it():
+    # scikit-learn's gradient boosting gives two probability columns even when
+    # fitted on one class; the window classifier answers that class.
+    from sklearn.ensemble import HistGradientBoostingClassifier
+
+    rng = np.random.RandomState(0)
+    X = [rng.normal(size=(3, 2, 5)) for _ in range(10)]
+    for inner in (HistGradientBoostingClassifier(max_iter=5), None):
+        clf = WindowClassifier(inner, features="summary")
+        if inner is None:  # logistic regression refuses one class itself
+            with pytest.raises(ValueError, match="at least 2 classes"):
+                clf.fit(X, np.zeros(10, int))
+            continue
+        proba = clf.fit(X, np.zeros(10, int)).predict_proba_windows(X)
+        np.testing.assert_array_equal(proba, np.ones((30, 1)))

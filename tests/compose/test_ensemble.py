@@ -331,10 +331,15 @@ def test_stacking_errors(data):
         (one_class, np.setdiff1d(rows, one_class)),
         (np.setdiff1d(rows, one_class), one_class),
     ]
-    with pytest.raises(ValueError, match="member 'summary' fitted on inner fold 0"):
+    # Named before any member is fitted (a logistic regression would stop on
+    # the one class with scikit-learn's message, naming neither fold nor key).
+    with pytest.raises(ValueError, match=r"inner fold 0 of cv hold the classes \[0\]"):
         WindowStackingClassifier([("summary", TrivialWindowClassifier())], cv=cv).fit(
             Xw, y
         )
+    router = GestureRouter(WindowStackingClassifier(_members()[:1], cv=cv), by="task")
+    with pytest.raises(ValueError, match=r"GestureRouter, the model of key 'Suturing'"):
+        router.fit(Xw, y)
     with pytest.raises(ValueError, match="LeaveOneSupertrialOut needs the supertrial"):
         WindowStackingClassifier(_members()[:1]).fit(list(Xw["kinematics"]), y)
 
