@@ -130,13 +130,24 @@ def aggregate_rows(proba, rows, n_rows, how="mean", *, pos_index=1):
     array([[0.9, 0.1],
            [0.2, 0.8]])
     """
-    starts = np.searchsorted(rows, np.arange(n_rows))
+    rows = np.asarray(rows)
     counts = np.bincount(rows, minlength=n_rows)
+    if len(counts) != n_rows or not counts.all() or np.any(np.diff(rows) < 0):
+        empty = np.flatnonzero(counts[:n_rows] == 0)
+        raise ValueError(
+            f"aggregate_rows: rows must be non-decreasing positions in "
+            f"[0, {n_rows}) with a window for every row"
+            + (f"; row {int(empty[0])} has none" if len(empty) else "")
+            + "."
+        )
+    starts = np.searchsorted(rows, np.arange(n_rows))
     if how == "mean":
         return np.add.reduceat(proba, starts, axis=0) / counts[:, None]
     if how == "majority":
         votes = np.zeros_like(proba)
         votes[np.arange(len(proba)), proba.argmax(axis=1)] = 1.0
+        # A window without probabilities casts no vote for the first class.
+        votes[np.isnan(proba).any(axis=1)] = np.nan
         return np.add.reduceat(votes, starts, axis=0) / counts[:, None]
     if how == "any":
         if proba.shape[1] != 2:

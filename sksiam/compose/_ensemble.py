@@ -1,6 +1,6 @@
 """Ensembles of window-protocol detectors: soft voting and stacking on windows."""
 
-from numbers import Integral
+from numbers import Integral, Real
 
 import numpy as np
 from joblib import Parallel, delayed
@@ -85,8 +85,23 @@ class _BaseWindowEnsemble(MetaEstimatorMixin, ClassifierMixin, _BaseComposition)
     _parameter_constraints: dict = {
         "estimators": [list],
         "aggregate": [StrOptions({"mean", "majority", "any"})],
+        "pos_label": [str, Real, np.bool_],
         "n_jobs": [Integral, None],
     }
+
+    def _aggregate_pos_index(self):
+        """The positive column ``aggregate="any"`` reads (1 when unused)."""
+        if self.aggregate != "any" or len(self.classes_) != 2:
+            return 1
+        classes = self.classes_.tolist()
+        hits = [i for i, c in enumerate(classes) if c == self.pos_label]
+        if len(hits) != 1:
+            raise ValueError(
+                f"{type(self).__name__}: aggregate='any' needs the erroneous "
+                f"(positive) class, but pos_label={self.pos_label!r} is not among "
+                f"the classes {classes}; set pos_label to the erroneous one."
+            )
+        return hits[0]
 
     # -- parameters (name__param reaches a member, as in VotingClassifier) ---
     def get_params(self, deep=True):
@@ -297,7 +312,13 @@ class _BaseWindowEnsemble(MetaEstimatorMixin, ClassifierMixin, _BaseComposition)
             Row probabilities (see ``aggregate``).
         """
         proba, rows = self._proba_windows(X)
-        return aggregate_rows(proba, rows, _num_samples(X), self.aggregate)
+        return aggregate_rows(
+            proba,
+            rows,
+            _num_samples(X),
+            self.aggregate,
+            pos_index=self._aggregate_pos_index(),
+        )
 
     def predict(self, X):
         """Class label of every row.
@@ -410,6 +431,10 @@ class WindowVotingClassifier(_BaseWindowEnsemble):
     aggregate : {"mean", "majority", "any"}, default="mean"
         How window probabilities become a row probability; see
         :func:`~sksiam.classification.aggregate_rows`.
+    pos_label : int, str or bool, default=1
+        The erroneous class, whose largest window probability
+        ``aggregate="any"`` takes (a row is erroneous as soon as one of its
+        windows is); read by nothing else.
     n_jobs : int, default=None
         Members fitted in parallel with joblib (``None`` means 1).
 
@@ -454,10 +479,13 @@ class WindowVotingClassifier(_BaseWindowEnsemble):
         "weights": ["array-like", None],
     }
 
-    def __init__(self, estimators, *, weights=None, aggregate="mean", n_jobs=None):
+    def __init__(
+        self, estimators, *, weights=None, aggregate="mean", pos_label=1, n_jobs=None
+    ):
         self.estimators = estimators
         self.weights = weights
         self.aggregate = aggregate
+        self.pos_label = pos_label
         self.n_jobs = n_jobs
 
     def _kept_weights(self):
@@ -548,6 +576,10 @@ class WindowStackingClassifier(_BaseWindowEnsemble):
     aggregate : {"mean", "majority", "any"}, default="mean"
         How window probabilities become a row probability; see
         :func:`~sksiam.classification.aggregate_rows`.
+    pos_label : int, str or bool, default=1
+        The erroneous class, whose largest window probability
+        ``aggregate="any"`` takes (a row is erroneous as soon as one of its
+        windows is); read by nothing else.
     n_jobs : int, default=None
         Member fits (every inner fold and the final refits) run in parallel
         with joblib (``None`` means 1).
@@ -611,6 +643,7 @@ class WindowStackingClassifier(_BaseWindowEnsemble):
         cv=None,
         passthrough_side=False,
         aggregate="mean",
+        pos_label=1,
         n_jobs=None,
     ):
         self.estimators = estimators
@@ -618,6 +651,7 @@ class WindowStackingClassifier(_BaseWindowEnsemble):
         self.cv = cv
         self.passthrough_side = passthrough_side
         self.aggregate = aggregate
+        self.pos_label = pos_label
         self.n_jobs = n_jobs
 
     def _meta_features(self, probas):

@@ -1,5 +1,6 @@
 """WindowThresholdClassifierCV: a decision threshold tuned on window scores."""
 
+import numpy as np
 from sklearn.metrics._scorer import _threshold_scores_to_class_labels
 from sklearn.model_selection import TunedThresholdClassifierCV
 from sklearn.utils import get_tags
@@ -176,6 +177,17 @@ class WindowThresholdClassifierCV(TunedThresholdClassifierCV):
             super()._fit(X, y, **params)
         finally:
             self.cv = cv
+        if not np.isfinite(self.best_score_):
+            # scikit-learn averages the folds' curves with np.mean: one fold
+            # without a score makes every threshold's NaN, and argmax then
+            # picks the lowest threshold.
+            raise ValueError(
+                "WindowThresholdClassifierCV: the scorer gave no score (NaN) on "
+                "some inner fold of cv, so no threshold can be chosen; a scorer "
+                "with a subset (make_window_scorer(..., subset=...)) scores NaN "
+                "on a fold without rows of its subset: use folds that all hold "
+                "it, or a scorer without subset."
+            )
         # The curve scorer follows from the parameters: not kept, so that the
         # fitted state is plain data (sksiam.io.save stores it).
         del self._curve_scorer

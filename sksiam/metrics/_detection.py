@@ -14,7 +14,7 @@ from sklearn.exceptions import UndefinedMetricWarning
 from sklearn.metrics import average_precision_score, roc_auc_score
 from sklearn.utils._param_validation import Options, StrOptions, validate_params
 
-from ._window import _binarize, _check_rows
+from ._window import _binarize, _check_pos_label, _check_rows
 
 __all__ = ["detection_scores", "window_instance_scores"]
 
@@ -204,7 +204,9 @@ def _window_instance_predictions(
             "scored as an instance."
         )
     col = np.flatnonzero(classes == pos_label)
-    row_proba = aggregate_rows(proba, rows, n_rows, how)
+    # "any" takes the largest probability of the positive class's column.
+    pos_index = int(col[0]) if len(col) else len(classes) - 1
+    row_proba = aggregate_rows(proba, rows, n_rows, how, pos_index=pos_index)
     # A model that never saw pos_label scores 0 for it.
     if len(col):
         score_w, score_i = proba[:, col[0]], row_proba[:, col[0]]
@@ -296,6 +298,7 @@ def window_instance_scores(
         raise ValueError(
             f"y_true must be 1-D (one label per row); got shape {y_true.shape}."
         )
+    _check_pos_label(y_true, pos_label, "window_instance_scores")
     n_rows = len(y_true)
     rows = np.asarray(rows)
     pred_w, score_w, pred_i, score_i = _window_instance_predictions(

@@ -8,7 +8,7 @@ from sklearn.utils._param_validation import Interval, validate_params
 
 from ..utils import natural_sort_key
 from ._detection import detection_scores
-from ._window import _POS_LABEL, _ZERO_DIVISION, _window_targets
+from ._window import _POS_LABEL, _ZERO_DIVISION, _check_pos_label, _window_targets
 
 __all__ = ["format_window_report", "mean_fold_report", "window_report"]
 
@@ -144,6 +144,7 @@ def window_report(
             gestures = frame[by].to_numpy()
     else:
         y_true = np.asarray(frame_or_y)
+    _check_pos_label(y_true, pos_label, "window_report")
     y_windows, y_pred = _window_targets(
         y_true, y_pred_windows, rows, what="y_pred_windows"
     )

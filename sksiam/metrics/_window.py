@@ -11,6 +11,7 @@ the windows and call the matching scikit-learn metric.
 from numbers import Real
 
 import numpy as np
+import pandas as pd
 from sklearn.metrics import (
     average_precision_score,
     balanced_accuracy_score,
@@ -127,6 +128,21 @@ def _window_targets(y_true, y_windows, rows, *, what):
     return y_true[rows], y_windows
 
 
+def _check_pos_label(y_true, pos_label, what):
+    """Refuse a `pos_label` that is not one of two labels of `y_true`.
+
+    As scikit-learn's F1 does: with the default ``pos_label=1`` and labels
+    such as ``"erroneous"`` / ``"normal"`` every score would silently be 0.
+    """
+    labels = pd.unique(np.asarray(y_true, dtype=object))
+    if len(labels) == 2 and not any(label == pos_label for label in labels):
+        raise ValueError(
+            f"{what}: pos_label={pos_label!r} is not one of the labels of y_true "
+            f"{sorted(labels.tolist(), key=str)}; set pos_label to the erroneous "
+            "one."
+        )
+
+
 def _binarize(y_true_windows, pos_label, metric):
     labels = np.unique(y_true_windows)
     if len(labels) > 2:
@@ -134,6 +150,7 @@ def _binarize(y_true_windows, pos_label, metric):
             f"{metric} needs binary labels; y_true holds {len(labels)} classes "
             f"{labels.tolist()[:10]}."
         )
+    _check_pos_label(labels, pos_label, metric)
     return (y_true_windows == pos_label).astype(int)
 
 

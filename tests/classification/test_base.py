@@ -65,3 +65,17 @@ def test_window_classifier_fitted_on_one_class_predicts_it():
             continue
         proba = clf.fit(X, np.zeros(10, int)).predict_proba_windows(X)
         np.testing.assert_array_equal(proba, np.ones((30, 1)))
+
+
+def test_aggregate_rows_refuses_a_row_without_windows_and_nan_casts_no_vote():
+    proba = np.array([[0.9, 0.1], [0.2, 0.8], [0.4, 0.6], [np.nan, np.nan]])
+    with pytest.raises(ValueError, match="row 1 has none"):
+        aggregate_rows(proba, np.array([0, 0, 2, 2]), 3)
+    with pytest.raises(ValueError, match="row 2 has none"):
+        aggregate_rows(proba, np.array([0, 0, 1, 1]), 3)
+    with pytest.raises(ValueError, match="non-decreasing"):
+        aggregate_rows(proba, np.array([1, 0, 0, 1]), 2)
+    majority = aggregate_rows(proba, np.array([0, 0, 1, 1]), 2, "majority")
+    np.testing.assert_array_equal(majority[0], [0.5, 0.5])
+    assert np.isnan(majority[1]).all()  # as "mean" gives
+    assert np.isnan(aggregate_rows(proba, np.array([0, 0, 1, 1]), 2)[1]).all()

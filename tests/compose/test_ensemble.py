@@ -344,6 +344,28 @@ def test_stacking_errors(data):
         WindowStackingClassifier(_members()[:1]).fit(list(Xw["kinematics"]), y)
 
 
+@pytest.mark.parametrize("Ensemble", [WindowVotingClassifier, WindowStackingClassifier])
+def test_any_aggregation_flags_a_row_by_its_erroneous_windows(Ensemble):
+    rng = np.random.RandomState(0)
+    X = [rng.normal(size=(3, 2, 5)) + i % 2 for i in range(20)]
+    labels = np.where(np.arange(20) % 2, "normal", "erroneous")
+    cv = [
+        (np.flatnonzero(np.arange(20) % 4 != k), np.flatnonzero(np.arange(20) % 4 == k))
+        for k in range(4)
+    ]
+    kwargs = {"cv": cv} if Ensemble is WindowStackingClassifier else {}
+    members = [("a", WindowClassifier()), ("b", WindowClassifier(features="summary"))]
+    ens = Ensemble(members, aggregate="any", **kwargs)
+    with pytest.raises(ValueError, match="pos_label=1 is not among the classes"):
+        ens.fit(X, labels).predict(X[:1])
+    ens.set_params(pos_label="erroneous").fit(X, labels)
+    mix = [np.concatenate([X[1][:2], X[0][:1]])]  # two normal windows, one not
+    windows = ens.predict_proba_windows(mix)
+    np.testing.assert_allclose(ens.predict_proba(mix)[0, 0], windows[:, 0].max())
+    assert (ens.predict_windows(mix) == "erroneous").any()
+    assert ens.predict(mix).tolist() == ["erroneous"]
+
+
 # ---------------------------------------------------------------- streaming
 
 

@@ -190,3 +190,24 @@ def test_save_load_round_trip(tuned, data, tmp_path):
     assert loaded.best_score_ == tuned.best_score_
     np.testing.assert_array_equal(loaded.predict_windows(X), tuned.predict_windows(X))
     np.testing.assert_array_equal(loaded.predict(X), tuned.predict(X))
+
+
+def test_a_fold_without_a_score_is_an_error_not_the_lowest_threshold():
+    rng = np.random.RandomState(0)
+    y = np.arange(40) % 2
+    X = pd.DataFrame(
+        {
+            "kinematics": [rng.normal(size=(3, 2, 5)) + 0.7 * y[i] for i in range(40)],
+            "supertrial": np.arange(40) // 10 + 1,
+        }
+    )
+    X["gesture"] = np.where(X["supertrial"] == 1, "G3", "G1")  # G3 in one fold only
+    scorer = make_window_scorer("f1", subset={"gesture": "G3"}, zero_division=0.0)
+    tuned = WindowThresholdClassifierCV(
+        WindowClassifier(), scoring=scorer, thresholds=20
+    )
+    with pytest.raises(ValueError, match=r"no score \(NaN\) on some inner fold"):
+        tuned.fit(X, y)
+    # Without the subset every fold is scored: a threshold is chosen.
+    scorer = make_window_scorer("f1", zero_division=0.0)
+    assert np.isfinite(tuned.set_params(scoring=scorer).fit(X, y).best_score_)

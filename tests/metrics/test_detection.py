@@ -131,3 +131,49 @@ def test_window_instance_scores_errors():
         window_instance_scores([0, 1], proba, [0, 1], [0, 1], row_masks={"G1": [0, 1]})
     with pytest.raises(InvalidParameterError, match="aggregate"):
         window_instance_scores([0, 1], proba, [0, 1], [0, 1], aggregate="max")
+
+
+def test_instance_any_reads_the_positive_column_whichever_way_it_sorts():
+    # Column 0 is "erroneous" here: a row is erroneous as soon as one window is.
+    proba = np.array([[0.9, 0.1], [0.2, 0.8], [0.1, 0.9], [0.1, 0.9]])
+    classes = ["erroneous", "normal"]
+    y = np.array(["normal", "normal"])
+    scores = window_instance_scores(
+        y, proba, [0, 0, 1, 1], classes, pos_label="erroneous", aggregate="any"
+    )
+    assert scores["instance_fp"] == 1 and scores["instance_tn"] == 1
+    flipped = window_instance_scores(
+        np.array([0, 0]), proba[:, ::-1], [0, 0, 1, 1], [0, 1], aggregate="any"
+    )
+    assert flipped["instance_fp"] == scores["instance_fp"]
+
+
+def test_string_labels_need_their_pos_label():
+    from sksiam.metrics import (
+        window_average_precision_score,
+        window_report,
+        window_roc_auc_score,
+    )
+
+    y = np.array(["erroneous", "normal", "erroneous"])
+    rows, scores = [0, 0, 1, 2, 2], [0.1, 0.8, 0.7, 0.4, 0.9]
+    y_pred = np.array(["erroneous", "normal", "erroneous", "erroneous", "normal"])
+    proba = np.column_stack([scores, 1 - np.array(scores)])
+    calls = {
+        "ROC AUC": lambda **k: window_roc_auc_score(y, scores, rows, **k),
+        "Average precision": lambda **k: window_average_precision_score(
+            y, scores, rows, **k
+        ),
+        "detection_scores": lambda **k: detection_scores(y, y, **k),
+        "window_report": lambda **k: window_report(y, y_pred, rows, **k),
+        "window_instance_scores": lambda **k: window_instance_scores(
+            y, proba, rows, ["erroneous", "normal"], **k
+        ),
+    }
+    for what, call in calls.items():
+        # Every score would be 0 (nothing equals 1): refused, naming pos_label.
+        with pytest.raises(ValueError, match=rf"{what}: pos_label=1 is not one"):
+            call()
+        call(pos_label="erroneous")
+    # One label present (a fold without errors) stays a defined, documented case.
+    assert detection_scores(np.array([0, 0]), np.array([0, 1]))["fp"] == 1
