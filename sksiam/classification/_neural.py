@@ -144,8 +144,18 @@ class _NeuralWindowClassifier(_TorchWindowClassifier):
             fit = net.fit
         windows = np.require(windows, dtype=np.float32, requirements=["C", "W"])
         X = windows if side is None else {"x": windows, "side": self._scale_side(side)}
+        before = len(net.history) if warm else 0
         with self._training_precision(device):
             fit(X, target)
+        # skorch ends training quietly on Ctrl-C; a caller storing finished
+        # work (sksiam reproduce) must not take the shortened fit for a whole
+        # one. An epoch that ended has its duration recorded.
+        done = sum("dur" in epoch for epoch in net.history[before:])
+        if done < self.max_epochs:
+            raise KeyboardInterrupt(
+                f"{type(self).__name__}: training interrupted after {done} of "
+                f"{self.max_epochs} epochs."
+            )
         # Left in eval mode for prediction (skorch switches modes when training).
         net.module_.eval()
         self.net_ = net

@@ -279,3 +279,30 @@ def test_cnn_trains_when_last_batch_has_one_window():
         random_state=0,
     ).fit(X, y)
     assert clf.predict(X).shape == (17,)
+
+
+def test_an_interrupted_fit_is_not_taken_for_a_finished_one(monkeypatch):
+    # skorch returns from fit on Ctrl-C; the classifier must raise it again,
+    # or a resumable run would store the shortened fit as done.
+    import skorch
+
+    rng = np.random.RandomState(0)
+    y = np.arange(40) % 2
+    X = [rng.normal(size=(3, 4, 20)) + 0.5 * yi for yi in y]
+    clf = CNNClassifier(
+        conv_channels=(4,), kernel_size=3, head_hidden=(8,), max_epochs=3
+    )
+    calls = {"n": 0}
+    train_step = skorch.NeuralNet.train_step
+
+    def interrupted(self, *args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] > 5:  # in the second epoch
+            raise KeyboardInterrupt
+        return train_step(self, *args, **kwargs)
+
+    monkeypatch.setattr(skorch.NeuralNet, "train_step", interrupted)
+    with pytest.raises(KeyboardInterrupt, match="interrupted after 1 of 3 epochs"):
+        clf.fit(X, y)
+    monkeypatch.setattr(skorch.NeuralNet, "train_step", train_step)
+    assert len(clf.fit(X, y).net_.history) == 3
