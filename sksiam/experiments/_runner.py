@@ -201,7 +201,11 @@ def _prepare(X, y, profile, gestures, folds):
             "Leave-One-SuperTrial-Out needs at least 2 supertrials; X has "
             f"{sorted(splits)}."
         )
-    data = _Data(meta, np.concatenate(stacks), counts, y, splits)
+    # C order, as a joblib worker gets it (pickled or memory-mapped): the
+    # windowing's transposed views would otherwise make float32 reductions
+    # (window statistics) round differently in this process than in workers.
+    windows = np.ascontiguousarray(np.concatenate(stacks))
+    data = _Data(meta, windows, counts, y, splits)
     preprocessing = {type(s).__name__: s.get_params() for s in steps}
     return data, preprocessing
 

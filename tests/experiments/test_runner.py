@@ -306,6 +306,25 @@ def test_parallel_backends_give_the_sequential_results(Xy, tmp_path, backend):
     pd.testing.assert_frame_equal(_without_seconds(seq), _without_seconds(par))
 
 
+def _layout(data):
+    return [s.strides for s in data.frame()["kinematics"].iloc[:3]]
+
+
+def test_workers_see_the_windows_in_the_parents_memory_layout(Xy):
+    # float32 reductions round by memory layout: the windowing's transposed
+    # views in this process against the C-order copies joblib hands workers
+    # moved logreg-summary's fits (26 of 36 cells on two real LOSO folds).
+    from joblib import Parallel, delayed
+
+    from sksiam.experiments._profiles import get_profile
+    from sksiam.experiments._runner import TABLE1_GESTURES, _prepare
+
+    data, _ = _prepare(*Xy, get_profile("demo"), TABLE1_GESTURES, None)
+    assert data.windows.flags["C_CONTIGUOUS"]
+    workers = Parallel(n_jobs=2)(delayed(_layout)(data) for _ in range(2))
+    assert workers == [_layout(data)] * 2
+
+
 @pytest.mark.skipif(
     importlib.util.find_spec("distributed") is None,
     reason="dask.distributed is not installed (pip install 'sksiam[dask]')",
