@@ -580,6 +580,14 @@ def _fold_job(run, fold, train, test, *, return_models, alarm_recall):
     Returns a dict (what :class:`~sksiam.experiments._e2e_store.FoldStore`
     stores).
     """
+    try:
+        return _fold_result(run, fold, train, test, return_models, alarm_recall)
+    except ValueError as exc:
+        # Which fold failed (its threshold's inner folds included).
+        raise ValueError(f"end-to-end fold {fold}: {exc}") from exc
+
+
+def _fold_result(run, fold, train, test, return_models, alarm_recall):
     t0 = time.perf_counter()
     oracle, routed, gestures, model = _run_fold(
         run, train, test, return_models=return_models

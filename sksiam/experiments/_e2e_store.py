@@ -91,7 +91,7 @@ class FoldStore:
         self.dir = self.out_dir / "folds"
         self.config = config
         stored = list(self.dir.glob("fold*.json")) if self.dir.is_dir() else []
-        check_resume(self.out_dir, len(stored), "fold", resume)
+        check_resume(self.out_dir, len(stored), "fold", resume, "end-to-end")
 
     def _path(self, fold):
         return self.dir / f"fold{fold}.json"
@@ -101,13 +101,37 @@ class FoldStore:
         return {**self.config, "fold": int(fold), "test": _digest(positions)}
 
     def load(self, fold, test):
-        """The stored result of `fold`, or None where it must run (again)."""
+        """The stored result of `fold`, or None where it must run (again).
+
+        A file that does not hold this fold's whole result as :meth:`save`
+        wrote it (another configuration, another fold's content, an edited
+        or damaged file) is None.
+        """
         path = self._path(fold)
         try:
             record = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
+            return self._result(record, fold, test)
+        except (OSError, ValueError, KeyError, TypeError, AttributeError):
             return None
+
+    def _result(self, record, fold, test):
         if record.get("config_hash") != _config_hash(self.fold_config(fold, test)):
+            return None
+        # A file written before the digest was recorded is taken at its word.
+        stored = record.pop("content_sha256", None)
+        if stored is not None and stored != _content_digest(record):
+            return None
+        n = len(test)
+        if (
+            record["fold"] != fold
+            or not np.array_equal(record["test"], test)
+            or len(record["proba_oracle"]) != n
+            or len(record["proba_predicted"]) != n
+            or not (
+                record["predicted_gesture"] is None
+                or len(record["predicted_gesture"]) == n
+            )
+        ):
             return None
         predicted = record["predicted_gesture"]
         result = {
@@ -152,7 +176,15 @@ class FoldStore:
             if inner is None
             else result["inner_instances"].to_dict(orient="list"),
         }
-        _atomic_write(self._path(fold), json.dumps(record, indent=1, default=_plain))
+        # Read back as written: the record through JSON, then its digest.
+        record = json.loads(json.dumps(record, default=_plain))
+        record["content_sha256"] = _content_digest(record)
+        _atomic_write(self._path(fold), json.dumps(record, indent=1))
+
+
+def _content_digest(record):
+    """Digest of a fold record (without its digest), as JSON text."""
+    return _digest(json.dumps(record, sort_keys=True).encode())
 
 
 def _plain(value):

@@ -495,7 +495,9 @@ def run_leaderboard(
                     "none) or use more data."
                 )
     configs = {u: plans[u][2] for u in units}
-    hashes, todo = _units_to_run(units, configs, units_dir, out_dir, resume)
+    hashes, todo = _units_to_run(
+        units, configs, units_dir, out_dir, resume, "benchmark"
+    )
     # Long units first (better load balance); tuned ones fit several models.
     fits = 1 + (profile.inner_folds or 5)
     cost = _LEADERBOARD_COST

@@ -376,15 +376,31 @@ def _unit_paths(units_dir, unit):
     return units_dir / f"{unit.name}.csv", units_dir / f"{unit.name}.json"
 
 
+def _text_digest(data):
+    return hashlib.sha256(data).hexdigest()[:16]
+
+
 def _is_done(units_dir, unit, config_hash):
+    """Whether `unit` is stored whole with `config_hash`.
+
+    The sidecar records the digest of its CSV: a truncated, emptied or
+    swapped CSV is fitted again, not read (a sidecar written before the
+    digest was recorded is taken at its word).
+    """
     csv, sidecar = _unit_paths(units_dir, unit)
     if not (csv.exists() and sidecar.exists()):
         return False
     try:
         stored = json.loads(sidecar.read_text(encoding="utf-8"))
+        digest = _text_digest(csv.read_bytes())
     except (OSError, ValueError):
         return False
-    return stored.get("config_hash") == config_hash
+    return (
+        isinstance(stored, dict)
+        and stored.get("config_hash") == config_hash
+        and stored.get("unit") == unit.name
+        and stored.get("csv_sha256", digest) == digest
+    )
 
 
 def _run_and_write(tasks, units_dir, configs, hashes, bar, seconds, **parallel):
@@ -432,23 +448,46 @@ def plain_params(estimator):
     }
 
 
-def check_resume(out_dir, n_stored, what, resume):
-    """Refuse to write over `n_stored` finished `what`s in `out_dir` unless `resume`."""
+#: The file naming the kind of run an output folder holds.
+RUN_MARKER = "sksiam-run.json"
+
+
+def check_resume(out_dir, n_stored, what, resume, kind):
+    """Refuse to write over `n_stored` finished `what`s in `out_dir` unless
+    `resume`, and a folder that holds another `kind` of run in any case.
+
+    `kind` (``"reproduce"``, ``"benchmark"``, ``"end-to-end"``) is recorded
+    in the folder, so that one command never mixes its files with another's.
+    """
+    out_dir = Path(out_dir)
+    marker = out_dir / RUN_MARKER
+    try:
+        held = json.loads(marker.read_text(encoding="utf-8")).get("run")
+    except (OSError, ValueError, AttributeError):
+        held = None
+    if held is not None and held != kind:
+        raise ValueError(
+            f"{str(out_dir)!r} holds a run of sksiam {held}, not of {kind}; "
+            "choose another output folder."
+        )
     if n_stored and not resume:
         raise ValueError(
             f"{str(out_dir)!r} already holds {n_stored} finished {what}(s) of an "
-            "earlier run; pass resume=True (--resume) to continue it, or choose "
-            "another output folder."
+            f"earlier {kind} run; pass resume=True (--resume) to continue it, or "
+            "choose another output folder."
         )
+    if held is None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        _atomic_write(marker, json.dumps({"run": kind}))
 
 
-def _units_to_run(units, configs, units_dir, out_dir, resume):
+def _units_to_run(units, configs, units_dir, out_dir, resume, kind):
     """The config hash of every unit, and the units not yet finished with it.
 
     Finished units in `out_dir` are an error unless `resume`.
     """
     hashes = {u: _config_hash(configs[u]) for u in units}
-    check_resume(out_dir, len(list(units_dir.glob("*.json"))), "unit", resume)
+    check_resume(out_dir, len(list(units_dir.glob("*.json"))), "unit", resume, kind)
     todo = [u for u in units if not _is_done(units_dir, u, hashes[u])]
     return hashes, todo
 
@@ -456,8 +495,15 @@ def _units_to_run(units, configs, units_dir, out_dir, resume):
 def _write_unit(units_dir, unit, frame, info, config, config_hash):
     csv, sidecar = _unit_paths(units_dir, unit)
     # The CSV first, the sidecar (which marks the unit done) last.
-    _atomic_write(csv, frame.to_csv(index=False))
-    record = {"unit": unit.name, "config_hash": config_hash, "config": config, **info}
+    text = frame.to_csv(index=False)
+    _atomic_write(csv, text)
+    record = {
+        "unit": unit.name,
+        "config_hash": config_hash,
+        "csv_sha256": _text_digest(text.encode("utf-8")),
+        "config": config,
+        **info,
+    }
     _atomic_write(sidecar, json.dumps(record, indent=1, sort_keys=True, default=repr))
 
 
@@ -848,7 +894,9 @@ def run_experiments(
 
     plans = {u: build(u) for u in units}
     configs = {u: plans[u][2] for u in units}
-    hashes, todo = _units_to_run(units, configs, units_dir, out_dir, resume)
+    hashes, todo = _units_to_run(
+        units, configs, units_dir, out_dir, resume, "reproduce"
+    )
     todo.sort(
         key=lambda u: (
             -_COST.get(u.network, 0.1)

@@ -98,6 +98,37 @@ def test_a_stopped_run_resumes_from_its_stored_folds(
     assert_same_result(sequential, again)
 
 
+def test_a_fold_file_that_is_not_this_folds_whole_result_is_refitted(
+    bunch, sequential, tmp_path, count_fits
+):
+    out = tmp_path / "run"
+    evaluate_end_to_end(bunch, out_dir=out, **settings())
+    folds = out / "folds"
+    good = json.loads((folds / "fold2.json").read_text("utf-8"))
+    other = json.loads((folds / "fold3.json").read_text("utf-8"))
+
+    def edited(**changes):
+        return {**good, **changes}
+
+    damage = {
+        "not a record": [1],
+        "without its probabilities": {
+            k: v for k, v in good.items() if k != "proba_oracle"
+        },
+        "probabilities cut short": edited(proba_oracle=good["proba_oracle"][:10]),
+        "probabilities edited": edited(
+            proba_oracle=[1.0 - p if p == p else p for p in good["proba_oracle"]]
+        ),
+        "another fold's content": {**other, "config_hash": good["config_hash"]},
+    }
+    for what, record in damage.items():
+        (folds / "fold2.json").write_text(json.dumps(record), "utf-8")
+        count_fits.clear()
+        resumed = evaluate_end_to_end(bunch, out_dir=out, resume=True, **settings())
+        assert count_fits == [2], what
+        assert_same_result(sequential, resumed)
+
+
 def test_each_fold_is_stored_as_it_finishes(bunch, sequential, tmp_path, monkeypatch):
     out = tmp_path / "run"
     real = _e2e_eval._fold_job
@@ -183,3 +214,32 @@ def test_command_runs_folds_in_parallel_and_resumes(tmp_path, capsys):
     assert cli.main([*args, "--resume"]) == 2
     err = capsys.readouterr().err
     assert "sksiam end-to-end: error: --resume continues a run in --out" in err
+
+
+def test_one_folder_holds_one_kind_of_run(bunch, tmp_path):
+    from sksiam.datasets import make_surgical_kinematics
+    from sksiam.experiments import run_experiments
+
+    evaluate_end_to_end(bunch, out_dir=tmp_path, **settings())
+    X, y = make_surgical_kinematics(n_surgeons=2, n_trials=2, return_X_y=True)
+    for resume in (False, True):
+        with pytest.raises(ValueError, match="holds a run of sksiam end-to-end, not"):
+            run_experiments(
+                X,
+                y,
+                tmp_path,
+                networks=["all-erroneous"],
+                resume=resume,
+                progress=False,
+            )
+
+
+def test_a_failing_fold_is_named(bunch):
+    class Failing(TrivialWindowClassifier):
+        def fit(self, X, y):
+            if 3 not in set(X["supertrial"]):
+                raise ValueError("boom")
+            return super().fit(X, y)
+
+    with pytest.raises(ValueError, match=r"end-to-end fold 3: .*boom"):
+        evaluate_end_to_end(bunch, **settings(detector=Failing(), threshold=0.5))

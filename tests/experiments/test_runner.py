@@ -170,6 +170,29 @@ def test_resume_reruns_units_whose_configuration_changed(Xy, tmp_path):
     assert stored["config"]["seed"] == unit_seed(5, "G*T*", "logreg-summary", 1)
 
 
+def test_resume_refits_a_damaged_unit_instead_of_reading_it(Xy, tmp_path):
+    kwargs = {"setups": ["G*T*"], "networks": ["all-erroneous", "logreg-summary"]}
+    full = _run(Xy, tmp_path, **kwargs)
+    units = tmp_path / "units"
+    csv = units / "GxTx__logreg-summary__fold1.csv"
+    text = csv.read_text()
+    damage = {
+        "truncated": text[:1000],
+        "emptied": "",
+        "header only": text.splitlines()[0] + "\n",
+        "another unit's": (units / "GxTx__logreg-summary__fold2.csv").read_text(),
+        "garbage": "\x00\xa8 not a table",
+    }
+    for what, damaged in damage.items():
+        csv.write_text(damaged)
+        resumed = _run(Xy, tmp_path, resume=True, **kwargs)
+        assert resumed.attrs["n_run"] == 1, what
+        pd.testing.assert_frame_equal(_without_seconds(full), _without_seconds(resumed))
+    sidecar = units / "GxTx__logreg-summary__fold2.json"
+    sidecar.write_text("[1, 2]")  # valid JSON, not a record
+    assert _run(Xy, tmp_path, resume=True, **kwargs).attrs["n_run"] == 1
+
+
 def test_output_folder_with_units_needs_resume(Xy, tmp_path):
     _run(Xy, tmp_path, setups=["G*T*"], networks=["all-erroneous"])
     with pytest.raises(ValueError, match="resume"):
