@@ -6,10 +6,10 @@ its oracle-gesture probabilities, compares:
 * the run's own alarms (thresholds set on each fold's training trials);
 * one threshold over every window, chosen on these test windows so that
   ``--recall`` of the erroneous instances have a window at or above it;
-* one threshold per gesture, chosen on these test windows (a Lagrangian sweep:
-  each gesture's threshold maximises ``detected - lambda * alarmed normal
-  windows``) so that ``--recall`` of the erroneous instances are reached in
-  all with the fewest alarmed normal windows.
+* one threshold per gesture, chosen on these test windows so that
+  ``--recall`` of the erroneous instances are reached in all with the fewest
+  alarmed normal windows (exact: a knapsack over the gestures' candidate
+  thresholds, the instances' maxima).
 
 The last two see the test folds' labels: they are bounds on what a threshold
 rule could do with these scores, not methods. Each line gives the share of
@@ -29,22 +29,56 @@ import numpy as np
 import pandas as pd
 
 
-def per_gesture_bound(maxima, normal, recall, lambdas):
-    """Fewest alarmed normal windows of per-gesture thresholds reaching `recall`."""
-    best = None
-    for lam in lambdas:
-        detected = alarmed = 0
-        for gesture, m in maxima.groupby("gesture")["proba"]:
-            p = normal.loc[normal["gesture"] == gesture, "proba_oracle"].to_numpy()
-            m = m.to_numpy()
-            candidates = np.unique(np.r_[m, np.inf])
-            gain = [(m >= t).sum() - lam * (p >= t).sum() for t in candidates]
-            t = candidates[int(np.argmax(gain))]
-            detected += (m >= t).sum()
-            alarmed += (p >= t).sum()
-        if detected >= recall * len(maxima) and (best is None or alarmed < best[1]):
-            best = (detected, alarmed)
-    return best
+def _needed(recall, n):
+    """Instances that a share `recall` of `n` asks for (at least that share)."""
+    return int(np.ceil(recall * n - 1e-9))
+
+
+def one_threshold_bound(maxima, normal, recall):
+    """(detected, alarmed) of the largest single threshold reaching `recall`.
+
+    An instance whose windows all lack a probability (no detector) is never
+    reached; None when too many are.
+    """
+    reached = np.sort(maxima["proba"].dropna().to_numpy())[::-1]
+    k = _needed(recall, len(maxima))
+    if k == 0:
+        return 0, 0
+    if k > len(reached):
+        return None
+    t = reached[k - 1]
+    return int((reached >= t).sum()), int((normal["proba_oracle"] >= t).sum())
+
+
+def per_gesture_bound(maxima, normal, recall):
+    """Fewest alarmed normal windows of per-gesture thresholds reaching `recall`.
+
+    Exact: each gesture's candidates are its instances' maxima (and no alarm
+    at all); a knapsack over the gestures keeps, for every number of
+    instances reached, the fewest alarmed normal windows. Returns
+    (detected, alarmed), or None when `recall` cannot be reached.
+    """
+    k = _needed(recall, len(maxima))
+    # best[d]: fewest alarmed normal windows reaching exactly d instances.
+    best = np.full(len(maxima) + 1, np.inf)
+    best[0] = 0
+    for gesture, m in maxima.groupby("gesture")["proba"]:
+        m = m.dropna().to_numpy()
+        p = normal.loc[normal["gesture"] == gesture, "proba_oracle"].dropna().to_numpy()
+        options = {(0, 0)}
+        for t in np.unique(m):
+            options.add((int((m >= t).sum()), int((p >= t).sum())))
+        new = np.full_like(best, np.inf)
+        for detected, alarmed in options:
+            shifted = np.full_like(best, np.inf)
+            shifted[detected:] = best[: len(best) - detected] + alarmed
+            new = np.minimum(new, shifted)
+        best = new
+    feasible = np.flatnonzero(np.isfinite(best[k:]))
+    if not len(feasible):
+        return None
+    d = k + int(np.argmin(best[k:]))
+    return d, int(best[d])
 
 
 def main(argv=None):
@@ -73,14 +107,17 @@ def main(argv=None):
         )
 
     line("the run's alarms", maxima["alarmed"].sum(), normal["alarm_oracle"].sum())
-    t = np.quantile(maxima["proba"], 1 - args.recall)
-    line(
-        "one threshold (oracle)",
-        (maxima["proba"] >= t).sum(),
-        (normal["proba_oracle"] >= t).sum(),
-    )
-    best = per_gesture_bound(maxima, normal, args.recall, np.linspace(1e-3, 0.2, 200))
-    line("a threshold per gesture (oracle)", *best)
+    for name, bound in [
+        ("one threshold (oracle)", one_threshold_bound(maxima, normal, args.recall)),
+        (
+            "a threshold per gesture (oracle)",
+            per_gesture_bound(maxima, normal, args.recall),
+        ),
+    ]:
+        if bound is None:
+            print(f"{name:32s} cannot reach {args.recall:.0%} of the instances")
+        else:
+            line(name, *bound)
 
 
 if __name__ == "__main__":
