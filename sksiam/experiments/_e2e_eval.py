@@ -111,7 +111,8 @@ def evaluate_end_to_end(
     * a :class:`~sksiam.transformations.ChannelStandardScaler` is fitted on
       all of them;
     * `gesture_classifier` learns the gesture of every window, `other`
-      included (only for setups that route by gesture);
+      included (only for setups that route by gesture, or a detector whose
+      side features read the gesture);
     * a :class:`~sksiam.compose.GestureRouter` of `detector` clones, one per
       key of `setup`, learns the error label of the labelled windows.
 
@@ -135,7 +136,8 @@ def evaluate_end_to_end(
     replayed in a :class:`~sksiam.runtime.RuntimeMonitor` of the fitted
     pipeline: once with the oracle gesture of every frame (the labelled
     instance covering it, `other` outside them, whose windows get no
-    detector: NaN, no alarm), once with the gestures the router's classifier
+    detector where windows are routed by gesture: NaN, no alarm; a G*T*
+    detector scores them too), once with the gestures the router's classifier
     predicts. The monitor restarts the side features where the gesture
     changes. Its windows are the stream windows (checked), so every figure
     below is computed the same way in both modes.
@@ -157,7 +159,9 @@ def evaluate_end_to_end(
     setup : {"GSTS", "GST*", "G*TS", "G*T*"}, default="GST*"
         The context setup (:data:`sksiam.compose.SETUPS`). The setups that
         do not route by gesture train no gesture classifier, and their
-        predicted-gesture results equal the oracle ones.
+        predicted-gesture results equal the oracle ones, unless the
+        detector's side features read the gesture (a G*T* detector with
+        gesture indicators): then its predicted gestures feed them.
     preprocessing : Pipeline, default=None
         See :func:`stream_windows`.
     cv : cross-validation splitter, default=None

@@ -2,6 +2,8 @@
 
 import numpy as np
 
+from ..compose import SETUPS
+
 __all__ = ["format_end_to_end"]
 
 
@@ -53,6 +55,10 @@ def format_end_to_end(result):
     """
     s, p = result.summary, result.params
     routed = p["gesture_classifier"] is not None
+    # G*T* with gesture features predicts gestures but routes nothing by them.
+    by = SETUPS[p["setup"]]
+    by_gesture = by is not None and "gesture" in ((by,) if isinstance(by, str) else by)
+    wrong = "misrouted" if by_gesture else "wrongly predicted"
     mode = p.get("mode", "windows")
     lines = [
         f"End-to-end evaluation, setup {p['setup']}: {p['detector']} detectors"
@@ -76,14 +82,21 @@ def format_end_to_end(result):
         lines += [
             f"Gesture accuracy: {_fmt(s['gesture_accuracy'])} over labelled windows, "
             f"{_fmt(s['gesture_accuracy_all'])} over all windows.",
-            f"Misrouting: {_fmt(s['misrouting'])} of labelled windows go to another "
-            f"gesture's detector ({s['misrouted_to_no_detector']} of "
-            f"{s['misrouted_windows']} to none).",
+            (
+                f"Misrouting: {_fmt(s['misrouting'])} of labelled windows go to "
+                f"another gesture's detector ({s['misrouted_to_no_detector']} of "
+                f"{s['misrouted_windows']} to none)."
+                if by_gesture
+                else f"Gesture errors: {_fmt(s['misrouting'])} of labelled windows "
+                "get another gesture (one detector for all; the predicted gesture "
+                "feeds its gesture features and instance boundaries)."
+            ),
         ]
     lines += [
         f"Error-detection F1 (pooled windows): oracle gestures "
         f"{_fmt(s['f1_oracle'])}, predicted gestures {_fmt(s['f1_predicted'])} "
-        f"(cost of misrouting {_fmt(s['misrouting_cost_f1'], '+.3f')}; alarming "
+        f"(cost of the predicted gestures {_fmt(s['misrouting_cost_f1'], '+.3f')}; "
+        "alarming "
         f"on every window scores {_fmt(s['f1_all_erroneous'])}).",
         f"Error-detection F1 (mean over folds): oracle "
         f"{_fmt(s['f1_oracle_fold_mean'])} +- {_fmt(s['f1_oracle_fold_std'])}, "
@@ -92,8 +105,8 @@ def format_end_to_end(result):
     ]
     if routed:
         lines.append(
-            f"F1 of misrouted windows {_fmt(s['f1_misrouted'])}, of correctly "
-            f"routed windows {_fmt(s['f1_correctly_routed'])}."
+            f"F1 of {wrong} windows {_fmt(s['f1_misrouted'])}, of the others "
+            f"{_fmt(s['f1_correctly_routed'])}."
         )
     lines += [
         "",
@@ -116,7 +129,8 @@ def format_end_to_end(result):
         f"  smallest possible delay (first window overlapping the instance): "
         f"median {_fmt(s['earliest_delay_median'], '.2f')} s.",
         f"Other motion: {_fmt(s['other_alarm_share'], '.1%')} of its windows alarm "
-        f"({_fmt(s['other_alarms_per_minute'], '.2f')} per minute), not scored.",
+        f"with predicted gestures ({_fmt(s['other_alarms_per_minute'], '.2f')} per "
+        "minute), not scored.",
         "",
         "Per gesture:",
         result.per_gesture.to_string(float_format=lambda v: f"{v:.3f}"),
