@@ -791,8 +791,10 @@ def summarize_leaderboard(
       ``..._ci_high``): the trials are resampled with replacement and the
       pooled metric recomputed, percentile interval;
     - averaged over the folds (``window_roc_auc_fold_mean``), as
-      ``results.csv`` of ``sksiam reproduce`` does (folds where it is
-      undefined, e.g. ROC AUC with one class, left out).
+      ``results.csv`` of ``sksiam reproduce`` does (folds where ROC AUC or
+      average precision is undefined, with one class, left out; F1 and MCC
+      follow scikit-learn's ``zero_division=0``, so a fold without positive
+      windows or predictions counts 0 for them).
 
     The resamples depend on `random_state`, the cv, setup and task only, so
     every detector is scored on the same resamples: the paired comparison of
