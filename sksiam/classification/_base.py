@@ -374,6 +374,14 @@ class BaseWindowClassifier(ClassifierMixin, BaseEstimator):
         check_is_fitted(self)
         windows, rows, n_rows, side = self._validate_windows(X, reset=False)
         proba = self._predict_side_proba(windows, side)
+        if self.aggregate == "majority":
+            # Each window votes for its own label, by the classifier's rule
+            # (a Siamese tie is normal, wherever the normal class sorts).
+            labels = np.searchsorted(self.classes_, self._labels(proba))
+            votes = np.zeros_like(proba)
+            votes[np.arange(len(proba)), labels] = 1.0
+            votes[np.isnan(proba).any(axis=1)] = np.nan
+            return aggregate_rows(votes, rows, n_rows, "mean")
         return aggregate_rows(
             proba, rows, n_rows, self.aggregate, pos_index=self._aggregate_pos_index()
         )

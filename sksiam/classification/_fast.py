@@ -287,7 +287,11 @@ def inference_backend(module, inference, *, shape):
     cached = _CACHE.setdefault(module, {}).get(inference)
     if cached is not None and cached[0] == stamp:
         return cached[1]
-    backend = builders[inference](module)
+    # Building may draw from torch's global generator (a quantized LSTM's
+    # constructor initialises weights it then replaces): the caller's stream
+    # stays as it was.
+    with torch.random.fork_rng(devices=[]):
+        backend = builders[inference](module)
     _CACHE[module][inference] = (stamp, backend)
     return backend
 

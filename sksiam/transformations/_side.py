@@ -418,9 +418,11 @@ def window_statistics(windows, stats=STATISTICS):
         ``"change"`` (last minus first sample), ``"slope"`` (least-squares
         slope per sample), ``"path"`` (summed absolute change: path length
         of a position, amount of motion of an angle), ``"jerk"`` (mean
-        absolute second difference), ``"turns"`` (direction changes, e.g.
-        gripper open/close events), ``"q10"``, ``"q50"``, ``"q90"``
-        (quantiles).
+        absolute second difference), ``"turns"`` (sign changes between
+        consecutive sample-to-sample differences, e.g. gripper open/close
+        events; a flat step between two moves, a repeated value, breaks the
+        count: ``0, 1, 1, 0`` has none, ``0, 1, 0`` one), ``"q10"``,
+        ``"q50"``, ``"q90"`` (quantiles).
 
     Returns
     -------
@@ -452,7 +454,9 @@ def window_statistics(windows, stats=STATISTICS):
             f = windows[:, :, -1] - windows[:, :, 0]
         elif stat == "slope":
             t = np.arange(length) - (length - 1) / 2
-            f = windows @ t / max(float(t @ t), 1.0)
+            tt = float(t @ t)
+            # One sample has no slope (0); two or more the least-squares one.
+            f = windows @ t / (tt if tt > 0 else 1.0)
         elif stat == "path":
             f = np.abs(d).sum(axis=2)
         elif stat == "jerk":
@@ -642,12 +646,31 @@ class InstanceHistory(_SideTransformer):
             out.append(np.concatenate(parts, axis=1))
         return out
 
-    def _feature_names(self):
+    def _feature_names(self, input_features=None):
+        names = side_feature_names(input_features, self.n_side_in_, [])
         return [
-            f"{agg}_so_far_side{i}"
+            f"{agg}_so_far_{names[i]}"
             for agg in self.aggregates
             for i in range(self._first(), self.n_side_in_)
         ]
+
+    def get_feature_names_out(self, input_features=None):
+        """Names of the side features after this step (old ones first).
+
+        Parameters
+        ----------
+        input_features : array-like of str, default=None
+            Names of the incoming side features; ``None`` means ``side0,
+            side1, ...``. The aggregates are named after them.
+
+        Returns
+        -------
+        names : ndarray of str objects
+        """
+        check_is_fitted(self)
+        return side_feature_names(
+            input_features, self.n_side_in_, self._feature_names(input_features)
+        )
 
     def stream(self):
         """The streaming form (see :meth:`WindowContext.stream`).

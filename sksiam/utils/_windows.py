@@ -420,7 +420,9 @@ def side_feature_names(input_features, n_side_in, new_names):
     >>> side_feature_names(None, 2, ["score"]).tolist()
     ['side0', 'side1', 'score']
     """
-    if input_features is None:
+    if input_features is None or (n_side_in == 0 and len(input_features)):
+        # Without side features in fit, what a Pipeline hands on are the
+        # channel names of the step before (SlidingWindows, a scaler).
         input_features = [f"side{i}" for i in range(n_side_in)]
     elif len(input_features) != n_side_in:
         raise ValueError(

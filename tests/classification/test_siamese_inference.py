@@ -176,3 +176,42 @@ def test_pair_features_in_place_equal_the_absolute_difference():
     t1.requires_grad_(True)
     SiameseNet.pair_features(t1, t2).sum().backward()
     np.testing.assert_array_equal(t1.grad, np.sign(e1 - e2).sum(axis=1, keepdims=True))
+
+
+def test_majority_rows_count_ties_as_normal_wherever_it_sorts():
+    rng = np.random.RandomState(0)
+    y = np.arange(30) % 2
+    X = [rng.normal(size=(1, 3, 16)) + 0.3 * yi for yi in y]  # one window a row
+    labels = np.where(y == 1, "error", "normal")  # the erroneous class first
+    clf = SiameseVotingClassifier(
+        conv_channels=(4,),
+        kernel_size=3,
+        head_hidden=(8,),
+        n_pairs=100,
+        max_epochs=1,
+        random_state=0,
+        pos_label="error",
+        max_references=2,
+        aggregate="majority",
+    ).fit(X, labels)
+    tie = np.flatnonzero(clf.predict_proba_windows(X)[:, 0] == 0.5)
+    assert len(tie)  # two references: ties happen
+    assert (clf.predict_windows(X)[tie] == "normal").all()
+    assert (clf.predict(X)[tie] == "normal").all()
+    np.testing.assert_array_equal(clf.predict_proba(X)[tie], [[0.0, 1.0]] * len(tie))
+
+
+def test_building_an_int8_lstm_backend_leaves_torch_random_state_alone():
+    from sksiam.classification import LSTMClassifier
+
+    rng = np.random.RandomState(0)
+    X = rng.normal(size=(40, 3, 20)).astype(np.float32)
+    clf = LSTMClassifier(
+        hidden_sizes=(6,), head_hidden=(8,), max_epochs=1, random_state=0
+    ).fit(X, np.arange(40) % 2)
+    clf.set_params(inference="int8")
+    torch.manual_seed(0)
+    clf.predict_proba_windows(X[:1])  # the first call builds the backend
+    after = torch.rand(1)
+    torch.manual_seed(0)
+    assert torch.equal(after, torch.rand(1))

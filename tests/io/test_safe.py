@@ -835,3 +835,19 @@ def test_round_trip_vote_on_chosen_columns_and_bad_slices(tmp_path):
 
     with pytest.raises(ModelFileError, match="a slice must hold three integers"):
         load(_rewrite(path, manifest=bad_slice))
+
+
+def test_load_refuses_a_network_its_parameters_do_not_describe(tmp_path):
+    rng = np.random.RandomState(0)
+    X = rng.normal(size=(20, 3, 20)).astype(np.float32)
+    clf = CNNClassifier(**TINY_CNN, random_state=0).fit(X, np.arange(20) % 2)
+    path = save(clf, tmp_path / "cnn.skm")
+    channels = list(clf.conv_channels)
+
+    def edit(manifest):
+        manifest["root"]["params"]["conv_channels"] = [c + 1 for c in channels]
+        return manifest
+
+    _rewrite(path, manifest=edit)
+    with pytest.raises(ModelFileError, match="network was built with conv_channels"):
+        load(path)

@@ -244,3 +244,26 @@ def test_detectors_refuse_or_read_side_features(windowed, synthetic):
         WindowClassifier(features=None).fit(windowed, y)
     with pytest.raises(ValueError, match="does not read side features"):
         SiameseVotingClassifier(max_epochs=1).fit(Xt, y)
+
+
+def test_pipeline_feature_names_run_through_the_side_steps(windowed):
+    # A Pipeline hands the side steps the channel names of the step before.
+    from sksiam.transformations import ChannelStandardScaler
+
+    pipe = make_pipeline(
+        ChannelStandardScaler(),
+        WindowStatistics(stats=("mean",)),
+        InstanceHistory(aggregates=("max",)),
+        WindowContext(),
+    ).fit(windowed)
+    names = pipe.get_feature_names_out().tolist()
+    n = windowed["kinematics"].iloc[0].shape[1]
+    stats = [f"mean_c{i}" for i in range(n)]
+    assert names == [*stats, *(f"max_so_far_{s}" for s in stats), "position"]
+    assert len(names) == pipe.transform(windowed)[SIDE_FEATURES].iloc[0].shape[1]
+
+
+def test_slope_of_two_samples_is_their_difference():
+    w = np.array([[[0.0, 1.0]], [[2.0, 2.0]]]).reshape(2, 1, 2)
+    np.testing.assert_array_equal(window_statistics(w, ("slope",)), [[1.0], [0.0]])
+    assert window_statistics(np.ones((1, 1, 1)), ("slope",)).tolist() == [[0.0]]
