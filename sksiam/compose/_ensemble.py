@@ -18,7 +18,7 @@ from sklearn.utils.validation import (
     validate_data,
 )
 
-from ..classification import aggregate_rows
+from ..classification import BaseWindowClassifier, aggregate_rows
 from ..model_selection import LeaveOneSupertrialOut
 from ..utils import check_side_features
 from ..utils._predict import _resolve_window_estimator
@@ -89,19 +89,9 @@ class _BaseWindowEnsemble(MetaEstimatorMixin, ClassifierMixin, _BaseComposition)
         "n_jobs": [Integral, None],
     }
 
-    def _aggregate_pos_index(self):
-        """The positive column ``aggregate="any"`` reads (1 when unused)."""
-        if self.aggregate != "any" or len(self.classes_) != 2:
-            return 1
-        classes = self.classes_.tolist()
-        hits = [i for i, c in enumerate(classes) if c == self.pos_label]
-        if len(hits) != 1:
-            raise ValueError(
-                f"{type(self).__name__}: aggregate='any' needs the erroneous "
-                f"(positive) class, but pos_label={self.pos_label!r} is not among "
-                f"the classes {classes}; set pos_label to the erroneous one."
-            )
-        return hits[0]
+    # The window classifiers' rule for the erroneous column, said once there.
+    _positive_index = BaseWindowClassifier._positive_index
+    _aggregate_pos_index = BaseWindowClassifier._aggregate_pos_index
 
     # -- parameters (name__param reaches a member, as in VotingClassifier) ---
     def get_params(self, deep=True):
