@@ -189,12 +189,19 @@ class CrossFitScores(_RowsOutputMixin, TransformerMixin, BaseEstimator):
         # Before the folds: a pos_label that y lacks is refused at once.
         self._fit_all(X, y, fit_params)
         per_row = [None] * n_rows
-        for train, test in folds:
-            est = clone(self.estimator).fit(
-                _safe_indexing(X, train),
-                y[train],
-                **_check_method_params(X, fit_params, train),
-            )
+        for k, (train, test) in enumerate(folds):
+            try:
+                est = clone(self.estimator).fit(
+                    _safe_indexing(X, train),
+                    y[train],
+                    **_check_method_params(X, fit_params, train),
+                )
+            except ValueError as exc:
+                classes = np.unique(y[train]).tolist()
+                raise ValueError(
+                    f"CrossFitScores: the model of fold {k} of cv (training rows "
+                    f"with the classes {classes}) could not be fitted: {exc}"
+                ) from exc
             X_test = _safe_indexing(X, test)
             for i, s in zip(
                 test, _scores_per_row(est, X_test, self.pos_label), strict=True

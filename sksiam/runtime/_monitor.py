@@ -145,11 +145,39 @@ def _item(value):
     return value.item() if isinstance(value, np.generic) else value
 
 
+def _warn_nested_gesture_classifiers(steps):
+    """Warn where a step before the final one predicts gestures itself.
+
+    The monitor starts a new gesture instance where the caller's gesture, or
+    the final router's predicted one, changes; a router inside an earlier step
+    routes each window by its own prediction, while the instances of the side
+    features never restart without caller gestures.
+    """
+    for name, step in steps:
+        inner = [step, *step.get_params(deep=True).values()]
+        for est in map(_unfrozen, inner):
+            if isinstance(est, GestureRouter) and est.gesture_classifier is not None:
+                warnings.warn(
+                    f"RuntimeMonitor: step {name!r} holds a GestureRouter with a "
+                    "gesture_classifier, but the final step predicts no gesture: "
+                    "without the caller's gestures (update(..., gesture=)), the "
+                    "monitor starts no new gesture instance where that router's "
+                    "predicted gesture changes, so its side features differ from "
+                    "the batch pipeline's. Put the router with the gesture "
+                    "classifier last, or give the gestures.",
+                    UserWarning,
+                    stacklevel=3,
+                )
+                return
+
+
 class _Detector:
     """Error probability of one window, routed as the final estimator says."""
 
     def __init__(self, final, pos_label):
-        self.router = final if isinstance(final, GestureRouter) else None
+        # A frozen router routes (and predicts gestures) as the router does.
+        inner = _unfrozen(final)
+        self.router = inner if isinstance(inner, GestureRouter) else None
         classes = list(final.classes_)
         if pos_label not in classes:
             raise ValueError(
@@ -324,7 +352,12 @@ class RuntimeMonitor:
     The events equal the batch pipeline's window predictions on the same
     frames: window ``k`` of the stream is window ``k`` of
     ``pipeline[:-1].transform([frames])``, the row holding the whole
-    stream, and its probability is that of the final estimator on it.
+    stream, and its probability is that of the final estimator on it. Where
+    the gesture changes (the caller's, or the final router's prediction),
+    the side-feature steps start a new gesture instance: the events then
+    equal the batch predictions of the runs of windows of one gesture, each
+    a row. With predicted gestures each window is routed by its own
+    prediction, where a batch row goes by the prediction for the whole row.
 
     Parameters
     ----------
@@ -526,6 +559,8 @@ class RuntimeMonitor:
         else:
             self._used = np.arange(self.n_columns)
         self._detector = _Detector(steps[-1][1], self.pos_label)
+        if self._detector.gesture_classifier is None:
+            _warn_nested_gesture_classifiers(steps[w + 1 : -1])
 
     # -- public API ----------------------------------------------------------
     @property

@@ -327,3 +327,15 @@ def test_save_load_and_joblib(synthetic, y, tmp_path):
     np.testing.assert_array_equal(
         joblib.load(tmp_path / "model.joblib").predict_proba(X), expected
     )
+
+
+def test_a_fold_that_cannot_be_fitted_is_named(windowed):
+    from sksiam.classification import WindowClassifier
+    from sksiam.compose import CrossFitScores
+
+    # Errors in one supertrial only: its fold's training rows hold one class.
+    y = (windowed["supertrial"] == 1).to_numpy().astype(int)
+    with pytest.raises(
+        ValueError, match=r"the model of fold \d+ of cv .*classes \[0\]"
+    ):
+        CrossFitScores(WindowClassifier(features="summary")).fit_transform(windowed, y)

@@ -426,6 +426,38 @@ def test_predicted_gestures_route_windows(synthetic):
     # A caller's gesture overrides the prediction.
     caller = stream(RuntimeMonitor(pipe), trial, gesture="G4")
     assert {(e.gesture, e.gesture_source) for e in caller} == {("G4", "caller")}
+    # A frozen router predicts and routes as the router does.
+    from sklearn.frozen import FrozenEstimator
+
+    frozen = make_pipeline(*pipe[:-1], FrozenEstimator(pipe[-1]))
+    again = stream(RuntimeMonitor(frozen), trial)
+    assert [(e.gesture, e.gesture_source) for e in again] == [
+        (e.gesture, e.gesture_source) for e in events
+    ]
+    np.testing.assert_array_equal(
+        [e.probability for e in again], [e.probability for e in events]
+    )
+
+
+def test_a_gesture_classifier_before_the_final_step_is_warned_about(synthetic):
+    from sksiam.compose import CrossFitScores
+    from sksiam.transformations import InstanceHistory
+
+    f = synthetic.frame
+    inner = GestureRouter(
+        WindowClassifier(features="summary"),
+        gesture_classifier=WindowClassifier(features="summary"),
+    )
+    pipe = make_pipeline(
+        EulerFeatures(),
+        Downsample(2),
+        SlidingWindows(30, 20),
+        CrossFitScores(inner),
+        InstanceHistory(last=1),
+        WindowClassifier(features=None),
+    ).fit(f, f["error"])
+    with pytest.warns(UserWarning, match="step 'crossfitscores' holds a GestureRouter"):
+        RuntimeMonitor(pipe)
 
 
 # ------------------------------------------------------------ bad set-ups
