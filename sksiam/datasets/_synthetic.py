@@ -57,7 +57,8 @@ Per manipulator: a smooth position path (the masters move 3x the patient-side
 arms, as with da Vinci motion scaling), rotation matrices built from smooth
 Euler-angle paths (orthonormal, determinant +1), linear and rotational
 velocities differentiated from them, and a gripper angle following the
-gesture. Erroneous instances (about {error_rate:.0%}, varying by gesture; every
+gesture. Erroneous instances (about {error_rate:.0%}, varying by gesture and at
+most 95 % in any gesture, so fewer for high rates; every
 task and gesture with two or more instances has both classes) carry a tremor
 of 3-6 Hz in both arms' positions and orientations and an oscillating gripper,
 scaled by signal={signal}, so that a model can learn to find them (signal=0
@@ -105,7 +106,10 @@ def make_surgical_kinematics(
     tasks : str or sequence of str, default=("Suturing", "Needle_Passing")
         Tasks to generate.
     error_rate : float, default=0.4
-        Mean probability that a gesture instance is erroneous (in (0, 1)).
+        Mean probability that a gesture instance is erroneous (in (0, 1)),
+        before each gesture's probability (``error_rate`` times the
+        gesture's relative rate) is capped at 0.95: above about 0.6 the
+        actual share falls short of it (0.84 of the instances at 0.9).
     signal : float, default=1.0
         Strength of the error signature (tremor and gripper oscillation);
         0 makes errors invisible in the kinematics.

@@ -33,6 +33,11 @@ class _LeaveOneColumnOut(LeaveOneGroupOut):
             source = "groups"
         elif isinstance(X, pd.DataFrame) and self._column in X.columns:
             groups = X[self._column].to_numpy()
+            if groups.ndim != 1:
+                raise ValueError(
+                    f"{name}: X has {groups.shape[1]} columns named "
+                    f"{self._column!r}; keep one."
+                )
             source = f"column {self._column!r} of X"
         else:
             got = (

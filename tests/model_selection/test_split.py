@@ -242,3 +242,18 @@ def test_params_groups_with_metadata_routing_overrides_the_column():
     expected = [sorted(np.flatnonzero(surgeons == s).tolist()) for s in SURGEONS]
     assert by_params == expected
     assert len(scores) == len(SURGEONS)
+
+
+def test_a_duplicated_group_column_is_a_clear_error():
+    import pandas as pd
+
+    from sksiam.datasets import make_surgical_kinematics
+
+    X, _ = make_surgical_kinematics(
+        n_surgeons=2, n_trials=3, tasks="Suturing", random_state=0, return_X_y=True
+    )
+    twice = pd.concat([X[["supertrial"]], X[["supertrial"]]], axis=1)
+    for method in ("split", "get_n_splits"):
+        with pytest.raises(ValueError, match="2 columns named 'supertrial'; keep one"):
+            result = getattr(LeaveOneSupertrialOut(), method)(twice)
+            list(result) if method == "split" else result
