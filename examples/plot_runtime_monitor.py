@@ -18,8 +18,9 @@ the trial's erroneous gesture instances shaded.
 
 **Data.** With the environment variable ``SKSIAM_DATA_HOME`` naming a JIGSAWS
 copy, the example streams the real trial ``Suturing_B001`` (trained on the
-other supertrials of the Suturing task). Without it, as when the documentation
-is built, it falls back to synthetic kinematics from
+other supertrials of the Suturing task); the documentation build sets it
+where the data lies beside the checkout. Without it, the example falls back to
+synthetic kinematics from
 :func:`~sksiam.datasets.make_surgical_kinematics`, whose erroneous gestures
 carry an artificial tremor; the plot then shows how the monitor works, not how
 well it does on JIGSAWS. The networks are small and briefly trained, to keep

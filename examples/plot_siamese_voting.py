@@ -34,8 +34,8 @@ print(
 # %%
 # A tiny Siamese-CNN
 # ------------------
-# One convolution block, a small head, a few hundred pairs per epoch and a few
-# epochs: enough to run in seconds. ``max_references`` caps the normal
+# One convolution block, a small head, 1,000 pairs per epoch and a few epochs:
+# enough to run in seconds. ``max_references`` caps the normal
 # training windows each input is compared with.
 from sklearn.pipeline import make_pipeline
 
