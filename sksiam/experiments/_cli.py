@@ -120,7 +120,11 @@ def run_benchmark(args):
     def report(board):
         both = board[board["task"] == "both"]
         print(format_leaderboard(both, board.attrs["paired"]))
-        print(f"Wrote leaderboard.csv, leaderboard.md and paired.csv to {args.out}")
+        print(
+            "Wrote predictions.csv, leaderboard.csv, leaderboard.md, paired.csv"
+            + ("" if args.no_figures else " and (with matplotlib) the ROC / PR figures")
+            + f" to {args.out}"
+        )
 
     options = [] if args.detectors is None else ["--detectors", *args.detectors]
     options += ["--setups", *args.setups, "--cv", *args.cv, "--profile", args.profile]

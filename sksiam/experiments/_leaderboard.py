@@ -1132,9 +1132,9 @@ _MD_COLUMNS = (
     ("window AP", "window_average_precision", False),
     ("F1@0.5", "window_f1", False),
     ("F1 tuned", "window_f1_tuned", False),
-    ("F1 - all-err", "window_f1_gain", False),
-    ("MCC", "window_mcc", False),
-    ("bal. acc.", "window_balanced_accuracy", False),
+    ("F1@0.5 - all-err", "window_f1_gain", False),
+    ("MCC@0.5", "window_mcc", False),
+    ("bal. acc.@0.5", "window_balanced_accuracy", False),
     ("instance ROC AUC", "instance_roc_auc", False),
     ("instance F1 tuned", "instance_f1_tuned", False),
 )
@@ -1179,8 +1179,9 @@ def format_leaderboard(board, paired=None, *, command=None, footer=None):
         "Pooled over the folds' test windows; 95% intervals by bootstrap over "
         "trials. F1@0.5 flags a window when its probability of error is above "
         "0.5, F1 tuned at the threshold tuned on the training rows (inner "
-        "folds; '-' when not tuned). F1 - all-err: minus the F1 of flagging "
-        "every window.",
+        "folds; '-' when not tuned). F1@0.5 - all-err: F1@0.5 minus the F1 of "
+        "flagging every window. MCC and balanced accuracy at 0.5 too (their "
+        "tuned values are in leaderboard.csv).",
         "",
     ]
     for (cv, setup, task), block in board.groupby(["cv", "setup", "task"], sort=False):
