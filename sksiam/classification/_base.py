@@ -94,7 +94,7 @@ def window_proba_function(estimator, *, owner):
     )
 
 
-def aggregate_rows(proba, rows, n_rows, how="mean", *, pos_index=1):
+def aggregate_rows(proba, rows, n_rows, how="mean", *, pos_index=1, votes=None):
     """Aggregate per-window class probabilities into per-row probabilities.
 
     Parameters
@@ -113,6 +113,10 @@ def aggregate_rows(proba, rows, n_rows, how="mean", *, pos_index=1):
         probability is the largest window probability.
     pos_index : int, default=1
         Column of the positive (erroneous) class, read by ``"any"``.
+    votes : ndarray of int of shape (n_windows,), default=None
+        The column each window votes for under ``"majority"``, where a
+        classifier labels windows by its own rule; None is the most probable
+        class.
 
     Returns
     -------
@@ -144,11 +148,12 @@ def aggregate_rows(proba, rows, n_rows, how="mean", *, pos_index=1):
     if how == "mean":
         return np.add.reduceat(proba, starts, axis=0) / counts[:, None]
     if how == "majority":
-        votes = np.zeros_like(proba)
-        votes[np.arange(len(proba)), proba.argmax(axis=1)] = 1.0
+        choice = proba.argmax(axis=1) if votes is None else np.asarray(votes)
+        onehot = np.zeros_like(proba)
+        onehot[np.arange(len(proba)), choice] = 1.0
         # A window without probabilities casts no vote for the first class.
-        votes[np.isnan(proba).any(axis=1)] = np.nan
-        return np.add.reduceat(votes, starts, axis=0) / counts[:, None]
+        onehot[np.isnan(proba).any(axis=1)] = np.nan
+        return np.add.reduceat(onehot, starts, axis=0) / counts[:, None]
     if how == "any":
         if proba.shape[1] != 2:
             raise ValueError(
@@ -374,16 +379,20 @@ class BaseWindowClassifier(ClassifierMixin, BaseEstimator):
         check_is_fitted(self)
         windows, rows, n_rows, side = self._validate_windows(X, reset=False)
         proba = self._predict_side_proba(windows, side)
-        if self.aggregate == "majority":
-            # Each window votes for its own label, by the classifier's rule
-            # (a Siamese tie is normal, wherever the normal class sorts).
-            labels = np.searchsorted(self.classes_, self._labels(proba))
-            votes = np.zeros_like(proba)
-            votes[np.arange(len(proba)), labels] = 1.0
-            votes[np.isnan(proba).any(axis=1)] = np.nan
-            return aggregate_rows(votes, rows, n_rows, "mean")
+        # Each window votes for its own label, by the classifier's rule (a
+        # Siamese tie is normal, wherever the normal class sorts).
+        votes = (
+            np.searchsorted(self.classes_, self._labels(proba))
+            if self.aggregate == "majority"
+            else None
+        )
         return aggregate_rows(
-            proba, rows, n_rows, self.aggregate, pos_index=self._aggregate_pos_index()
+            proba,
+            rows,
+            n_rows,
+            self.aggregate,
+            pos_index=self._aggregate_pos_index(),
+            votes=votes,
         )
 
     def predict(self, X):

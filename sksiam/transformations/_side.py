@@ -64,7 +64,8 @@ class _SideTransformer(_RowsOutputMixin, TransformerMixin, BaseEstimator):
     """Base of the steps that append side features and keep rows as rows.
 
     Subclasses implement ``_fit_rows(X, stacks)``, ``_row_features(X, stacks,
-    side)`` (a list of ``(n_windows, k)`` arrays) and ``_feature_names()``;
+    side)`` (a list of ``(n_windows, k)`` arrays) and ``_feature_names(incoming)``
+    (the names of the features it appends, given the incoming ones);
     and ``stream()``. They always give a DataFrame of rows, so
     ``set_output`` (of :class:`_RowsOutputMixin`) changes nothing but is
     accepted, as a Pipeline's ``set_output`` needs.
@@ -138,8 +139,9 @@ class _SideTransformer(_RowsOutputMixin, TransformerMixin, BaseEstimator):
         names : ndarray of str objects
         """
         check_is_fitted(self)
+        incoming = side_feature_names(input_features, self.n_side_in_, [])
         return side_feature_names(
-            input_features, self.n_side_in_, self._feature_names()
+            incoming, self.n_side_in_, self._feature_names(list(incoming))
         )
 
     def __sklearn_tags__(self):
@@ -309,7 +311,7 @@ class WindowContext(_SideTransformer):
             out.append(np.concatenate(parts, axis=1))
         return out
 
-    def _feature_names(self):
+    def _feature_names(self, incoming):
         names = ["position"] if self.position else []
         for col in self.indicators:
             names += [f"{col}={c}" for c in self.categories_[col]]
@@ -525,7 +527,7 @@ class WindowStatistics(_SideTransformer):
         stats = self._stats()
         return [window_statistics(s, stats) for s in stacks]
 
-    def _feature_names(self):
+    def _feature_names(self, incoming):
         return [
             f"{stat}_c{c}" for stat in self._stats() for c in range(self.n_channels_in_)
         ]
@@ -646,31 +648,12 @@ class InstanceHistory(_SideTransformer):
             out.append(np.concatenate(parts, axis=1))
         return out
 
-    def _feature_names(self, input_features=None):
-        names = side_feature_names(input_features, self.n_side_in_, [])
+    def _feature_names(self, incoming):
         return [
-            f"{agg}_so_far_{names[i]}"
+            f"{agg}_so_far_{incoming[i]}"
             for agg in self.aggregates
             for i in range(self._first(), self.n_side_in_)
         ]
-
-    def get_feature_names_out(self, input_features=None):
-        """Names of the side features after this step (old ones first).
-
-        Parameters
-        ----------
-        input_features : array-like of str, default=None
-            Names of the incoming side features; ``None`` means ``side0,
-            side1, ...``. The aggregates are named after them.
-
-        Returns
-        -------
-        names : ndarray of str objects
-        """
-        check_is_fitted(self)
-        return side_feature_names(
-            input_features, self.n_side_in_, self._feature_names(input_features)
-        )
 
     def stream(self):
         """The streaming form (see :meth:`WindowContext.stream`).
