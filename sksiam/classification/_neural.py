@@ -236,18 +236,12 @@ class _NeuralWindowClassifier(_TorchWindowClassifier):
                 f"{self.classes_.tolist()} (the positive class must stay the same). "
                 "Use warm_start=False for a new network."
             )
-        built = self._module_kwargs()
-        rebuilt = sorted(k for k, v in built.items() if params.get(f"module__{k}") != v)
-        if rebuilt:
+        changes = self._architecture_changes()
+        if changes:
             raise ValueError(
                 f"{type(self).__name__}(warm_start=True) continues training the "
                 "fitted network, but its architecture parameters changed since it "
-                "was built: "
-                + ", ".join(
-                    f"{k} {params.get(f'module__{k}')!r} -> {built[k]!r}"
-                    for k in rebuilt
-                )
-                + ". Use warm_start=False for a new network."
+                f"was built: {changes}. Use warm_start=False for a new network."
             )
         changed = {k: v for k, v in training.items() if params.get(k) != v}
         # skorch's set_params refuses iterator parameters on an initialised
@@ -265,6 +259,24 @@ class _NeuralWindowClassifier(_TorchWindowClassifier):
         )
         move_skorch_net(net, device)
         return net
+
+    def _architecture_changes(self):
+        """``"name built -> now"`` of each architecture parameter whose value
+        differs from the one ``net_`` was built with ("" when none does).
+
+        What a warm refit and :func:`sksiam.io.load` refuse: a network that
+        the parameters do not describe.
+        """
+        built = self.net_.get_params(deep=False)
+
+        def plain(value):  # tuples of sizes, or lists as a model file has them
+            return tuple(value) if isinstance(value, (list, tuple)) else value
+
+        return ", ".join(
+            f"{k} {built.get(f'module__{k}')!r} -> {v!r}"
+            for k, v in sorted(self._module_kwargs().items())
+            if plain(built.get(f"module__{k}")) != plain(v)
+        )
 
     #: Whether the network has batch normalisation, which cannot train on a
     #: last batch of one window.

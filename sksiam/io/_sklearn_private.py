@@ -168,26 +168,18 @@ def check_object(obj):
         check(obj)
 
 
-def _plain_sizes(value):
-    """Lists and tuples of sizes alike, for comparing recorded parameters."""
-    return tuple(value) if isinstance(value, (list, tuple)) else value
-
-
 def check_estimator(est):
     """Cross-checks of an estimator's fitted state against its parameters:
     a sksiam network's skorch net against the architecture parameters, a
     tree model's nodes against its input size."""
-    module_kwargs = getattr(est, "_module_kwargs", None)
-    net = getattr(est, "__dict__", {}).get("net_")
-    if callable(module_kwargs) and net is not None:
-        built = net.get_params(deep=False)
-        for key, value in module_kwargs().items():
-            recorded = built.get(f"module__{key}")
-            if _plain_sizes(recorded) != _plain_sizes(value):
-                raise ValueError(
-                    f"its network was built with {key}={recorded!r}, but the "
-                    f"estimator's parameters say {value!r}"
-                )
+    changes = getattr(est, "_architecture_changes", None)
+    if callable(changes) and "net_" in getattr(est, "__dict__", {}):
+        changed = changes()
+        if changed:
+            raise ValueError(
+                f"its network was built with {changed} (the estimator's "
+                "parameters on the right)"
+            )
     name = type(est).__name__
     if name == "DecisionTreeClassifier" and hasattr(est, "tree_"):
         if est.tree_.n_features != est.n_features_in_:
