@@ -701,8 +701,8 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
                 raise ValueError(
                     "GestureRouter.decision_function: a key's model was fitted on "
                     f"the classes {classes}, not all of {self.classes_.tolist()}; "
-                    "use predict_proba, which "
-                    "puts each model's classes in their columns."
+                    "use predict_proba, which puts each model's classes in their "
+                    "columns."
                 )
             scores = np.asarray(est.decision_function(_rows(Xr, idx)))
             if out is None:

@@ -264,7 +264,8 @@ def run_end_to_end(args):
         setup=args.setup,
         cv=cvs[args.cv](),
         threshold=args.threshold,
-        alarm_recall=0.8 if args.alarm_recall is None else args.alarm_recall,
+        # The function's default unless given (the CLI only checks its use).
+        **({} if args.alarm_recall is None else {"alarm_recall": args.alarm_recall}),
         gestures=args.gestures,
         verbose=1,
         n_jobs=args.n_jobs,
