@@ -183,6 +183,7 @@ def test_majority_rows_count_ties_as_normal_wherever_it_sorts():
     y = np.arange(30) % 2
     X = [rng.normal(size=(1, 3, 16)) + 0.3 * yi for yi in y]  # one window a row
     labels = np.where(y == 1, "error", "normal")  # the erroneous class first
+    # Not tiny()'s settings: these make ties (two references, one epoch).
     clf = SiameseVotingClassifier(
         conv_channels=(4,),
         kernel_size=3,
