@@ -164,7 +164,7 @@ class RocketFeatures(_SideTransformer):
         features = self._features(np.concatenate(stacks, axis=0))
         return np.split(features, np.cumsum([len(s) for s in stacks])[:-1])
 
-    def _feature_names(self, incoming):
+    def _feature_names(self, incoming=None):
         return [f"rocket{i}" for i in range(self.n_rocket_features_)]
 
     def stream(self):

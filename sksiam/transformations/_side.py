@@ -311,7 +311,7 @@ class WindowContext(_SideTransformer):
             out.append(np.concatenate(parts, axis=1))
         return out
 
-    def _feature_names(self, incoming):
+    def _feature_names(self, incoming=None):
         names = ["position"] if self.position else []
         for col in self.indicators:
             names += [f"{col}={c}" for c in self.categories_[col]]
@@ -527,7 +527,7 @@ class WindowStatistics(_SideTransformer):
         stats = self._stats()
         return [window_statistics(s, stats) for s in stacks]
 
-    def _feature_names(self, incoming):
+    def _feature_names(self, incoming=None):
         return [
             f"{stat}_c{c}" for stat in self._stats() for c in range(self.n_channels_in_)
         ]
@@ -648,7 +648,8 @@ class InstanceHistory(_SideTransformer):
             out.append(np.concatenate(parts, axis=1))
         return out
 
-    def _feature_names(self, incoming):
+    def _feature_names(self, incoming=None):
+        incoming = side_feature_names(incoming, self.n_side_in_, [])
         return [
             f"{agg}_so_far_{incoming[i]}"
             for agg in self.aggregates
