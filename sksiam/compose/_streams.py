@@ -102,6 +102,17 @@ class WindowChain:
                 if check is not None:
                     check(context)
 
+    def unseen(self, column, value):
+        """The known values of the first side stream that never saw `value`.
+
+        None when every side stream that encodes `column` saw it in fit.
+        """
+        for stage in self.stages:
+            stream = getattr(stage, "stream", None)
+            if getattr(stream, "unseen", None) and stream.unseen(column, value):
+                return list(stream.step.categories_[column])
+        return None
+
     def windows(self, stack):
         """Push `stack` through the steps: the stack out, and the side inputs.
 

@@ -618,7 +618,26 @@ class RuntimeMonitor:
         self._last_good = None
         self._held = []  # frame indices held since the current window's start
         self._last_gesture = None
+        self._checked_gestures = set()
         return self
+
+    def _check_gesture(self, gesture):
+        """Warn, once a gesture, where the caller's gesture has no indicator.
+
+        As ``WindowContext.transform`` warns in batch: a misspelt gesture
+        (``"g3"``) would otherwise stream all-zero gesture indicators.
+        Predicted gestures are the gesture classifier's classes, not checked.
+        """
+        self._checked_gestures.add(gesture)
+        known = self._chain.unseen("gesture", gesture)
+        if known is not None:
+            warnings.warn(
+                f"RuntimeMonitor: gesture {gesture!r} was not seen in fit by "
+                f"WindowContext (known: {known}); its gesture indicators are all "
+                "zero.",
+                UserWarning,
+                stacklevel=4,
+            )
 
     def __enter__(self):
         return self.reset()
@@ -824,6 +843,8 @@ class RuntimeMonitor:
         k = self.n_windows
         stack, pending = self._chain.windows(window[None])
         gesture, source = self._detector.gesture_of(stack, gesture, self.context)
+        if source == "caller" and gesture not in self._checked_gestures:
+            self._check_gesture(gesture)
         # A new gesture instance begins where the window's gesture changes.
         new_instance = k == 0 or gesture != self._last_gesture
         self._last_gesture = gesture

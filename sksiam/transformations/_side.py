@@ -378,6 +378,12 @@ class _ContextStream:
                     "; its indicators would all be zero."
                 )
 
+    def unseen(self, column, value):
+        """Whether `value` of the indicator `column` was not seen in fit."""
+        return column in self.step.indicators and (
+            value not in self.step.categories_[column]
+        )
+
     def push(self, stack, side, *, new_instance, context):
         if self.count < 0:
             self.check_context(context)

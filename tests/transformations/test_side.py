@@ -1,5 +1,7 @@
 """Tests of the side-feature steps: causality, streaming equals batch, errors."""
 
+import warnings
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -267,3 +269,26 @@ def test_slope_of_two_samples_is_their_difference():
     w = np.array([[[0.0, 1.0]], [[2.0, 2.0]]]).reshape(2, 1, 2)
     np.testing.assert_array_equal(window_statistics(w, ("slope",)), [[1.0], [0.0]])
     assert window_statistics(np.ones((1, 1, 1)), ("slope",)).tolist() == [[0.0]]
+
+
+def test_monitor_warns_once_for_a_caller_gesture_without_indicator(synthetic):
+    """A misspelt caller gesture would stream all-zero indicators silently."""
+    X, y = synthetic.frame, synthetic.frame["error"]
+    pipe = make_pipeline(
+        EulerFeatures(),
+        Downsample(2),
+        SlidingWindows(30, 20),
+        WindowContext(indicators=("gesture",)),
+        WindowClassifier(features=None),
+    ).fit(X, y)
+    frames = X["kinematics"].iloc[2]
+    known = X["gesture"].iloc[2]
+    monitor = RuntimeMonitor(pipe)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert list(monitor.replay(frames, gestures=[known] * len(frames)))
+    wrong = known.lower()
+    with pytest.warns(UserWarning, match=rf"gesture '{wrong}' was not seen") as got:
+        events = list(monitor.replay(frames, gestures=[wrong] * len(frames)))
+    assert len(events) > 1
+    assert sum("was not seen" in str(w.message) for w in got) == 1
