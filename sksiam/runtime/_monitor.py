@@ -627,6 +627,8 @@ class RuntimeMonitor:
         As ``WindowContext.transform`` warns in batch: a misspelt gesture
         (``"g3"``) would otherwise stream all-zero gesture indicators.
         Predicted gestures are the gesture classifier's classes, not checked.
+        An :class:`~sksiam.compose.UnknownKeyWarning`, as for a routing key
+        without a detector.
         """
         self._checked_gestures.add(gesture)
         known = self._chain.unseen("gesture", gesture)
@@ -635,7 +637,7 @@ class RuntimeMonitor:
                 f"RuntimeMonitor: gesture {gesture!r} was not seen in fit by "
                 f"WindowContext (known: {known}); its gesture indicators are all "
                 "zero.",
-                UserWarning,
+                UnknownKeyWarning,
                 stacklevel=4,
             )
 

@@ -10,7 +10,7 @@ from sklearn.ensemble import HistGradientBoostingClassifier
 from sklearn.pipeline import make_pipeline
 
 from sksiam.classification import SiameseVotingClassifier, WindowClassifier
-from sksiam.compose import GestureRouter
+from sksiam.compose import GestureRouter, UnknownKeyWarning
 from sksiam.metrics import predict_proba_windows
 from sksiam.runtime import RuntimeMonitor
 from sksiam.transformations import (
@@ -288,7 +288,7 @@ def test_monitor_warns_once_for_a_caller_gesture_without_indicator(synthetic):
         warnings.simplefilter("error")
         assert list(monitor.replay(frames, gestures=[known] * len(frames)))
     wrong = known.lower()
-    with pytest.warns(UserWarning, match=rf"gesture '{wrong}' was not seen") as got:
+    with pytest.warns(UnknownKeyWarning, match=rf"'{wrong}' was not seen") as got:
         events = list(monitor.replay(frames, gestures=[wrong] * len(frames)))
     assert len(events) > 1
     assert sum("was not seen" in str(w.message) for w in got) == 1
