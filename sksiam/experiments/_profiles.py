@@ -420,11 +420,21 @@ _MEMBERS = {
 }
 
 
-def _build_ensemble(name, profile, random_state, device):
-    """``vote`` or ``stack``: members built as `profile` sets them."""
+def _build_ensemble(name, profile, random_state, device, **network_params):
+    """``vote`` or ``stack``: members built as `profile` sets them.
+
+    `network_params` (``warm_start``, ``max_epochs``) go to the members, as
+    :func:`make_detector` gives them to a network.
+    """
     members = []
     for member, detector, with_context in _MEMBERS[name]:
-        est = make_detector(detector, profile, random_state=random_state, device=device)
+        est = make_detector(
+            detector,
+            profile,
+            random_state=random_state,
+            device=device,
+            **network_params,
+        )
         if with_context:
             est = make_pipeline(_context(), est)
         members.append((member, est))
@@ -548,9 +558,16 @@ def make_detector(
     _check_name(name)
     profile = get_profile(profile)
     if name in _MEMBERS:
-        est = _build_ensemble(name, profile, random_state, device)
-    else:
-        est = _build(name, profile.detectors.get(name, {}), random_state, device)
+        # The ensemble's own parameters name its members, not their networks'.
+        return _build_ensemble(
+            name,
+            profile,
+            random_state,
+            device,
+            warm_start=warm_start,
+            max_epochs=max_epochs,
+        )
+    est = _build(name, profile.detectors.get(name, {}), random_state, device)
     params = est.get_params()
     if warm_start and "warm_start" in params:
         est.set_params(warm_start=True)

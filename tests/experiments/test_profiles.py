@@ -40,6 +40,17 @@ def test_warm_start_reaches_networks():
     assert "warm_start" not in make_detector("majority", warm_start=True).get_params()
 
 
+def test_ensembles_pass_epochs_and_warm_start_to_their_networks():
+    """``--detector vote --epochs N`` trains the vote's CNN N epochs."""
+    vote = make_detector("vote", "quick", max_epochs=1, warm_start=True)
+    cnn = vote.get_params()["cnn"][-1]
+    assert cnn.max_epochs == 1 and cnn.warm_start
+    default = make_detector("vote", "quick").get_params()["cnn"][-1]
+    assert default.max_epochs == make_detector("cnn", "quick").max_epochs
+    assert not default.warm_start
+    assert repr(make_detector("stack", max_epochs=2)) == repr(make_detector("stack"))
+
+
 def test_former_and_unknown_names():
     with pytest.raises(ValueError, match="'logreg'.*called 'logreg-summary'"):
         make_detector("logreg")
