@@ -7,8 +7,8 @@ of an earlier commit (``--baseline-rev``, checked out by ``git worktree`` into
 ``--repeats`` rounds, each run in its own process with ``OMP_NUM_THREADS=1``.
 It prints, per side, the wall seconds, the processor seconds of the run and
 its workers, and the unit time (the sum of the units' fit-and-predict
-seconds, as the ``units/*.json`` sidecars record them, and the part of it
-each detector took), their ratios (today / earlier), and whether the two
+seconds, as ``results.csv`` records them, and the part of it each detector
+took), their ratios (today / earlier), and whether the two
 ``results.csv`` agree but for the ``seconds`` column (the largest difference
 of any score where they do not).
 
@@ -26,7 +26,6 @@ Example (the figures of the performance page)::
 """
 
 import argparse
-import json
 import os
 import pathlib
 import resource
@@ -86,13 +85,15 @@ def run_side(tree, args, out_dir, resume):
 
 
 def unit_seconds(out_dir):
-    """The units' recorded seconds of a run folder, by detector."""
-    seconds = {}
-    for path in pathlib.Path(out_dir, "units").glob("*.json"):
-        record = json.loads(path.read_text())
-        detector = path.name.split("__")[1]
-        seconds[detector] = seconds.get(detector, 0.0) + float(record["seconds"])
-    return seconds
+    """This run's units' seconds, by detector, from its ``results.csv``.
+
+    A unit's rows repeat its folds' fit-and-predict seconds; a folder resumed
+    with other options may hold other units' sidecars, which do not count.
+    """
+    results = pd.read_csv(pathlib.Path(out_dir, "results.csv"))
+    keys = ["setup", "network", "protocol", "fold"]
+    per_fold = results.groupby(keys, dropna=False)["seconds"].first()
+    return per_fold.groupby(level="network").sum().to_dict()
 
 
 def compare_results(a, b):
@@ -110,12 +111,22 @@ def compare_results(a, b):
     nan_mismatch = (left[numeric].isna() != right[numeric].isna()).to_numpy().sum()
     if diff.max() == 0 and nan_mismatch == 0:
         return "equal"
-    cols = numeric[diff.max(axis=0) > 0]
+    largest = diff.max(axis=0)
+    cols = [numeric[i] for i in np.argsort(-largest, kind="stable") if largest[i] > 0]
     return (
         f"{int((diff > 0).any(axis=1).sum())} of {len(left)} rows differ, "
-        f"largest {diff.max():.2g} ({', '.join(cols[:4])}); "
+        f"largest {diff.max():.2g} (columns by largest difference: "
+        f"{', '.join(cols[:4])}); "
         f"{int(nan_mismatch)} NaN mismatches"
     )
+
+
+def positive(text):
+    """An argparse type: a whole number of at least 1."""
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected 1 or more, got {value}")
+    return value
 
 
 def main(argv=None):
@@ -125,8 +136,8 @@ def main(argv=None):
     parser.add_argument("--profile", default="quick")
     parser.add_argument("--baseline-rev", default="bd5dfea")
     parser.add_argument("--baseline-src", default=None)
-    parser.add_argument("--n-jobs", type=int, default=2)
-    parser.add_argument("--repeats", type=int, default=1)
+    parser.add_argument("--n-jobs", type=positive, default=2)
+    parser.add_argument("--repeats", type=positive, default=1)
     parser.add_argument("--random-state", type=int, default=0)
     parser.add_argument("--setups", nargs="+", default=None)
     parser.add_argument("--networks", nargs="+", default=None)

@@ -310,6 +310,14 @@ class _CsvRows:
                 "names of sksiam.utils.KINEMATICS_FEATURE_NAMES, optionally "
                 "'gesture'); the first line holds numbers."
             )
+        repeated = sorted({n for n in names if names.count(n) > 1})
+        if repeated:
+            # Which of the two columns holds the values? Neither guess is safe.
+            raise _BadLine(
+                f"the CSV header names {repeated[:5]}"
+                f"{' ...' if len(repeated) > 5 else ''} more than once; name "
+                "every column once."
+            )
         gesture = names.index("gesture") if "gesture" in names else None
         kinematics = list(KINEMATICS_FEATURE_NAMES)
         if self.n_columns == len(kinematics):
@@ -398,6 +406,9 @@ class _Session:
     def bad(self, lineno, message):
         where = f"{self.name}, line {lineno}: {message}"
         if self.stop:
+            # The frames before the bad line make their windows first, whatever
+            # --batch holds back.
+            self.flush()
             raise ValueError(f"{where} (--on-error stop)")
         self.n_bad += 1
         print(f"sksiam monitor: {where} Line skipped.", file=self.err, flush=True)
@@ -436,8 +447,13 @@ class _Session:
         frames = np.stack([r[1] for r in rows])
         gestures = [r[2] for r in rows]
         gesture = gestures[0] if len(set(gestures)) == 1 else gestures
-        first = self.monitor.n_frames_seen
         finite = np.isfinite(frames).all()
+        if not finite and len(rows) > 1:
+            # The monitor warns once a call: one call a frame names each line.
+            for row in rows:
+                self.feed([row])
+            return
+        first = self.monitor.n_frames_seen
         try:
             if finite:
                 events = self.monitor.update(frames, gesture=gesture)
@@ -445,7 +461,7 @@ class _Session:
                 with warnings.catch_warnings(record=True) as caught:
                     warnings.simplefilter("always", NonFiniteFrameWarning)
                     events = self.monitor.update(frames, gesture=gesture)
-                held = rows[int(np.flatnonzero(~np.isfinite(frames).all(1))[0])][0]
+                held = rows[0][0]
                 for w in caught:
                     if issubclass(w.category, NonFiniteFrameWarning):
                         message = str(w.message).removeprefix("RuntimeMonitor: ")

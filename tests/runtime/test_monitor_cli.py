@@ -215,6 +215,15 @@ def test_bad_lines_are_skipped_with_their_line_number(
     code, records, err = run(monkeypatch, capsys, argv, "".join(late))
     assert code == 2 and "line 151:" in err and "--on-error stop" in err
     assert [r["frame"] for r in records] == [58, 98, 138]
+    # The windows before the bad line do not depend on --batch.
+    for batch in (4, 64):
+        code, got, _ = run(
+            monkeypatch, capsys, [*argv, "--batch", batch], "".join(late)
+        )
+        assert code == 2 and got == [
+            {**r, "latency_ms": g["latency_ms"]}
+            for r, g in zip(records, got, strict=True)
+        ]
 
 
 def test_frames_the_monitor_refuses_are_bad_lines(
@@ -235,6 +244,11 @@ def test_frames_the_monitor_refuses_are_bad_lines(
     code, records, err = run(monkeypatch, capsys, argv, text_lines(held))
     assert code == 0 and "line 66: frame 65" in err and "held" in err
     assert records[1]["held_frames"] == 1
+    # Two of them in one batch: each is named with its line.
+    held[68, 41] = np.nan
+    code, records, err = run(monkeypatch, capsys, argv, text_lines(held))
+    assert code == 0 and "line 66: frame 65" in err and "line 69: frame 68" in err
+    assert records[1]["held_frames"] == 2
 
 
 def test_pace_feeds_frames_no_faster_than_asked(monkeypatch, capsys, model_file, trial):
@@ -293,6 +307,13 @@ def test_a_csv_header_that_does_not_name_every_column_stops_the_run(
     assert code == 2 and records == []
     assert "line 1: the CSV header lacks 1 of the model's 76" in err
     assert "MTML_pos_x" in err and "mtml_pos_x" in err
+    # Nor a name given twice: which column would hold its values?
+    twice = [*header, "PSML_pos_x"]
+    code, records, err = run(
+        monkeypatch, capsys, argv, csv_text(twice, trial, [*order, 0])
+    )
+    assert code == 2 and records == []
+    assert "line 1: the CSV header names ['PSML_pos_x'] more than once" in err
     # Nor may a missing one, whatever --on-error says (every line depends on it).
     short = list(range(75))
     text = csv_text(COLUMNS[:75], trial, short)
