@@ -281,9 +281,11 @@ def _add_names(parser, option, *, choices=None, default=None, metavar, help, **k
 _n_jobs = number_type(
     int,
     lambda v: v != 0,
-    "0 runs nothing: give the number of parallel units, or -1 for every core "
+    "0 runs nothing: give the number of parallel jobs, or -1 for every core "
     "(-2: all but one)",
 )
+# numpy's seeds, which every command's seeds derive from: 0 to 2**32 - 1.
+_seed = number_type(int, lambda v: 0 <= v < 2**32, "must be in [0, 4294967295]")
 _share = number_type(float, lambda v: 0 < v <= 1, "must be in (0, 1]")
 
 
@@ -344,7 +346,7 @@ def _add_device(parser):
 def _add_random_state(parser, *, help):
     parser.add_argument(
         "--random-state",
-        type=int,
+        type=_seed,
         default=0,
         metavar="SEED",
         help=f"{help} (default: 0)",
@@ -747,8 +749,9 @@ def _add_end_to_end_arguments(parser):
         default="paper",
         help="hyper-parameters of the detector, make_detector's profile: 'paper' "
         "(the paper's sizes and epochs), 'quick' (smaller LSTMs, fewer Siamese "
-        "pairs), 'demo' (tiny); 'quick' and 'demo' also shrink the gesture "
-        "classifier (convolutions of 16 and 32 channels, or one LSTM layer of 32)",
+        "pairs), 'leaderboard' (halved networks, 2 epochs), 'demo' (tiny); every "
+        "profile but 'paper' also shrinks the gesture classifier (convolutions of "
+        "16 and 32 channels, or one LSTM layer of 32)",
     )
     parser.add_argument(
         "--gesture-network",

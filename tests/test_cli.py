@@ -156,6 +156,18 @@ def test_n_jobs_zero_names_the_option_and_writes_nothing(command, tmp_path, caps
     assert not out.exists()
 
 
+@pytest.mark.parametrize("command", ["reproduce", "benchmark", "demo", "end-to-end"])
+@pytest.mark.parametrize("seed", ["-1", "4294967296"])
+def test_random_state_out_of_numpy_range_names_the_option(
+    command, seed, tmp_path, capsys
+):
+    out = tmp_path / "out"
+    assert cli.main([command, "--random-state", seed, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert f"argument --random-state: must be in [0, 4294967295]; got {seed}" in err
+    assert not out.exists()
+
+
 @pytest.mark.parametrize(
     "command, required",
     [

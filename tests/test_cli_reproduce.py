@@ -141,6 +141,20 @@ def test_reproduce_writes_the_outputs_and_resumes(synthetic_jigsaws, tmp_path, c
     pd.testing.assert_frame_equal(results, again)
 
 
+def test_the_recorded_command_runs_without_networks(synthetic_jigsaws, tmp_path):
+    import re
+    import shlex
+
+    out = tmp_path / "baselines"
+    argv = ["reproduce", "--data-home", "somewhere", "--out", str(out), "--setups"]
+    argv += ["G*T*", "--networks", ",", "--baselines", "all-erroneous", "--quiet"]
+    assert cli.main([*argv, "--profile", "demo", "--no-figures"]) == 0
+    recorded = re.search(r"Command: `sksiam (.*?)`", (out / "report.md").read_text())
+    again = shlex.split(recorded.group(1))
+    assert again[again.index("--networks") + 1] == ","
+    assert cli.main([*again, "--resume", "--quiet"]) == 0
+
+
 def test_reproduce_audit_is_labelled(synthetic_jigsaws, tmp_path, capsys):
     out = tmp_path / "audit"
     argv = ["reproduce", "--out", str(out), "--setups", "G*T*", "--networks", "cnn"]

@@ -97,7 +97,8 @@ def run_reproduce(args):
             f"\nWrote results.csv, summary.md, summary.csv and report.md to {args.out}"
         )
 
-    options = ["--setups", *args.setups, "--networks", *args.networks]
+    # No network at all is written "--networks ,": the option needs a value.
+    options = ["--setups", *args.setups, "--networks", *(args.networks or [","])]
     options += ["--baselines", *args.baselines, "--profile", args.profile]
     command_line = _command_line(
         "reproduce", args, options, flags=("tune",), optional=("audit",)

@@ -449,7 +449,6 @@ def run_leaderboard(
     fingerprint = data.fingerprint()
     out_dir = Path(out_dir)
     units_dir = out_dir / "units"
-    units_dir.mkdir(parents=True, exist_ok=True)
 
     units = [
         _Unit(c, setup, det, fold)

@@ -488,6 +488,8 @@ def _units_to_run(units, configs, units_dir, out_dir, resume, kind):
     """
     hashes = {u: _config_hash(configs[u]) for u in units}
     check_resume(out_dir, len(list(units_dir.glob("*.json"))), "unit", resume, kind)
+    # Only now: a refused folder is left as it was.
+    units_dir.mkdir(parents=True, exist_ok=True)
     todo = [u for u in units if not _is_done(units_dir, u, hashes[u])]
     return hashes, todo
 
@@ -849,7 +851,6 @@ def run_experiments(
     fingerprint = data.fingerprint()
     out_dir = Path(out_dir)
     units_dir = out_dir / "units"
-    units_dir.mkdir(parents=True, exist_ok=True)
 
     units = []
     for protocol in protocols:

@@ -232,6 +232,8 @@ def test_one_folder_holds_one_kind_of_run(bunch, tmp_path):
                 resume=resume,
                 progress=False,
             )
+    # The refused run left the folder as it was.
+    assert not (tmp_path / "units").exists()
 
 
 def test_a_failing_fold_is_named(bunch):
