@@ -163,7 +163,8 @@ def _check_layout(home, source, tasks):
 def _read_meta(path):
     """trial -> skill letter, from a tab separated meta file."""
     skills = {}
-    text = path.read_text(encoding="utf-8", errors="replace")
+    # utf-8-sig: a byte-order mark (Windows editors' UTF-8) is not a trial name.
+    text = path.read_text(encoding="utf-8-sig", errors="replace")
     for lineno, line in enumerate(text.splitlines(), 1):
         fields = line.split()
         if not fields:
@@ -187,6 +188,9 @@ def _kinematics_files(folder, task):
     files = {}
     for path in sorted(folder.iterdir()):
         name = path.name
+        if name.startswith("."):
+            # Hidden files: macOS's "._<name>" resource forks, editors' swap files.
+            continue
         if name.endswith(".txt.gz"):
             trial = name[: -len(".txt.gz")]
         elif name.endswith(".txt"):
@@ -741,7 +745,8 @@ def load_jigsaws(
             "They are listed in bunch.missing and counted by "
             f"sksiam.datasets.summarize.{hint}",
             MissingKinematicsWarning,
-            stacklevel=2,
+            # load_jigsaws' caller, past validate_params' wrapper.
+            stacklevel=3,
         )
 
     n_frames = present["trial"].map({t: len(a) for t, a in trials.items()})

@@ -412,6 +412,23 @@ def test_meta_file_without_a_trial_names_the_file(tree):
     assert str(meta) in str(e.value) and "Suturing_B002" in str(e.value)
 
 
+def test_a_windows_saved_meta_file_and_hidden_files_read_as_the_release(tree):
+    root, _ = tree
+    expected = _load(root).frame
+    meta = root / "Suturing" / "meta_file_Suturing.txt"
+    meta.write_bytes(b"\xef\xbb\xbf" + meta.read_bytes())  # Notepad's UTF-8
+    folder = root / "Suturing/kinematics/AllGestures"
+    (folder / "._Suturing_B001.txt").write_bytes(b"\x00\x05\x16\x07")  # macOS
+    pd.testing.assert_frame_equal(_load(root).frame, expected)
+
+
+def test_the_missing_kinematics_warning_points_at_the_caller(tree):
+    root, _ = tree
+    with pytest.warns(MissingKinematicsWarning) as record:
+        load_jigsaws(root, cache=False)
+    assert record[0].filename == __file__
+
+
 def test_a_misnamed_kinematics_file_is_named_in_the_warning(tree):
     root, _ = tree
     folder = root / "Suturing/kinematics/AllGestures"
