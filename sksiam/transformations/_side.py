@@ -267,7 +267,16 @@ class WindowContext(_SideTransformer):
                 )
                 + "."
             )
-        return X[col].to_numpy(dtype=object)
+        values = X[col].to_numpy(dtype=object)
+        absent = pd.isna(values)
+        if absent.any():
+            # NaN is no category: sorting it fails, and it never equals itself.
+            raise ValueError(
+                f"WindowContext: X row {int(np.flatnonzero(absent)[0])} has no "
+                f"{col!r} (a missing value); an indicator column needs a value in "
+                "every row."
+            )
+        return values
 
     def _offsets(self, X, n):
         if isinstance(X, pd.DataFrame) and WINDOW_OFFSET in X.columns:

@@ -124,6 +124,21 @@ def test_context_fixed_categories(windowed):
         WindowContext(indicators=("task",), categories={"gesture": seen}).fit(windowed)
 
 
+@pytest.mark.parametrize("dtype", ["str", "object", "category", "float", "Int64"])
+def test_context_refuses_a_missing_indicator_value(windowed, dtype):
+    gestures = windowed["gesture"].str.removeprefix("G")
+    if dtype in ("float", "Int64"):
+        gestures = gestures.astype(int)
+    gaps = windowed.assign(gesture=gestures.astype(dtype))
+    gaps.loc[gaps.index[3], "gesture"] = None
+    ctx = WindowContext(indicators=("gesture",))
+    with pytest.raises(ValueError, match="X row 3 has no 'gesture'"):
+        ctx.fit(gaps)
+    ctx.fit(windowed.assign(gesture=gestures.astype(dtype)))
+    with pytest.raises(ValueError, match="X row 3 has no 'gesture'"):
+        ctx.transform(gaps)
+
+
 def test_context_stream_needs_its_indicators_in_the_context(windowed):
     stream = WindowContext(indicators=("task", "gesture")).fit(windowed).stream()
     window = windowed["kinematics"].iloc[0][:1]
