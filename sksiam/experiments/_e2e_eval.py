@@ -75,7 +75,11 @@ __all__ = ["evaluate_end_to_end"]
         "frame_rate": [Interval(Real, 0, None, closed="neither")],
         "return_models": ["boolean"],
         "verbose": ["verbose"],
-        "n_jobs": [Integral, None],
+        "n_jobs": [
+            Interval(Integral, None, -1, closed="right"),
+            Interval(Integral, 1, None, closed="left"),
+            None,
+        ],
         "out_dir": [str, os.PathLike, None],
         "resume": ["boolean"],
     },
@@ -165,9 +169,12 @@ def evaluate_end_to_end(
     preprocessing : Pipeline, default=None
         See :func:`stream_windows`.
     cv : cross-validation splitter, default=None
-        Splits the windows table (a DataFrame with the trial columns); None
-        is :class:`~sksiam.model_selection.LeaveOneSupertrialOut`, which keeps
-        every trial's windows on one side.
+        Splits the windows table (a DataFrame with the trial columns,
+        ``cv.split(table, y)``, no groups); None is
+        :class:`~sksiam.model_selection.LeaveOneSupertrialOut`. Every split
+        must keep each trial's windows on one side (an error names the first
+        fold that does not), as it and
+        :class:`~sksiam.model_selection.LeaveOneUserOut` do.
     threshold : float or "recall", default=0.5
         Alarm threshold on the error probability. ``"recall"`` sets one
         threshold per fold from its training trials only: by leave one
@@ -376,6 +383,18 @@ def evaluate_end_to_end(
     # LOUO) when the splitter reads a column.
     group_col = getattr(cv, "_column", None)
     splits = list(cv.split(windows.drop(columns=KINEMATICS), run.error))
+    trials = windows["trial"].to_numpy()
+    for fold, (train, test) in enumerate(splits, start=1):
+        # The monitor replays whole trials, and "recall" thresholds come from
+        # the training trials: a trial on both sides would leak into both.
+        shared = np.intersect1d(trials[train], trials[test])
+        if len(shared):
+            raise ValueError(
+                f"evaluate_end_to_end: fold {fold} of cv={cv!r} puts windows of "
+                f"trial(s) {shared[:3].tolist()} on both sides; the evaluation "
+                "needs whole trials on one side (LeaveOneSupertrialOut, "
+                "LeaveOneUserOut)."
+            )
     store = _fold_store(
         out_dir,
         resume,

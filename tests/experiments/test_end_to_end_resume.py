@@ -245,3 +245,13 @@ def test_a_failing_fold_is_named(bunch):
 
     with pytest.raises(ValueError, match=r"end-to-end fold 3: .*boom"):
         evaluate_end_to_end(bunch, **settings(detector=Failing(), threshold=0.5))
+
+
+def test_a_splitter_that_cuts_trials_is_refused(bunch):
+    from sklearn.model_selection import KFold
+
+    cv = KFold(3, shuffle=True, random_state=0)
+    with pytest.raises(ValueError, match=r"fold 1 of cv=KFold.* on both sides"):
+        evaluate_end_to_end(bunch, cv=cv, **settings())
+    with pytest.raises(ValueError, match="'n_jobs' parameter"):
+        evaluate_end_to_end(bunch, n_jobs=0, **settings())
