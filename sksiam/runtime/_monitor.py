@@ -540,7 +540,7 @@ class RuntimeMonitor:
         for name, step in steps[:w]:
             if not hasattr(step, "stream"):
                 refuse(name, step)
-        for _, step in steps[:-1]:
+        for _, step in steps:
             check_is_fitted(step)
         self._frame_stages = [step.stream() for _, step in steps[:w]]
         for (name, step), stream in zip(steps[:w], self._frame_stages, strict=True):
@@ -598,17 +598,19 @@ class RuntimeMonitor:
                     f"RuntimeMonitor: context must be a dict such as "
                     f"{{'task': 'Suturing'}}; got {type(context).__name__}."
                 )
-            self.context = dict(context or {})
-            if "gesture" in self.context:
+            given = dict(context or {})
+            if "gesture" in given:
                 raise ValueError(
                     "RuntimeMonitor: give the gesture to update(), not in context."
                 )
             # Side-feature streams that read the context (the task or skill
             # indicators of WindowContext) are checked before the first
-            # window; the gesture comes with every window.
-            first = {**self.context, "gesture": None}
+            # window; the gesture comes with every window. A refused context
+            # leaves the monitor as it was.
+            first = {**given, "gesture": None}
             self._detector.check_context(first)
             self._chain.check_context(first, values=True)
+            self.context = given
         for stage in [*self._frame_stages, self._windows, self._chain, self._detector]:
             stage.reset()
         self.n_frames_seen = 0
@@ -683,6 +685,16 @@ class RuntimeMonitor:
             values = np.asarray(frames, dtype=object)
         except ValueError:  # ragged
             values = None
+        if values is not None and values.ndim == 1 and len(values):
+            # Frames of unequal lengths (a list of lists): name the first odd one.
+            lengths = [np.size(v) if np.ndim(v) else -1 for v in values]
+            if min(lengths) >= 0 and len(set(lengths)) > 1:
+                i = next(k for k, n in enumerate(lengths) if n != self.n_columns)
+                raise ValueError(
+                    f"RuntimeMonitor: frame {first + i} (counted from 0 since "
+                    f"reset; frame {i} of this call) has {lengths[i]} values, not "
+                    f"{self.n_columns}; no frame of this call was consumed."
+                ) from error
         if values is not None and values.ndim in (1, 2):
             values = values.reshape(-1, values.shape[-1])
             for i, j in np.ndindex(values.shape):
@@ -780,6 +792,8 @@ class RuntimeMonitor:
         if n == 0:
             return []
         gestures = None
+        if isinstance(gesture, np.ndarray) and gesture.ndim == 0:
+            gesture = gesture.item()  # one label, as a Python object
         if gesture is not None and not isinstance(gesture, str) and np.ndim(gesture):
             gestures = list(gesture)
             if len(gestures) != n:
@@ -787,6 +801,9 @@ class RuntimeMonitor:
                     f"RuntimeMonitor: gesture has {len(gestures)} entries for {n} "
                     "frames; give one gesture, or one per frame."
                 )
+            if any(g is None for g in gestures):
+                # A frame without a gesture needs it predicted, as gesture=None.
+                self._detector.check_gesture_source()
         elif gesture is None:
             self._detector.check_gesture_source()
         a, held = self._fill_nonfinite(a)

@@ -6,6 +6,7 @@ import warnings
 import numpy as np
 import pandas as pd
 import pytest
+from sklearn.base import clone
 from sklearn.pipeline import make_pipeline
 
 from sksiam.classification import (
@@ -355,6 +356,14 @@ def test_gesture_is_required_when_routing_by_gesture(synthetic):
     with pytest.raises(ValueError, match="routes windows by gesture.*gesture="):
         monitor.update(frame)
     assert monitor.n_frames_seen == 0
+    # Nor may one frame of a per-frame list go without it.
+    frames = spinning_trial(synthetic, n_frames=59)
+    with pytest.raises(ValueError, match="routes windows by gesture.*gesture="):
+        monitor.update(frames, gesture=["G1"] * 58 + [None])
+    assert monitor.n_frames_seen == 0
+    # A 0-d array is one label, as a string is.
+    events = monitor.update(frames, gesture=np.array("G2"))
+    assert [e.gesture for e in events] == ["G2"]
 
 
 def test_task_context_for_gsts(synthetic):
@@ -374,6 +383,11 @@ def test_task_context_for_gsts(synthetic):
         RuntimeMonitor(pipe, context={"task": "suturing"})
     with pytest.raises(ValueError, match=r"task='suturing'"):
         monitor.reset(context={"task": "suturing"})
+    # The refused reset changed nothing: the stream goes on as it was.
+    assert monitor.context == {"task": "Needle_Passing"}
+    with pytest.raises(ValueError, match="not in context"):
+        monitor.reset(context={"task": "Suturing", "gesture": "G1"})
+    assert monitor.context == {"task": "Needle_Passing"}
 
 
 def test_context_values_are_checked_where_every_row_was_seen():
@@ -475,6 +489,12 @@ def test_bad_pipelines_and_parameters(synthetic):
     odd = make_pipeline(FunctionTransformer(), SlidingWindows(), WindowRecorder())
     with pytest.raises(ValueError, match=r"'functiontransformer' .*before SlidingW"):
         RuntimeMonitor(odd)
+    from sklearn.exceptions import NotFittedError
+
+    unfitted = clone(pipe)
+    unfitted.steps[:-1] = pipe.steps[:-1]
+    with pytest.raises(NotFittedError):
+        RuntimeMonitor(unfitted)
     for kwargs, match in [
         ({"threshold": 1.5}, "threshold"),
         ({"nonfinite": "drop"}, "nonfinite"),
@@ -627,4 +647,8 @@ def test_non_numeric_values_are_named_by_frame_and_column(synthetic):
         list(monitor.replay(chunk))  # a replay counts from its first frame
     with pytest.raises(ValueError, match="frames must be numbers"):
         monitor.update("frame")
+    ragged = [list(row) for row in trial[10:13]]
+    ragged[1] = ragged[1][:75]
+    with pytest.raises(ValueError, match=r"frame 11 .*frame 1 of this call\) has 75"):
+        monitor.update(ragged)
     assert monitor.n_frames_seen == 10
