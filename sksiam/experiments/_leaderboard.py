@@ -237,6 +237,12 @@ def _run_unit(unit, data, detector, tune, inner_folds=None):
     classes = np.asarray(fitted.classes_)
     pos = np.flatnonzero(classes == 1)
     p1 = proba[:, pos[0]] if len(pos) else np.zeros(len(proba))
+    if not np.isfinite(p1).all():
+        raise RuntimeError(
+            f"sksiam benchmark: unit {unit.label} gave {int((~np.isfinite(p1)).sum())}"
+            " non-finite error probabilities (NaN or infinity); no score is "
+            "defined for them."
+        )
     counts = data.counts[test]
     position = np.arange(len(rows)) - np.repeat(np.cumsum(counts) - counts, counts)
     meta = data.meta.iloc[test]
@@ -752,6 +758,15 @@ def _check_predictions(predictions):
         )
     if predictions.empty:
         raise ValueError("predictions is empty; nothing to summarize.")
+    proba = pd.to_numeric(predictions["proba"], errors="coerce").to_numpy(float)
+    bad = ~np.isfinite(proba)
+    if bad.any():
+        first = predictions.iloc[int(np.flatnonzero(bad)[0])]
+        unit = ", ".join(f"{c}={first[c]}" for c in ("cv", "setup", "detector", "fold"))
+        raise ValueError(
+            f"predictions hold {int(bad.sum())} non-finite or missing 'proba' "
+            f"value(s), the first of unit {unit}; no score is defined for them."
+        )
 
 
 @validate_params(
@@ -1195,7 +1210,9 @@ def format_leaderboard(board, paired=None, *, command=None, footer=None):
                 ref = here["reference"].iloc[0]
                 for _, p in here[here["reference"] == ref].iterrows():
                     deltas[p["detector"]] = (
-                        f"{p['difference']:+.3f} [{p['ci_low']:+.3f}, "
+                        "-"  # undefined (a side without both classes), as _cell
+                        if pd.isna(p["difference"])
+                        else f"{p['difference']:+.3f} [{p['ci_low']:+.3f}, "
                         f"{p['ci_high']:+.3f}]"
                     )
         n = block.iloc[0]

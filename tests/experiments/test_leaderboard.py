@@ -195,6 +195,25 @@ def test_summary_equals_a_hand_computation():
     assert "sksiam benchmark --x" in text and "AUC vs ref" in text
 
 
+def test_undefined_and_non_finite_predictions():
+    pred = _hand_predictions()
+    # Needle Passing without an erroneous window: its AUCs and their paired
+    # difference are undefined, and printed as "-".
+    one_class = pred.assign(
+        label=np.where(pred["task"] == "Needle_Passing", 0, pred["label"])
+    )
+    board, paired = summarize_leaderboard(
+        one_class, n_bootstraps=20, references=["ref"], random_state=0
+    )
+    text = format_leaderboard(board, paired)
+    assert "nan" not in text.lower()
+    # A NaN probability has no score: named by its unit, not sklearn's message.
+    broken = pred.copy()
+    broken.loc[5, "proba"] = np.nan
+    with pytest.raises(ValueError, match=r"1 non-finite .* unit cv=loso, setup=G\*T\*"):
+        summarize_leaderboard(broken, n_bootstraps=20, references=["ref"])
+
+
 def test_bootstrap_equals_weighted_sklearn():
     """The vectorised resamples score like sklearn with the trials' counts."""
     rng = np.random.default_rng(0)
