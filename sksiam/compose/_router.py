@@ -489,6 +489,12 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
             self.n_features_in_ = n_features.pop()
         elif hasattr(self, "n_features_in_"):
             del self.n_features_in_
+        # Column names as the models saw them, where they agree (by=None: one).
+        names = [getattr(e, "feature_names_in_", None) for e in fitted]
+        if names and all(n is not None and np.array_equal(n, names[0]) for n in names):
+            self.feature_names_in_ = names[0]
+        elif hasattr(self, "feature_names_in_"):
+            del self.feature_names_in_
         if self.unknown_key == "fallback":
             self.fallback_estimator_ = clone(self.estimator).fit(
                 X, y, **routed.estimator.fit

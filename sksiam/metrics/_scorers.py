@@ -287,6 +287,9 @@ class _WindowCurveScorer(_BaseScorer):
         )
         self._scorer = scorer
         self._thresholds = thresholds
+        # The window scorer's metadata request (set_score_request), as
+        # scikit-learn's _CurveScorer.from_scorer transfers it.
+        self._metadata_request = scorer.get_metadata_routing()
 
     def __repr__(self):
         return f"_WindowCurveScorer({self._scorer!r}, thresholds={self._thresholds!r})"

@@ -336,3 +336,11 @@ def test_common_checks_skip_routing_by_columns_with_one_clear_warning():
     assert [r["status"] for r in results] == ["passed"]
     with pytest.raises(TypeError, match="needs a DataFrame with the column"):
         GestureRouter(WindowClassifier()).fit(np.zeros((4, 3)), [0, 1, 0, 1])
+
+
+def test_router_by_none_records_the_column_names_its_model_saw():
+    X = pd.DataFrame(np.random.RandomState(0).normal(size=(30, 3)), columns=list("abc"))
+    y = np.arange(30) % 2
+    router = GestureRouter(LogisticRegression(), by=None).fit(X, y)
+    assert router.feature_names_in_.tolist() == ["a", "b", "c"]
+    assert router.n_features_in_ == 3

@@ -211,3 +211,16 @@ def test_a_fold_without_a_score_is_an_error_not_the_lowest_threshold():
     # Without the subset every fold is scored: a threshold is chosen.
     scorer = make_window_scorer("f1", zero_division=0.0)
     assert np.isfinite(tuned.set_params(scoring=scorer).fit(X, y).best_score_)
+
+
+def test_the_curve_scorer_keeps_the_window_scorer_metadata_request():
+    import sklearn
+
+    from sksiam.metrics import make_window_scorer
+
+    with sklearn.config_context(enable_metadata_routing=True):
+        for request in (False, True):
+            scorer = make_window_scorer("f1").set_score_request(sample_weight=request)
+            tuned = WindowThresholdClassifierCV(summary_pipe(), scoring=scorer)
+            curve = tuned._get_curve_scorer().get_metadata_routing()
+            assert curve.score.requests["sample_weight"] is request
