@@ -9,7 +9,7 @@ from sklearn.linear_model import LogisticRegression
 from sklearn.model_selection import check_cv
 from sklearn.model_selection._search import BaseSearchCV
 from sklearn.pipeline import Pipeline
-from sklearn.utils import Bunch, _safe_indexing
+from sklearn.utils import Bunch, _safe_indexing, get_tags
 from sklearn.utils._param_validation import HasMethods, StrOptions
 from sklearn.utils.metaestimators import _BaseComposition
 from sklearn.utils.validation import (
@@ -370,6 +370,13 @@ class _BaseWindowEnsemble(MetaEstimatorMixin, ClassifierMixin, _BaseComposition)
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
         tags.input_tags.three_d_array = True
+        # A member that needs a DataFrame (a router by a column) makes the
+        # ensemble need one.
+        tags.input_tags.two_d_array = all(
+            get_tags(est).input_tags.two_d_array
+            for _, est in self.estimators
+            if not (isinstance(est, str) and est == "drop")
+        )
         return tags
 
 

@@ -725,6 +725,7 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
         tags.classifier_tags.poor_score = inner.classifier_tags.poor_score
         if self.by is None:
             tags.input_tags.sparse = inner.input_tags.sparse
+            tags.input_tags.two_d_array = inner.input_tags.two_d_array
         else:
             # Keys are read from DataFrame columns: no plain 2-D array will do.
             # sklearn's common checks, which pass only such arrays, then skip

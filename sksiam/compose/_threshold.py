@@ -253,5 +253,6 @@ class WindowThresholdClassifierCV(TunedThresholdClassifierCV):
         tags = super().__sklearn_tags__()
         inner = get_tags(self.estimator).input_tags
         tags.input_tags.three_d_array = inner.three_d_array
+        tags.input_tags.two_d_array = inner.two_d_array
         tags.input_tags.allow_nan = inner.allow_nan
         return tags

@@ -344,3 +344,25 @@ def test_router_by_none_records_the_column_names_its_model_saw():
     router = GestureRouter(LogisticRegression(), by=None).fit(X, y)
     assert router.feature_names_in_.tolist() == ["a", "b", "c"]
     assert router.n_features_in_ == 3
+
+
+def test_wrappers_of_a_router_by_a_column_need_a_dataframe_too():
+    from sklearn.utils import get_tags
+
+    from sksiam.compose import (
+        WindowStackingClassifier,
+        WindowThresholdClassifierCV,
+        WindowVotingClassifier,
+    )
+
+    router = GestureRouter(WindowClassifier(), by="gesture")
+    assert not get_tags(router).input_tags.two_d_array
+    for wrapper in (
+        GestureRouter(router, by=None),
+        WindowThresholdClassifierCV(router),
+        WindowVotingClassifier([("r", router), ("w", WindowClassifier())]),
+        WindowStackingClassifier([("r", router), ("w", WindowClassifier())]),
+    ):
+        assert not get_tags(wrapper).input_tags.two_d_array, wrapper
+    plain = WindowThresholdClassifierCV(WindowClassifier())
+    assert get_tags(plain).input_tags.two_d_array
