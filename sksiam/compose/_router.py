@@ -30,6 +30,7 @@ from sklearn.utils.validation import (
 
 from ..classification import TrivialWindowClassifier
 from ..utils import SIDE_FEATURES, natural_sort_key
+from ..utils._predict import _resolve_window_estimator
 from ..utils._predict import predict_proba_windows as _predict_proba_windows
 from ..utils._predict import predict_windows as _predict_windows
 from ..utils._windows import _check_row_labels
@@ -603,6 +604,33 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
             out[idx] = est.predict(_rows(Xr, idx))
         return out
 
+    def _window_view(self, X):
+        """The window answers on `X` and the windows they belong to.
+
+        A routed pipeline may cut its own windows from `X` (it holds
+        :class:`~sksiam.transformations.SlidingWindows`), so the windows are
+        those each key's model sees, put back in row order; this is how
+        :func:`sksiam.metrics.predict_proba_windows` and the window scorers
+        find them.
+        """
+        check_is_fitted(self)
+        parts, positions = [], []
+        n = _n_rows(X)
+        for est, idx, Xr in self._route(X):
+            _, Xt = _resolve_window_estimator(est, _rows(Xr, idx))
+            parts.append(Xt)
+            positions.append(np.arange(n)[idx])
+        order = np.argsort(np.concatenate(positions), kind="stable")
+        if len(parts) == 1 and np.array_equal(order, np.arange(n)):
+            windows = parts[0]
+        elif all(isinstance(p, pd.DataFrame) for p in parts):
+            windows = pd.concat(parts, ignore_index=True).iloc[order]
+            windows = windows.reset_index(drop=True)
+        else:
+            stacks = [stack for part in parts for stack in part]
+            windows = [stacks[i] for i in order]
+        return _RouterWindows(self, X), windows
+
     def _window_answers(self, X, predict):
         """`predict` (window answers and rows) of every routed model, in row order."""
         check_is_fitted(self)
@@ -753,6 +781,24 @@ def _mask(keys, key_set):
 
 def _n_rows(X):
     return _num_samples(X)
+
+
+class _RouterWindows:
+    """A fitted router's window answers on one `X` (see ``_window_view``).
+
+    The methods take the routed windows ``Xt`` for the window protocol's
+    signature and answer for the `X` given at construction.
+    """
+
+    def __init__(self, router, X):
+        self.router, self.X = router, X
+        self.classes_ = router.classes_
+
+    def predict_proba_windows(self, Xt=None):
+        return self.router.predict_proba_windows(self.X)
+
+    def predict_windows(self, Xt=None):
+        return self.router.predict_windows(self.X)
 
 
 def _rows(X, idx):

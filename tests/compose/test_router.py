@@ -366,3 +366,28 @@ def test_wrappers_of_a_router_by_a_column_need_a_dataframe_too():
         assert not get_tags(wrapper).input_tags.two_d_array, wrapper
     plain = WindowThresholdClassifierCV(WindowClassifier())
     assert get_tags(plain).input_tags.two_d_array
+
+
+def test_window_scorers_through_a_router_of_windowing_pipelines(synthetic):
+    """The routed pipelines cut their own windows: rows follow those windows."""
+    from sklearn.metrics import f1_score
+    from sklearn.pipeline import make_pipeline
+
+    from sksiam.metrics import make_window_scorer, predict_proba_windows
+    from sksiam.transformations import SlidingWindows
+
+    X, y = synthetic.frame, synthetic.frame["error"].to_numpy()
+    pipe = make_pipeline(SlidingWindows(30, 30), WindowClassifier(features="summary"))
+    router = GestureRouter(pipe, by="task").fit(X, y)
+    proba, rows = predict_proba_windows(router, X)
+    expected = np.empty(len(proba), dtype=int)
+    for task in X["task"].unique():
+        idx = np.flatnonzero(X["task"].to_numpy() == task)
+        _, key_rows = predict_proba_windows(router.estimators_[task], X.iloc[idx])
+        expected[np.isin(rows, idx)] = idx[key_rows]
+    np.testing.assert_array_equal(rows, expected)
+    assert np.all(np.diff(rows) >= 0) and len(rows) == len(router.predict_windows(X))
+    labels = router.predict_windows(X)
+    assert make_window_scorer("f1")(router, X, y) == pytest.approx(
+        f1_score(y[rows], labels)
+    )
