@@ -28,11 +28,9 @@ from sklearn.utils.validation import (
     check_is_fitted,
 )
 
-from ..classification import TrivialWindowClassifier
-from ..utils import SIDE_FEATURES, natural_sort_key
+from ..classification import BaseWindowClassifier, TrivialWindowClassifier
+from ..utils import SIDE_FEATURES, natural_sort_key, window_rows
 from ..utils._predict import _resolve_window_estimator
-from ..utils._predict import predict_proba_windows as _predict_proba_windows
-from ..utils._predict import predict_windows as _predict_windows
 from ..utils._windows import _check_row_labels
 
 __all__ = ["GestureRouter", "UnknownKeyWarning", "SETUPS"]
@@ -604,6 +602,11 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
             out[idx] = est.predict(_rows(Xr, idx))
         return out
 
+    def _routed_windows(self, X):
+        """Every routed model resolved on its rows of `X`, in one pass."""
+        check_is_fitted(self)
+        return _RouterWindows(self, X, list(self._route(X)))
+
     def _window_view(self, X):
         """The window answers on `X` and the windows they belong to.
 
@@ -611,38 +614,14 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
         :class:`~sksiam.transformations.SlidingWindows`), so the windows are
         those each key's model sees, put back in row order; this is how
         :func:`sksiam.metrics.predict_proba_windows` and the window scorers
-        find them.
+        find them. Window classifiers read the windows of `X` as they are:
+        the router answers for them itself.
         """
         check_is_fitted(self)
-        parts, positions = [], []
-        n = _n_rows(X)
-        for est, idx, Xr in self._route(X):
-            _, Xt = _resolve_window_estimator(est, _rows(Xr, idx))
-            parts.append(Xt)
-            positions.append(np.arange(n)[idx])
-        order = np.argsort(np.concatenate(positions), kind="stable")
-        if len(parts) == 1 and np.array_equal(order, np.arange(n)):
-            windows = parts[0]
-        elif all(isinstance(p, pd.DataFrame) for p in parts):
-            windows = pd.concat(parts, ignore_index=True).iloc[order]
-            windows = windows.reset_index(drop=True)
-        else:
-            stacks = [stack for part in parts for stack in part]
-            windows = [stacks[i] for i in order]
-        return _RouterWindows(self, X), windows
-
-    def _window_answers(self, X, predict):
-        """`predict` (window answers and rows) of every routed model, in row order."""
-        check_is_fitted(self)
-        answers, rows = [], []
-        for est, idx, Xr in self._route(X):
-            # A routed pipeline may make the windows itself: take each window's
-            # row from the routed model, then put the windows back in row order.
-            answer, key_rows = predict(est, _rows(Xr, idx))
-            answers.append(answer)
-            rows.append(key_rows if isinstance(idx, slice) else idx[key_rows])
-        order = np.argsort(np.concatenate(rows), kind="stable")
-        return np.concatenate(answers)[order]
+        if isinstance(self.estimator, BaseWindowClassifier):
+            return self, X
+        view = self._routed_windows(X)
+        return view, view.windows()
 
     @available_if(_estimator_has("predict_proba"))
     def predict_proba_windows(self, X):
@@ -659,11 +638,7 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
             Window probabilities, row after row.
         """
 
-        def predict(est, Xk):
-            proba, rows = _predict_proba_windows(est, Xk)
-            return self._expand_proba(est, proba), rows
-
-        return self._window_answers(X, predict)
+        return self._routed_windows(X).predict_proba_windows()
 
     @available_if(_estimator_has("predict_proba"))
     def predict_windows(self, X):
@@ -685,7 +660,7 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
         y_windows : ndarray of shape (n_windows,)
             Predicted window labels, row after row.
         """
-        return self._window_answers(X, _predict_windows)
+        return self._routed_windows(X).predict_windows()
 
     @available_if(_estimator_has("predict_proba"))
     def predict_log_proba(self, X):
@@ -784,21 +759,52 @@ def _n_rows(X):
 
 
 class _RouterWindows:
-    """A fitted router's window answers on one `X` (see ``_window_view``).
+    """A fitted router's window answers on one `X`, each model resolved once.
 
-    The methods take the routed windows ``Xt`` for the window protocol's
-    signature and answer for the `X` given at construction.
+    Each key's model is resolved on its rows (a routed pipeline may cut the
+    windows itself); the answers are put back in row order. The methods take
+    the windows ``Xt`` for the window protocol's signature and answer for the
+    `X` given at construction.
     """
 
-    def __init__(self, router, X):
-        self.router, self.X = router, X
-        self.classes_ = router.classes_
+    def __init__(self, router, X, routes):
+        self.router, self.classes_ = router, router.classes_
+        self.n_rows = _n_rows(X)
+        self.parts, rows = [], []
+        for est, idx, Xr in routes:
+            inner, Xt = _resolve_window_estimator(est, _rows(Xr, idx))
+            positions = np.arange(self.n_rows)[idx]
+            self.parts.append((est, inner, Xt, positions))
+            rows.append(positions[window_rows(Xt)])
+        self.order = np.argsort(np.concatenate(rows), kind="stable")
+
+    def _answers(self, answer):
+        return np.concatenate([answer(*part) for part in self.parts])[self.order]
 
     def predict_proba_windows(self, Xt=None):
-        return self.router.predict_proba_windows(self.X)
+        return self._answers(
+            lambda est, inner, Xk, _: self.router._expand_proba(
+                est, np.asarray(inner.predict_proba_windows(Xk))
+            )
+        )
 
     def predict_windows(self, Xt=None):
-        return self.router.predict_windows(self.X)
+        return self._answers(
+            lambda est, inner, Xk, _: np.asarray(inner.predict_windows(Xk))
+        )
+
+    def windows(self):
+        """The windows the models see, as rows of `X` in row order."""
+        parts = [Xt for _, _, Xt, _ in self.parts]
+        order = np.argsort(np.concatenate([p for *_, p in self.parts]), kind="stable")
+        if len(parts) == 1 and np.array_equal(order, np.arange(self.n_rows)):
+            return parts[0]
+        if all(isinstance(p, pd.DataFrame) for p in parts):
+            return (
+                pd.concat(parts, ignore_index=True).iloc[order].reset_index(drop=True)
+            )
+        stacks = [stack for part in parts for stack in part]
+        return [stacks[i] for i in order]
 
 
 def _rows(X, idx):
