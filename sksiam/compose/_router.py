@@ -12,6 +12,7 @@ from sklearn.base import (
     _fit_context,
     clone,
 )
+from sklearn.pipeline import Pipeline
 from sklearn.utils import _safe_indexing, get_tags
 from sklearn.utils._metadata_requests import (
     MetadataRouter,
@@ -470,7 +471,7 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
                     f"only ({y_key[0]!r}); its model predicts that class.",
                     UnknownKeyWarning,
                 )
-                est, params = TrivialWindowClassifier(strategy="majority"), {}
+                est, params = _constant_model(self.estimator), {}
                 self.single_class_keys_.append(key)
             elif key in previous:
                 est = previous[key]
@@ -756,6 +757,21 @@ def _mask(keys, key_set):
 
 def _n_rows(X):
     return _num_samples(X)
+
+
+def _constant_model(estimator):
+    """The model of a key with one class: that class, on `estimator`'s windows.
+
+    A routed pipeline may cut its own windows (or transform them), so the
+    constant classifier comes after a clone of the pipeline's steps and
+    answers for the windows they make, as the key's model would.
+    """
+    constant = TrivialWindowClassifier(strategy="majority")
+    if isinstance(estimator, Pipeline) and len(estimator.steps) > 1:
+        pipe = clone(estimator)
+        pipe.steps[-1] = (pipe.steps[-1][0], constant)
+        return pipe
+    return constant
 
 
 class _RouterWindows:

@@ -4,6 +4,12 @@ import numpy as np
 from sklearn.base import BaseEstimator, TransformerMixin, _fit_context, clone
 from sklearn.model_selection import check_cv
 from sklearn.utils import _safe_indexing
+from sklearn.utils._metadata_requests import (
+    MetadataRouter,
+    MethodMapping,
+    _routing_enabled,
+    process_routing,
+)
 from sklearn.utils._param_validation import HasMethods
 from sklearn.utils.validation import (
     _check_method_params,
@@ -119,6 +125,24 @@ class CrossFitScores(_RowsOutputMixin, TransformerMixin, BaseEstimator):
         self.n_side_in_ = 0 if side is None else side.shape[1]
         return np.asarray(y)
 
+    def _splitter(self, y):
+        cv = LeaveOneSupertrialOut() if self.cv is None else self.cv
+        return check_cv(cv, y, classifier=True)
+
+    def _routed(self, method, fit_params):
+        """(params of estimator.fit, params of cv.split) for `method`'s call.
+
+        With scikit-learn's metadata routing on, each goes where it was
+        requested (``groups`` to the splitter, ``sample_weight`` to the
+        estimator, say); without it, every parameter goes to the estimator's
+        ``fit``, as before routing existed.
+        """
+        if not _routing_enabled():
+            return fit_params, {}
+        routed = process_routing(self, method, **fit_params)
+        split = routed.splitter.split if method == "fit_transform" else {}
+        return routed.estimator.fit, split
+
     def _fit_all(self, X, y, fit_params):
         self.estimator_ = clone(self.estimator).fit(X, y, **fit_params)
         classes = np.asarray(self.estimator_.classes_)
@@ -148,6 +172,7 @@ class CrossFitScores(_RowsOutputMixin, TransformerMixin, BaseEstimator):
             Fitted step.
         """
         y = self._start(X, y)
+        fit_params, _ = self._routed("fit", fit_params)
         self._fit_all(X, y, fit_params)
         return self
 
@@ -170,10 +195,9 @@ class CrossFitScores(_RowsOutputMixin, TransformerMixin, BaseEstimator):
             `X` whose side features end with the cross-fitted score.
         """
         y = self._start(X, y)
-        cv = check_cv(
-            LeaveOneSupertrialOut() if self.cv is None else self.cv, y, classifier=True
-        )
-        folds = list(cv.split(X, y))
+        fit_params, split_params = self._routed("fit_transform", fit_params)
+        cv = self._splitter(y)
+        folds = list(cv.split(X, y, **split_params))
         n_rows = _num_samples(X)
         tested = np.bincount(
             np.concatenate([test for _, test in folds]).astype(int), minlength=n_rows
@@ -253,6 +277,35 @@ class CrossFitScores(_RowsOutputMixin, TransformerMixin, BaseEstimator):
         """
         check_is_fitted(self)
         return _ScoreStream(self)
+
+    def get_metadata_routing(self):
+        """Get metadata routing of this object.
+
+        See scikit-learn's metadata routing user guide for how the routing
+        mechanism works.
+
+        Returns
+        -------
+        routing : MetadataRouter
+            ``fit`` and ``fit_transform`` route to the ``fit`` of
+            `estimator` (the model on all rows and every fold's model);
+            ``fit_transform`` also routes to the ``split`` of `cv`.
+        """
+        return (
+            MetadataRouter(owner=self)
+            .add(
+                estimator=self.estimator,
+                method_mapping=MethodMapping()
+                .add(caller="fit", callee="fit")
+                .add(caller="fit_transform", callee="fit"),
+            )
+            .add(
+                splitter=self._splitter(None),
+                method_mapping=MethodMapping().add(
+                    caller="fit_transform", callee="split"
+                ),
+            )
+        )
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()

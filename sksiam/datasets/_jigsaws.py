@@ -191,9 +191,10 @@ def _kinematics_files(folder, task):
         if name.startswith("."):
             # Hidden files: macOS's "._<name>" resource forks, editors' swap files.
             continue
-        if name.endswith(".txt.gz"):
+        # Any case: a copy made on Windows may spell the suffix ".TXT".
+        if name.lower().endswith(".txt.gz"):
             trial = name[: -len(".txt.gz")]
-        elif name.endswith(".txt"):
+        elif name.lower().endswith(".txt"):
             trial = name[: -len(".txt")]
         else:
             continue
@@ -214,7 +215,7 @@ def _kinematics_files(folder, task):
 
 def _read_bytes(path):
     raw = path.read_bytes()
-    if path.name.endswith(".gz"):
+    if path.name.lower().endswith(".gz"):
         try:
             raw = gzip.decompress(raw)
         except (OSError, EOFError, zlib.error) as exc:
@@ -348,11 +349,11 @@ def _load_all_kinematics(paths, cache_dir):
 def _label_files(folder, include_drafts):
     """The consensus files (one per gesture) and the Error_specific ones."""
     main, modes, drafts = [], [], []
-    for path in sorted(folder.glob("*.csv")):
+    for path in _csv_files(folder):
         (drafts if _is_draft(path) else main).append(path)
     specific = folder / "Error_specific"
     if specific.is_dir():
-        for path in sorted(specific.glob("*.csv")):
+        for path in _csv_files(specific):
             if _is_draft(path) and not include_drafts:
                 drafts.append(path)
             else:
@@ -363,6 +364,21 @@ def _label_files(folder, include_drafts):
             f"{_LAYOUT}."
         )
     return main, modes, drafts
+
+
+def _csv_files(folder):
+    """The label files of `folder`: ``.csv`` in any case, hidden files skipped.
+
+    A copy made on Windows may spell the suffix ``.CSV``; macOS leaves
+    ``._<name>.csv`` resource forks beside the files, which are not labels.
+    """
+    return sorted(
+        path
+        for path in folder.iterdir()
+        if path.suffix.lower() == ".csv"
+        and not path.name.startswith(".")
+        and path.is_file()
+    )
 
 
 def _is_draft(path):
@@ -726,7 +742,7 @@ def load_jigsaws(
         counts = missing.groupby("trial").size()
         names = ", ".join(f"{t} ({n} instances)" for t, n in counts.items())
         task_of = dict(zip(missing["trial"], missing["task"], strict=True))
-        # A file of the trial under another name (.gz, .TXT) is not read.
+        # A file of the trial under another name (.gz, .dat) is not read.
         misnamed = [
             f.name
             for t in counts.index

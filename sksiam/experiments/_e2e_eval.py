@@ -513,7 +513,8 @@ def evaluate_end_to_end(
         per_fold["inner_recall"] = per_fold["fold"].map(by_fold.mean())
     for mode in ("oracle", "predicted"):
         summary[f"f1_{mode}_fold_mean"] = float(per_fold[f"f1_{mode}"].mean())
-        summary[f"f1_{mode}_fold_std"] = float(per_fold[f"f1_{mode}"].std(ddof=0))
+        # The sample standard deviation, as Table I's f1_std.
+        summary[f"f1_{mode}_fold_std"] = float(per_fold[f"f1_{mode}"].std(ddof=1))
     result = Bunch(
         summary=summary,
         per_gesture=_per_gesture(table, error, predicts_gesture, other),

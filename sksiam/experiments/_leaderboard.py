@@ -13,9 +13,11 @@ every detector with reference detectors.
 
 import json
 import os
+import re
 import time
 import warnings
 from collections import Counter
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from numbers import Integral, Real
 from pathlib import Path
@@ -23,6 +25,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 from joblib import delayed
+from sklearn.base import clone
 from sklearn.metrics import (
     average_precision_score,
     precision_recall_curve,
@@ -154,10 +157,51 @@ def _cv_folds(meta, cv):
     return folds
 
 
+#: A name of one's own detector: it goes into the units' file names.
+_DETECTOR_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9.-]*\Z")
+
+
+def _own_detectors(detectors):
+    """Split a dict of `detectors` into their names and the given estimators.
+
+    A value is a :func:`make_detector` name or an unfitted estimator; the
+    names become file names, so they are checked here, before any unit runs.
+    """
+    names, given = [], {}
+    for name, value in detectors.items():
+        if not isinstance(name, str) or not _DETECTOR_NAME.match(name):
+            raise ValueError(
+                f"detectors: the name {name!r} cannot name a unit's files; use "
+                "letters, digits, '.' and '-' (starting with a letter or a "
+                "digit)."
+            )
+        if isinstance(value, str):
+            if value != name:
+                raise ValueError(
+                    f"detectors: {name!r} maps to the detector name {value!r}; "
+                    "a name maps to itself or to an unfitted estimator."
+                )
+        elif not (hasattr(value, "fit") and hasattr(value, "get_params")):
+            raise TypeError(
+                f"detectors: {name!r} maps to {type(value).__name__}, neither a "
+                "make_detector name nor an estimator (with fit and get_params)."
+            )
+        else:
+            given[name] = value
+        names.append(name)
+    return names, given
+
+
 def _leaderboard_detectors(detectors):
-    """The detectors to run: `detectors`, or the default set (see run_leaderboard)."""
+    """The detectors to run: `detectors`, or the default set (see run_leaderboard).
+
+    Returns the names and, for a dict of `detectors`, the estimators it gives.
+    """
     from importlib.util import find_spec
 
+    given = {}
+    if isinstance(detectors, Mapping):
+        detectors, given = _own_detectors(detectors)
     has_sktime = find_spec("sktime") is not None
     if detectors is None:
         detectors = list(LEADERBOARD_DETECTORS)
@@ -170,12 +214,12 @@ def _leaderboard_detectors(detectors):
             )
             detectors.remove("rocket")
     detectors = list(dict.fromkeys(detectors))
-    if "rocket" in detectors and not has_sktime:
+    if "rocket" in detectors and "rocket" not in given and not has_sktime:
         raise ImportError(
             "The 'rocket' detector needs sktime (and numba); install them with: "
             'pip install "sksiam[rocket]", or leave it out of the detectors.'
         )
-    return detectors
+    return detectors, given
 
 
 def _inner_splits(X_train, cv, n_folds):
@@ -197,6 +241,31 @@ def _inner_splits(X_train, cv, n_folds):
         for _, test in splits
     ]
     return splits, groups, held
+
+
+def _searches(fitted):
+    """What a search (``GridSearchCV`` and the like) in the router chose, by key.
+
+    For a detector of one's own that tunes itself on inner folds: the index
+    of the chosen candidate in the search's ``cv_results_``, its inner score
+    and every candidate's mean inner score.
+    """
+    router = fitted.steps[-1][1]
+    out = {}
+    for key, est in getattr(router, "estimators_", {}).items():
+        if hasattr(est, "best_index_") and hasattr(est, "cv_results_"):
+            # A multi-metric search keeps its refit metric's scores by name.
+            refit = getattr(est, "refit", True)
+            column = (
+                f"mean_test_{refit}" if isinstance(refit, str) else "mean_test_score"
+            )
+            scores = np.asarray(est.cv_results_[column], dtype=float)
+            out[str(key)] = {
+                "best_index": int(est.best_index_),
+                "best_score": float(est.best_score_),
+                "mean_test_scores": [float(v) for v in scores],
+            }
+    return out
 
 
 def _run_unit(unit, data, detector, tune, inner_folds=None):
@@ -234,6 +303,7 @@ def _run_unit(unit, data, detector, tune, inner_folds=None):
                 f"{type(exc).__name__}: {exc}"
             ) from exc
     threshold = float(model.best_threshold_) if tune else np.nan
+    info["searches"] = _searches(fitted)
     classes = np.asarray(fitted.classes_)
     pos = np.flatnonzero(classes == 1)
     p1 = proba[:, pos[0]] if len(pos) else np.zeros(len(proba))
@@ -313,7 +383,7 @@ def _tunes(profile, detector, tune_threshold):
         "y": "no_validation",
         "out_dir": [str, os.PathLike],
         "setups": ["array-like"],
-        "detectors": ["array-like", None],
+        "detectors": ["array-like", dict, None],
         "cv": ["array-like"],
         "profile": [str, Profile],
         "tune_threshold": [StrOptions({"inner", "none"}), None],
@@ -376,11 +446,17 @@ def run_leaderboard(
         Where results go.
     setups : sequence of str, default=("GST*", "G*T*")
         Setups (keys of :data:`sksiam.compose.SETUPS`).
-    detectors : sequence of str, default=None
+    detectors : sequence of str or dict, default=None
         Names :func:`~sksiam.experiments.make_detector` knows. None means
         :data:`~sksiam.experiments.LEADERBOARD_DETECTORS`, less ``"rocket"``
         (with a warning) when sktime is not installed; a ``"rocket"`` asked
-        for by name then raises an ImportError before any unit runs.
+        for by name then raises an ImportError before any unit runs. A dict
+        runs detectors of one's own on the same folds: name -> an unfitted
+        window-protocol classifier (as :func:`make_detector` returns, its
+        side-feature steps first), or name -> that same name for a
+        :func:`make_detector` detector. A given estimator is cloned for every
+        unit and keeps its own ``random_state``; its name (letters, digits,
+        ``.`` and ``-``) names its units' files.
     cv : sequence of {"loso", "louo"}, default=("loso", "louo")
         Cross-validation schemes.
     profile : str or Profile, default="leaderboard"
@@ -440,7 +516,7 @@ def run_leaderboard(
     profile = get_profile(profile)
     setups = _check_names("setup", setups, SETUP_NAMES)
     cvs = _check_names("cv", cv, CV_NAMES)
-    detectors = _leaderboard_detectors(detectors)
+    detectors, given = _leaderboard_detectors(detectors)
     if not detectors:
         raise ValueError("No detector chosen (detectors=[]).")
     from ..classification._torch_utils import check_device
@@ -468,7 +544,12 @@ def run_leaderboard(
         # LOSO units get the runner's seeds: the same models as reproduce's.
         fold = unit.fold if unit.cv == "loso" else f"{unit.cv}-{unit.fold}"
         seed = unit_seed(random_state, unit.setup, unit.detector, fold)
-        det = make_detector(unit.detector, profile, random_state=seed, device=device)
+        if unit.detector in given:
+            det = clone(given[unit.detector])
+        else:
+            det = make_detector(
+                unit.detector, profile, random_state=seed, device=device
+            )
         tune = _tunes(profile, unit.detector, tune_threshold)
         config = _unit_config(
             _FORMAT,

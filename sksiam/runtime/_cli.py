@@ -186,21 +186,6 @@ def add_monitor_parser(subparsers):
 # ------------------------------------------------------------------- model
 
 
-def _threshold_of(estimator):
-    """The decision threshold of a fitted threshold classifier, else None."""
-    from sklearn.model_selection import (
-        FixedThresholdClassifier,
-        TunedThresholdClassifierCV,
-    )
-
-    if isinstance(estimator, TunedThresholdClassifierCV):
-        return float(estimator.best_threshold_)
-    if isinstance(estimator, FixedThresholdClassifier):
-        t = estimator.threshold
-        return 0.5 if isinstance(t, str) else float(t)
-    return None
-
-
 def _load_model(path):
     """Load the model file and return ``(pipeline, threshold)``."""
     from sklearn.pipeline import Pipeline
@@ -222,19 +207,20 @@ def _load_model(path):
                 f"--model {path}: neither a sksiam.io model file nor a joblib file "
                 f"({type(exc).__name__}: {exc})."
             ) from None
-    threshold = _threshold_of(model)
-    if threshold is not None:
-        # A threshold classifier around the whole pipeline: stream its inner
-        # pipeline, alarm at its threshold.
-        model = getattr(model, "estimator_", None)
+    from ._monitor import unwrap_threshold
+
+    try:
+        # A threshold classifier around the whole pipeline, or ending it: the
+        # monitor alarms at its threshold.
+        model, threshold = unwrap_threshold(model)
+    except ValueError as exc:
+        raise ValueError(f"--model {path}: {exc}") from None
     if not isinstance(model, Pipeline):
         raise ValueError(
             f"--model {path}: holds a {type(model).__name__}, not a fitted sklearn "
             "Pipeline (EulerFeatures, Downsample, SlidingWindows, ..., a "
             "window-protocol classifier) that RuntimeMonitor can stream."
         )
-    if threshold is None:
-        threshold = _threshold_of(model.steps[-1][1])
     return model, 0.5 if threshold is None else threshold
 
 

@@ -334,6 +334,49 @@ class _Detector:
 # ----------------------------------------------------------------- monitor
 
 
+def _threshold_of(estimator):
+    """The decision threshold of a fitted threshold classifier, else None.
+
+    The monitor alarms on predicted probabilities, so a threshold tuned on
+    another response (``decision_function``) does not apply and is refused.
+    """
+    from sklearn.model_selection import (
+        FixedThresholdClassifier,
+        TunedThresholdClassifierCV,
+    )
+
+    if not isinstance(estimator, TunedThresholdClassifierCV | FixedThresholdClassifier):
+        return None
+    response = getattr(estimator, "response_method", "auto")
+    if response not in ("auto", "predict_proba"):
+        raise ValueError(
+            f"RuntimeMonitor: the {type(estimator).__name__} chose its threshold on "
+            f"response_method={response!r}; the monitor alarms on probabilities, so "
+            "it needs a threshold tuned on predict_proba ('auto' or "
+            "'predict_proba'), or a threshold given."
+        )
+    if isinstance(estimator, TunedThresholdClassifierCV):
+        check_is_fitted(estimator, "best_threshold_")
+        return float(estimator.best_threshold_)
+    t = estimator.threshold
+    return 0.5 if isinstance(t, str) else float(t)
+
+
+def unwrap_threshold(model):
+    """``(pipeline, threshold or None)`` of a model the monitor is given.
+
+    A threshold classifier around the whole pipeline gives its fitted inner
+    pipeline and its threshold; a pipeline ending with one gives itself and
+    that threshold; any other model gives itself and None.
+    """
+    threshold = _threshold_of(model)
+    if threshold is not None:
+        return getattr(model, "estimator_", model), threshold
+    if isinstance(model, Pipeline) and model.steps:
+        return model, _threshold_of(model.steps[-1][1])
+    return model, None
+
+
 class RuntimeMonitor:
     """Run a fitted sksiam pipeline on a stream of kinematics frames.
 
@@ -362,8 +405,10 @@ class RuntimeMonitor:
     Parameters
     ----------
     pipeline : sklearn.pipeline.Pipeline
-        A fitted pipeline: before a :class:`~sksiam.transformations.SlidingWindows`
-        step, steps with a streaming form (a ``stream()`` method, as
+        A fitted pipeline, or a fitted threshold classifier around one
+        (whose inner pipeline is streamed and whose threshold is used):
+        before a :class:`~sksiam.transformations.SlidingWindows` step, steps
+        with a streaming form (a ``stream()`` method, as
         :class:`~sksiam.transformations.EulerFeatures`,
         :class:`~sksiam.transformations.Downsample` and
         :class:`~sksiam.transformations.ChannelStandardScaler` have); after
@@ -371,9 +416,15 @@ class RuntimeMonitor:
         they have one, else called on each window); last, a window-protocol
         classifier or a :class:`~sksiam.compose.GestureRouter` of them (any
         of the four setups), possibly with a gesture classifier.
-    threshold : float, default=0.5
+    threshold : float or None, default=None
         An event raises an alarm when its error probability is at least
-        this.
+        this. None takes the threshold of a fitted threshold classifier
+        around the pipeline or ending it (the ``best_threshold_`` of a
+        :class:`~sklearn.model_selection.TunedThresholdClassifierCV` such as
+        :class:`~sksiam.compose.WindowThresholdClassifierCV`, the
+        ``threshold`` of a
+        :class:`~sklearn.model_selection.FixedThresholdClassifier`), as
+        ``sksiam monitor`` does, and 0.5 where there is none.
     pos_label : int or str, default=1
         The erroneous class of the final estimator.
     context : dict, default=None
@@ -407,6 +458,8 @@ class RuntimeMonitor:
         Frames per sample: the product of the Downsample factors.
     n_columns : int
         Values per input frame (76 for the JIGSAWS layout).
+    threshold : float
+        The alarm threshold in use (given, or the threshold classifier's).
 
     See Also
     --------
@@ -461,9 +514,9 @@ class RuntimeMonitor:
     >>> pipe = make_pipeline(EulerFeatures(), Downsample(2), SlidingWindows(30, 20),
     ...                      ChannelStandardScaler(), WindowClassifier())
     >>> pipe = pipe.fit(bunch.frame, bunch.frame["error"])
-    >>> monitor = RuntimeMonitor(pipe, threshold=0.5)
-    >>> monitor.window, monitor.stride, monitor.factor
-    (30, 20, 2)
+    >>> monitor = RuntimeMonitor(pipe)
+    >>> monitor.window, monitor.stride, monitor.factor, monitor.threshold
+    (30, 20, 2, 0.5)
     >>> trial = bunch.trials["Suturing_B001"]
     >>> events = [e for frame in trial[:200] for e in monitor.update(frame)]
     >>> [(e.window, e.start_frame, e.end_frame) for e in events]
@@ -476,16 +529,18 @@ class RuntimeMonitor:
         self,
         pipeline,
         *,
-        threshold=0.5,
+        threshold=None,
         pos_label=1,
         context=None,
         nonfinite="hold",
         frame_rate=30.0,
     ):
-        if not isinstance(threshold, Real) or not 0 <= threshold <= 1:
+        if threshold is not None and (
+            not isinstance(threshold, Real) or not 0 <= threshold <= 1
+        ):
             raise ValueError(
-                f"RuntimeMonitor: threshold must be a probability in [0, 1]; got "
-                f"{threshold!r}."
+                f"RuntimeMonitor: threshold must be a probability in [0, 1] or "
+                f"None; got {threshold!r}."
             )
         if nonfinite not in _NONFINITE:
             raise ValueError(
@@ -497,6 +552,9 @@ class RuntimeMonitor:
                 f"RuntimeMonitor: frame_rate must be a positive number; got "
                 f"{frame_rate!r}."
             )
+        pipeline, tuned = unwrap_threshold(pipeline)
+        if threshold is None:
+            threshold = 0.5 if tuned is None else tuned
         self.pipeline = pipeline
         self.threshold = float(threshold)
         self.pos_label = pos_label

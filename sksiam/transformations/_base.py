@@ -22,6 +22,7 @@ DataFrame of frames (see :meth:`_RowsOutputMixin.set_output`).
 """
 
 import functools
+from numbers import Real
 
 import numpy as np
 import pandas as pd
@@ -61,9 +62,30 @@ def _is_numeric_input(X):
             return False
     if hasattr(X, "__array__"):
         X = np.asarray(X)
+        if X.dtype == object and X.ndim == 2:
+            _check_object_numbers(X)
         # A 1-D object array holds rows; a 2-D object array holds numbers.
         return X.dtype != object or X.ndim >= 2
     return False
+
+
+def _check_object_numbers(X):
+    """Refuse a 2-D object array that holds more than numbers.
+
+    Such an array is most often ``DataFrame.to_numpy()`` of the rows of
+    ``load_jigsaws`` (text columns and a column of arrays), which has lost
+    the column names that say where the kinematics are.
+    """
+    for (i, j), v in np.ndenumerate(X):
+        if not isinstance(v, Real | np.number):
+            shown = f"an array of shape {np.shape(v)}" if np.ndim(v) else repr(v)
+            raise TypeError(
+                f"X is a 2-D array of objects of shape {X.shape} whose cell "
+                f"[{i}, {j}] is {shown}, not a number. For rows of kinematics "
+                f"pass the DataFrame itself (load_jigsaws's, with its "
+                f"{KINEMATICS!r} column), not DataFrame.to_numpy(), or a list "
+                "of (n_frames, n_channels) arrays."
+            )
 
 
 def _first_nonfinite(a):

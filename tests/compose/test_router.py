@@ -158,6 +158,31 @@ def test_single_class_key_policy():
         GestureRouter(WindowClassifier(), single_class="error").fit(X, y)
 
 
+def test_single_class_key_of_a_windowing_pipeline_answers_for_its_windows(synthetic):
+    from sklearn.pipeline import make_pipeline
+
+    from sksiam.metrics import predict_proba_windows
+    from sksiam.transformations import SlidingWindows
+
+    X, y = synthetic.frame, synthetic.frame["error"].to_numpy().copy()
+    g1 = (X["gesture"] == "G1").to_numpy()
+    y[g1] = 0
+    pipe = make_pipeline(SlidingWindows(30, 30), WindowClassifier(features="summary"))
+    with pytest.warns(UnknownKeyWarning, match="G1.*one class"):
+        router = GestureRouter(pipe).fit(X, y)
+    assert router.single_class_keys_ == ["G1"]
+    # The constant model sits after the pipeline's own windowing.
+    constant = router.estimators_["G1"]
+    assert isinstance(constant[0], SlidingWindows)
+    proba, rows = predict_proba_windows(router, X)
+    _, g1_rows = predict_proba_windows(pipe.fit(X[~g1], y[~g1]), X[g1])
+    at_g1 = np.isin(rows, np.flatnonzero(g1))
+    assert at_g1.sum() == len(g1_rows) > 0
+    np.testing.assert_array_equal(proba[at_g1, 1], 0.0)
+    assert len(router.predict_windows(X)) == len(rows)
+    assert (router.predict(X[g1]) == 0).all()
+
+
 def test_a_row_without_a_key_is_a_clear_error():
     X, y = _frame()
     holes = X.assign(gesture=X["gesture"].where(np.arange(len(X)) % 5 > 0))

@@ -291,6 +291,40 @@ def test_errors(windowed, stats, y):
         clone(step).set_params(cv="loso").fit(windowed, y)
 
 
+class _WeightRecorder(TrivialWindowClassifier):
+    """The prior, recording the sample weights its fit was given."""
+
+    def fit(self, X, y, sample_weight=None):
+        self.weights_ = None if sample_weight is None else np.asarray(sample_weight)
+        return super().fit(X, y)
+
+
+def test_metadata_routing_groups_to_cv_weights_to_the_model(windowed, y):
+    from sklearn import config_context
+    from sklearn.exceptions import UnsetMetadataPassedError
+    from sklearn.model_selection import GroupKFold
+
+    groups = windowed["supertrial"].to_numpy() % 2
+    weights = np.linspace(1.0, 2.0, len(y))
+    with config_context(enable_metadata_routing=True):
+        model = _WeightRecorder().set_fit_request(sample_weight=True)
+        step = CrossFitScores(model, cv=GroupKFold(2))
+        Xt = step.fit_transform(windowed, y, groups=groups, sample_weight=weights)
+        np.testing.assert_array_equal(step.estimator_.weights_, weights)
+        # Each window's score is the prior of the other group's windows.
+        counts = [len(s) for s in windowed["kinematics"]]
+        group, label = np.repeat(groups, counts), np.repeat(y, counts)
+        for g in (0, 1):
+            assert np.allclose(scores(Xt)[group == g], label[group != g].mean())
+        step.fit(windowed, y, sample_weight=weights)
+        np.testing.assert_array_equal(step.estimator_.weights_, weights)
+        with pytest.raises(UnsetMetadataPassedError, match="sample_weight"):
+            CrossFitScores(_WeightRecorder()).fit(windowed, y, sample_weight=weights)
+    # Without routing, fit parameters go to the model, as before.
+    step = CrossFitScores(_WeightRecorder()).fit(windowed, y, sample_weight=weights)
+    np.testing.assert_array_equal(step.estimator_.weights_, weights)
+
+
 def test_single_class_fold_gives_a_constant_score(windowed, y):
     # Fold 1 trains on the correct rows only, fold 2 on the erroneous ones.
     ok, bad = np.flatnonzero(y == 0), np.flatnonzero(y == 1)

@@ -422,6 +422,25 @@ def test_a_windows_saved_meta_file_and_hidden_files_read_as_the_release(tree):
     pd.testing.assert_frame_equal(_load(root).frame, expected)
 
 
+def test_upper_case_suffixes_and_label_resource_forks_read_as_the_release(tree):
+    root, _ = tree
+    expected = _load(root)
+    labels = root / "error_labels" / "Consensus_error_labels_suturing"
+    # A copy made on Windows: ".CSV" and ".TXT" suffixes.
+    (labels / "error_S_G2.csv").rename(labels / "error_S_G2.CSV")
+    modes = labels / "Error_specific"
+    (modes / "error_S_G1_attempts.csv").rename(modes / "error_S_G1_attempts.Csv")
+    folder = root / "Suturing/kinematics/AllGestures"
+    (folder / "Suturing_B002.txt").rename(folder / "Suturing_B002.TXT")
+    (folder / "Suturing_B001.txt.gz").rename(folder / "Suturing_B001.TXT.GZ")
+    # macOS resource forks beside the label files are not labels.
+    (labels / "._error_S_G1.csv").write_bytes(b"\x00\x05\x16\x07\xff")
+    (modes / "._error_S_G1_attempts.csv").write_bytes(b"\x00\x05\x16\x07")
+    got = _load(root)
+    pd.testing.assert_frame_equal(got.frame, expected.frame)
+    assert got.frame["gesture"].eq("G2").sum() == 3
+
+
 def test_the_missing_kinematics_warning_points_at_the_caller(tree):
     root, _ = tree
     with pytest.warns(MissingKinematicsWarning) as record:

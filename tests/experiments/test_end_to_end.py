@@ -180,6 +180,10 @@ def test_delays_and_rates_on_a_hand_made_dataset():
     windows, s = result.windows, result.summary
     assert result.per_fold["held_out"].tolist() == ["1", "2"]
     assert windows.groupby("trial")["fold"].nunique().max() == 1
+    for mode in ("oracle", "predicted"):
+        f1s = result.per_fold[f"f1_{mode}"].to_numpy()
+        # Over the folds: the sample standard deviation, as Table I's.
+        assert s[f"f1_{mode}_fold_std"] == pytest.approx(np.std(f1s, ddof=1))
     # The majority training gesture is predicted everywhere: G5 in fold 1 (3 of
     # supertrial 2's windows), G2 in fold 2 (tied with G3, the smaller wins).
     assert set(windows.loc[windows.trial == "Suturing_B001", "predicted_gesture"]) == {

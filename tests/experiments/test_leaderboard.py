@@ -404,6 +404,74 @@ def test_bad_arguments(Xy, tmp_path):
         summarize_leaderboard(_hand_predictions(), n_bootstraps=0)
 
 
+def test_own_detectors_run_on_the_same_folds(Xy, tmp_path):
+    from sksiam.experiments import make_detector
+
+    # One's own detector, given as an estimator, beside a built-in by name.
+    mine = make_detector("logreg-summary", "demo")
+    board = _run(
+        Xy,
+        tmp_path,
+        setups=["G*T*"],
+        cv=["loso"],
+        detectors={"mine": mine, "logreg-summary": "logreg-summary"},
+    )
+    pred = pd.read_csv(tmp_path / "predictions.csv", dtype={"fold": str})
+    ours, builtin = (pred[pred["detector"] == d] for d in ("mine", "logreg-summary"))
+    assert sorted(board["detector"].unique()) == ["logreg-summary", "mine"]
+    # Same folds and windows; a deterministic model gives the same scores.
+    np.testing.assert_array_equal(ours["row"], builtin["row"])
+    np.testing.assert_allclose(ours["proba"], builtin["proba"])
+    # The given estimator is cloned, never fitted itself.
+    assert not hasattr(mine, "classes_")
+    assert (tmp_path / "units" / "loso__GxTx__mine__fold1.json").exists()
+    again = _run(
+        Xy,
+        tmp_path,
+        setups=["G*T*"],
+        cv=["loso"],
+        detectors={"mine": mine},
+        resume=True,
+    )
+    assert again.attrs["n_run"] == 0
+    with pytest.raises(ValueError, match="cannot name a unit's files"):
+        _run(Xy, tmp_path / "a", detectors={"my/model": mine})
+    with pytest.raises(ValueError, match="maps to the detector name 'context'"):
+        _run(Xy, tmp_path / "b", detectors={"mine": "context"})
+    with pytest.raises(TypeError, match="'mine' maps to int"):
+        _run(Xy, tmp_path / "c", detectors={"mine": 3})
+    with pytest.raises(ValueError, match="Unknown detector"):
+        _run(Xy, tmp_path / "d", detectors={"oracle": "oracle"})
+
+
+def test_own_search_records_its_choice_per_fold(Xy, tmp_path):
+    from sklearn.model_selection import GridSearchCV
+    from sklearn.pipeline import Pipeline
+
+    from sksiam.experiments import make_detector
+    from sksiam.metrics import make_window_scorer
+    from sksiam.model_selection import LeaveOneSupertrialOut
+
+    names = ["all-erroneous", "logreg-summary"]
+    candidates = [make_detector(n, "demo") for n in names]
+    search = GridSearchCV(
+        Pipeline([("detector", candidates[0])]),
+        {"detector": candidates},
+        cv=LeaveOneSupertrialOut(),
+        scoring=make_window_scorer("roc_auc"),
+    )
+    _run(Xy, tmp_path, setups=["G*T*"], cv=["loso"], detectors={"select": search})
+    for path in sorted((tmp_path / "units").glob("*.json")):
+        info = json.loads(path.read_text())
+        record = info["searches"]["None"]
+        scores = record["mean_test_scores"]
+        # One mean inner score per candidate, the best one chosen.
+        assert len(scores) == 2 and record["best_score"] == max(scores)
+        assert scores[record["best_index"]] == max(scores)
+        # A constant detector has window ROC AUC 0.5 on every inner fold.
+        assert scores[0] == 0.5
+
+
 def test_figures(tmp_path):
     pytest.importorskip("matplotlib")
     paths = lb.write_leaderboard_figures(_hand_predictions(), tmp_path)
@@ -486,8 +554,10 @@ def test_rocket_needs_sktime_only_when_asked_for(monkeypatch):
         lambda name, *a: None if name == "sktime" else real(name, *a),
     )
     with pytest.warns(UserWarning, match=r"'rocket' detector is left out"):
-        default = lb._leaderboard_detectors(None)
+        default, _ = lb._leaderboard_detectors(None)
     assert "rocket" not in default and "recommended" in default
     with pytest.raises(ImportError, match=r"sksiam\[rocket\]"):
         lb._leaderboard_detectors(["context", "rocket"])
-    assert lb._leaderboard_detectors(["context", "context"]) == ["context"]
+    assert lb._leaderboard_detectors(["context", "context"]) == (["context"], {})
+    with pytest.raises(ImportError, match=r"sksiam\[rocket\]"):
+        lb._leaderboard_detectors({"rocket": "rocket"})

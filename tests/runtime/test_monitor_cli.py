@@ -191,6 +191,41 @@ def test_the_model_threshold_is_the_default(
     assert code == 2 and "--model" in err and "window protocol" in err
 
 
+def test_the_python_monitor_takes_the_model_threshold_too(synthetic, trial):
+    from sklearn.model_selection import TunedThresholdClassifierCV
+
+    X, y = synthetic.frame, synthetic.frame["error"]
+    # A tuned threshold as the pipeline's last step: the default is its own.
+    tuned = pipeline(WindowThresholdClassifierCV(WindowClassifier(), thresholds=5))
+    tuned.fit(X, y)
+    best = float(tuned[-1].best_threshold_)
+    assert best != 0.5
+    monitor = RuntimeMonitor(tuned)
+    assert monitor.threshold == best and monitor.pipeline is tuned
+    events = list(monitor.replay(trial))
+    assert [e.alarm for e in events] == [e.probability >= best for e in events]
+    # A threshold given wins.
+    assert RuntimeMonitor(tuned, threshold=0.5).threshold == 0.5
+    # A threshold classifier around the whole pipeline: its inner pipeline
+    # streams, at its threshold, as sksiam monitor does with such a file.
+    fixed = FixedThresholdClassifier(pipeline(WindowClassifier()), threshold=0.2)
+    fixed.fit(X, y)
+    around = RuntimeMonitor(fixed)
+    assert around.threshold == 0.2 and around.pipeline is fixed.estimator_
+    streamed = [e.probability for e in around.replay(trial)]
+    inner = [e.probability for e in RuntimeMonitor(fixed.estimator_).replay(trial)]
+    np.testing.assert_array_equal(streamed, inner)
+    # Tuned on decision scores, the threshold is not on the alarms' scale.
+    scores = TunedThresholdClassifierCV(
+        pipeline(WindowClassifier()), response_method="decision_function", cv=2
+    )
+    scores.estimator_ = fixed.estimator_
+    scores.best_threshold_ = 0.0
+    with pytest.raises(ValueError, match="response_method='decision_function'"):
+        RuntimeMonitor(scores)
+    assert RuntimeMonitor(pipeline(WindowClassifier()).fit(X, y)).threshold == 0.5
+
+
 # ------------------------------------------------------------- bad lines
 
 

@@ -23,6 +23,23 @@ def test_object_array_of_rows_is_rows():
     assert isinstance(out, list) and [o.shape for o in out] == [(3, 2), (2, 2)]
 
 
+def test_to_numpy_of_the_rows_says_to_pass_the_dataframe():
+    rows = pd.DataFrame(
+        {"trial": ["a", "b"], "kinematics": [np.zeros((5, 2)), np.ones((3, 2))]}
+    )
+    for step in (Downsample(2), SlidingWindows(3, 2), ChannelStandardScaler()):
+        with pytest.raises(TypeError, match=r"cell \[0, 0\] is 'a'.*DataFrame itself"):
+            step.fit(rows.to_numpy())
+    arrays = rows[["kinematics"]].to_numpy()
+    with pytest.raises(TypeError, match=r"cell \[0, 0\] is an array of shape \(5, 2\)"):
+        Downsample(2).fit(arrays)
+    # A 2-D object array of numbers is still one numeric sequence.
+    numbers = np.arange(6.0).reshape(3, 2).astype(object)
+    np.testing.assert_array_equal(
+        Downsample(2).fit_transform(numbers), [[0, 1], [4, 5]]
+    )
+
+
 def test_numeric_dataframe_is_one_sequence_with_named_channels():
     df = pd.DataFrame(np.arange(10.0).reshape(5, 2), columns=["a", "b"])
     sw = SlidingWindows(3, 2).fit(df)
