@@ -22,7 +22,6 @@ DataFrame of frames (see :meth:`_RowsOutputMixin.set_output`).
 """
 
 import functools
-from numbers import Real
 
 import numpy as np
 import pandas as pd
@@ -70,14 +69,16 @@ def _is_numeric_input(X):
 
 
 def _check_object_numbers(X):
-    """Refuse a 2-D object array that holds more than numbers.
+    """Refuse a 2-D object array that holds text or arrays, not numbers.
 
     Such an array is most often ``DataFrame.to_numpy()`` of the rows of
     ``load_jigsaws`` (text columns and a column of arrays), which has lost
     the column names that say where the kinematics are.
     """
     for (i, j), v in np.ndenumerate(X):
-        if not isinstance(v, Real | np.number):
+        # Text and arrays are the rows' columns; other objects are left to
+        # numpy's own conversion error, as scikit-learn's checks expect.
+        if isinstance(v, str) or np.ndim(v) > 0:
             shown = f"an array of shape {np.shape(v)}" if np.ndim(v) else repr(v)
             raise TypeError(
                 f"X is a 2-D array of objects of shape {X.shape} whose cell "
