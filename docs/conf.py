@@ -53,6 +53,21 @@ exclude_patterns = ["_build", "Thumbs.db", ".DS_Store"]
 root_doc = "index"
 default_role = "obj"
 
+# Every reference to sksiam's own objects must resolve (a broken one fails the
+# -W build of tests/test_docs.py). Left unchecked: other libraries' objects
+# (no inventory is fetched offline, see intersphinx below), torch's inherited
+# docstrings, and numpydoc's `name` for a parameter (a plain identifier).
+nitpicky = True
+_OTHER_LIBRARIES = (
+    r"(sklearn|numpy|np|scipy|pandas|pd|torch|skorch|joblib|sktime|onnxruntime"
+    r"|dask|distributed|matplotlib|tqdm|functools|warnings|pathlib|os)(\..+)?"
+)
+nitpick_ignore_regex = [
+    (r"py:.*", _OTHER_LIBRARIES),
+    (r"py:obj", r"[A-Za-z_][A-Za-z0-9_]*"),
+    (r"py:class", r"Module"),
+]
+
 # -- autodoc / autosummary / numpydoc ----------------------------------------
 autosummary_generate = True
 autodoc_default_options = {"members": True}

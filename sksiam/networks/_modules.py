@@ -612,7 +612,7 @@ class SiameseNet(nn.Module):
     """One shared encoder on both inputs, ``|e1 - e2|``, then a head.
 
     ``forward(x1, x2)`` returns the logit that the two windows belong to
-    different classes. :meth:`encode` and :meth:`compare` split that into the
+    different classes. ``encode`` and ``compare`` split that into the
     two halves, so a caller can encode a reference set once and compare many
     inputs against it.
 
