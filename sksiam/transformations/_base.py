@@ -31,7 +31,7 @@ from sklearn.utils._param_validation import StrOptions, validate_params
 from sklearn.utils._set_output import _get_output_config
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from ..utils import KINEMATICS, get_sequences, replace_sequences
+from ..utils import KINEMATICS, SIDE_FEATURES, get_sequences, replace_sequences
 
 __all__ = []
 
@@ -258,8 +258,17 @@ class _RowTransformer(_RowsOutputMixin, TransformerMixin, BaseEstimator):
         Returns
         -------
         feature_names_out : ndarray of str objects
-            The channel names.
+            The channel names; after side-feature steps in a Pipeline, which
+            hands on the names of the side features, those names (the step
+            passes the side features through unchanged).
         """
+        n_side = getattr(self, "_n_side_seen", 0)
+        if (
+            input_features is not None
+            and n_side
+            and len(input_features) == n_side != self.n_channels_in_
+        ):
+            return np.asarray(input_features, dtype=object)
         return self._channel_names_in(input_features)
 
     def _validate_rows(self, X, *, reset):
@@ -329,6 +338,11 @@ class _RowTransformer(_RowsOutputMixin, TransformerMixin, BaseEstimator):
                 )
         if reset:
             self.n_channels_in_ = int(arrays[0].shape[1])
+            # Side features the rows carried (passed through by channel steps),
+            # so that the names a Pipeline hands on can be told apart.
+            side = X.get(SIDE_FEATURES) if isinstance(X, pd.DataFrame) else None
+            first = None if side is None else side.iloc[0]
+            self._n_side_seen = 0 if first is None else int(np.shape(first)[1])
         return arrays, (lambda i: self._where(X, i, kind)), kind
 
     def _check_finite(self, arrays, where, columns=None):

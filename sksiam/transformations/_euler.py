@@ -11,7 +11,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from ..utils import BLOCK_FIELDS, KINEMATICS_FEATURE_NAMES, MANIPULATORS, block_slice
 from ._base import _RowTransformer
-from ._streaming import check_chunk
+from ._streaming import check_chunk, check_finite_chunk
 
 __all__ = ["EulerFeatures"]
 
@@ -400,15 +400,28 @@ class EulerFeatures(_RowTransformer):
             DataFrame columns pass through.
         """
         check_is_fitted(self)
-        manips = self._check_manipulators()
         arrays, where, kind = self._validate_rows(X, reset=False)
-        self._check_finite(arrays, where, self._used_columns(manips))
+        self._check_finite(
+            arrays, where, self._used_columns(self._check_manipulators())
+        )
+        return self._wrap(X, self._transform_arrays(arrays, where), kind)
+
+    def _transform_arrays(self, arrays, where, locate=None):
+        """The output arrays of checked, finite frame `arrays`.
+
+        `locate(g)` names frame ``g`` of the arrays put end to end, as
+        ``(row, frame)`` for the messages; by default the row by `where` and
+        the frame within it (the stream names its own positions).
+        """
+        manips = self._check_manipulators()
         lengths = np.array([len(a) for a in arrays])
         offsets = np.concatenate([[0], np.cumsum(lengths)])
 
-        def locate(g):
+        def by_row(g):
             i = int(np.searchsorted(offsets, g, side="right") - 1)
             return where(i), int(g - offsets[i])
+
+        locate = by_row if locate is None else locate
 
         # Each output row gathered at once from its input row, the angles
         # written afterwards over the first three rotation entries; cheaper
@@ -428,7 +441,7 @@ class EulerFeatures(_RowTransformer):
             at = 13 * k + len(_BEFORE)
             for i, out in enumerate(outputs):
                 out[:, at : at + 3] = angles[offsets[i] : offsets[i + 1]]
-        return self._wrap(X, outputs, kind)
+        return outputs
 
     def _angles(self, R, manipulator, locate):
         """Check the rotation matrices of one block and return their angles."""
@@ -551,6 +564,7 @@ class _EulerStream:
         self._raw = copy.copy(step)
         self._raw.unwrap, self._raw.degrees = False, False
         names = step.get_feature_names_out()
+        self._used = step._used_columns(step._check_manipulators())
         self._angle_columns = np.flatnonzero(["_euler_" in n for n in names])
         self._n_out = len(names)
         self.reset()
@@ -581,7 +595,12 @@ class _EulerStream:
         frames = self.check(frames)
         if len(frames) == 0:
             return np.empty((0, self._n_out))
-        out = self._raw.transform([frames])[0]
+        # Messages name frames by their position in the stream, as check does.
+        first = self.n_frames_seen
+        check_finite_chunk(self.step, frames[:, self._used], first)
+        out = self._raw._transform_arrays(
+            [frames], lambda i: "the stream", lambda g: ("the stream", first + g)
+        )[0]
         a = out[:, self._angle_columns]
         if self.step.unwrap:
             a, self._last, self._correction = _unwrap_after(

@@ -5,7 +5,7 @@ from sklearn.base import _fit_context
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import _RowTransformer
-from ._streaming import check_chunk
+from ._streaming import check_chunk, check_finite_chunk
 
 __all__ = ["ChannelStandardScaler"]
 
@@ -218,4 +218,5 @@ class _ScalerStream:
 
     def push(self, chunk):
         a = check_chunk(self.step, chunk, ndims=(2, 3))
+        check_finite_chunk(self.step, a)
         return _standardize(a, self.step.mean_, self.step.scale_)

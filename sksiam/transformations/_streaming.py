@@ -44,3 +44,27 @@ def check_chunk(step, chunk, ndims=(2,)):
             f"{n} channels {name} was fitted on; got shape {a.shape}."
         )
     return a
+
+
+def check_finite_chunk(step, a, first=None):
+    """Raise, as ``transform`` does, if the checked chunk `a` holds NaN or infinity.
+
+    `first` is the stream position of ``a[0]`` (frames or windows), so that
+    the message names the frame or window of the stream; without one, of the
+    chunk.
+    """
+    if a.size == 0:
+        return
+    bad = ~np.isfinite(a).reshape(len(a), -1).all(axis=1)
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        unit = "frame" if a.ndim == 2 else "window"
+        where = (
+            f"the stream, {unit} {first + k}"
+            if first is not None
+            else (f"the chunk, {unit} {k}")
+        )
+        raise ValueError(
+            f"{type(step).__name__}.stream().push: {where} contains NaN or "
+            "infinity; clean or impute the kinematics first."
+        )

@@ -8,7 +8,7 @@ from sklearn.utils._param_validation import Interval, StrOptions, validate_param
 from sklearn.utils.validation import check_is_fitted
 
 from ._base import _RowTransformer
-from ._streaming import check_chunk
+from ._streaming import check_chunk, check_finite_chunk
 
 __all__ = ["Downsample", "SlidingWindows", "count_windows", "window_starts"]
 
@@ -414,6 +414,7 @@ class _DownsampleStream:
 
     def push(self, frames):
         frames = check_chunk(self.step, frames)
+        check_finite_chunk(self.step, frames, self.n_frames_seen)
         first = (-self.n_frames_seen) % self.factor
         self.n_frames_seen += len(frames)
         return frames[first :: self.factor].copy()
@@ -436,6 +437,7 @@ class _WindowsStream:
 
     def push(self, frames):
         frames = check_chunk(self.step, frames)
+        check_finite_chunk(self.step, frames, self._base + len(self._buffer))
         buffer = np.concatenate([self._buffer, frames]) if len(frames) else self._buffer
         end = self._base + len(buffer)
         starts = self.stride * np.arange(self.n_windows, self.n_windows + len(buffer))

@@ -67,6 +67,48 @@ def test_euler_stream_on_a_real_trial(data_home):
     )
 
 
+def test_euler_stream_names_frames_by_their_place_in_the_stream(synthetic):
+    trial = spinning(synthetic, n_frames=60)
+    stream = EulerFeatures().fit([trial]).stream()
+    stream.push(trial[:20])
+    bad = trial[20:40].copy()
+    bad[7, COLUMNS.index("PSML_pos_x")] = np.nan
+    with pytest.raises(ValueError, match=r"the stream, frame 27 contains NaN"):
+        stream.push(bad)
+    assert stream.n_frames_seen == 20
+    locked = trial[20:40].copy()
+    # A rotation of pi/2 about y: gimbal lock for the xyz convention.
+    block = [COLUMNS.index(f"PSML_rot_R{i}{j}") for i in (1, 2, 3) for j in (1, 2, 3)]
+    locked[5, block] = [0, 0, 1, 0, 1, 0, -1, 0, 0]
+    with pytest.warns(
+        UserWarning, match=r"gimbal lock .* first in the stream, frame 25"
+    ):
+        stream.push(locked)
+
+
+def test_frame_and_window_streams_refuse_what_transform_refuses(synthetic):
+    frames = np.arange(60.0).reshape(20, 3)
+    bad = frames.copy()
+    bad[12, 1] = np.nan
+    for step in (Downsample(2), SlidingWindows(5, 3), ChannelStandardScaler()):
+        step.fit([frames])
+        with pytest.raises(ValueError, match="NaN or infinity"):
+            step.transform([bad])
+        stream = step.stream()
+        stream.push(frames[:10])
+        where = (
+            "the chunk, frame 2"
+            if "Scaler" in type(step).__name__
+            else ("the stream, frame 12")
+        )
+        with pytest.raises(ValueError, match=f"{where} contains NaN or infinity"):
+            stream.push(bad[10:])
+        # The refused push changed nothing: the rest streams as transform.
+        rest = stream.push(frames[10:])
+        expected = step.transform([frames])[0]
+        np.testing.assert_array_equal(rest, expected[len(expected) - len(rest) :])
+
+
 def test_euler_stream_check_and_push_refuse_without_changing_state(synthetic):
     trial = spinning(synthetic, n_frames=60)
     stream = EulerFeatures().fit([trial]).stream()

@@ -5,6 +5,7 @@ import re
 
 import numpy as np
 import pandas as pd
+import pytest
 from scipy.spatial.transform import Rotation
 from sklearn.base import clone
 from sklearn.pipeline import make_pipeline
@@ -114,3 +115,37 @@ def test_real_gestures_give_paper_windows(data_home):
         [s.transpose(0, 2, 1).reshape(-1, 26) for s in Xw["kinematics"]]
     )
     np.testing.assert_allclose(stats.mean(axis=0), 0.0, atol=1e-9)
+
+
+def test_feature_names_pass_a_channel_step_after_side_features(synthetic):
+    from sklearn.pipeline import make_pipeline
+
+    from sksiam.transformations import (
+        ChannelStandardScaler,
+        Downsample,
+        EulerFeatures,
+        InstanceHistory,
+        SlidingWindows,
+        WindowStatistics,
+    )
+    from sksiam.utils import SIDE_FEATURES
+
+    X = synthetic.frame
+    head = [EulerFeatures(), Downsample(2), SlidingWindows(30, 20)]
+    stats = make_pipeline(*head, WindowStatistics(stats=("mean", "std"))).fit(X)
+    for tail in ([], [InstanceHistory(aggregates=("max",))]):
+        pipe = make_pipeline(
+            *head,
+            WindowStatistics(stats=("mean", "std")),
+            ChannelStandardScaler(),
+            *tail,
+        ).fit(X)
+        names = pipe.get_feature_names_out()
+        # One name per side feature the pipeline outputs: the scaler passes
+        # the statistics' names on as it passes their values.
+        assert len(names) == pipe.transform(X)[SIDE_FEATURES].iloc[0].shape[1]
+        assert names[:52].tolist() == stats.get_feature_names_out().tolist()
+    # A channel step before any side feature keeps checking channel names.
+    scaler = make_pipeline(*head, ChannelStandardScaler()).fit(X)[-1]
+    with pytest.raises(ValueError, match="26 input channels"):
+        scaler.get_feature_names_out([f"c{i}" for i in range(52)])
