@@ -242,9 +242,20 @@ class BaseWindowClassifier(ClassifierMixin, BaseEstimator):
         return hits[0]
 
     def _aggregate_pos_index(self):
-        """The positive column ``aggregate="any"`` reads (1 when unused)."""
-        if self.aggregate != "any" or len(self.classes_) != 2:
+        """The positive column ``aggregate="any"`` reads (1 when unused).
+
+        Called in ``fit`` before training, so that ``"any"`` with more than
+        two classes, or a `pos_label` not among them, fails at once.
+        """
+        if self.aggregate != "any":
             return 1
+        if len(self.classes_) != 2:
+            raise ValueError(
+                f"{type(self).__name__}: aggregate='any' (a row is erroneous when "
+                f"any of its windows is) needs two classes; y has "
+                f"{len(self.classes_)}: {self.classes_.tolist()}. Use "
+                "aggregate='mean' or 'majority'."
+            )
         return self._positive_index("aggregate='any'")
 
     def _labels(self, proba):
@@ -316,11 +327,26 @@ class BaseWindowClassifier(ClassifierMixin, BaseEstimator):
         -------
         self : object
             Fitted estimator.
+
+        Notes
+        -----
+        A fit that raises leaves the estimator as it was: a fitted one keeps
+        its classes, window shape and model (a refit with one class, new
+        labels or, under ``warm_start``, other channels is refused without
+        changing them), an unfitted one stays unfitted.
         """
         self._validate_params()
-        windows, y_windows, rows, side = self._fit_prepare(X, y)
-        self._aggregate_pos_index()  # an unknown pos_label fails before training
-        self._fit_windows(windows, y_windows, rows, **self._side_kwargs(side))
+        before = dict(self.__dict__)
+        try:
+            windows, y_windows, rows, side = self._fit_prepare(X, y)
+            self._aggregate_pos_index()  # an unknown pos_label fails before training
+            self._fit_windows(windows, y_windows, rows, **self._side_kwargs(side))
+        except BaseException:
+            # The checks run after classes_ and the window shape are read from
+            # the new data: put the previous state back.
+            self.__dict__.clear()
+            self.__dict__.update(before)
+            raise
         return self
 
     @abstractmethod

@@ -29,6 +29,17 @@ __all__ = [
 ]
 
 
+def _same_callable(a, b):
+    """Whether two optimizers (classes, or ``functools.partial`` of one) agree."""
+    if a is b or a == b:
+        return True
+    parts = [
+        (getattr(f, "func", f), getattr(f, "args", ()), getattr(f, "keywords", {}))
+        for f in (a, b)
+    ]
+    return parts[0] == parts[1]
+
+
 def _drop_single_last(n_windows, batch_size):
     """Whether to drop a last training batch of one window (batch norm needs 2)."""
     return n_windows > batch_size and n_windows % batch_size == 1
@@ -146,7 +157,20 @@ class _NeuralWindowClassifier(_TorchWindowClassifier):
         X = windows if side is None else {"x": windows, "side": self._scale_side(side)}
         before = len(net.history) if warm else 0
         with self._training_precision(device):
-            fit(X, target)
+            try:
+                fit(X, target)
+            except ValueError as exc:
+                if "Expected more than 1 value per channel" not in str(exc):
+                    raise
+                # Batch norm on a batch of one window whose feature maps have
+                # shrunk to one value: torch's message names neither.
+                raise ValueError(
+                    f"{type(self).__name__}: batch_size={self.batch_size} gives "
+                    "training batches of one window whose feature maps shrink to "
+                    f"one value per channel (windows of {windows.shape[2]} "
+                    "samples), on which batch normalisation cannot train; use a "
+                    "larger batch_size or longer windows."
+                ) from exc
         # skorch ends training quietly on Ctrl-C; a caller storing finished
         # work (sksiam reproduce) must not take the shortened fit for a whole
         # one. An epoch that ended has its duration recorded.
@@ -242,6 +266,13 @@ class _NeuralWindowClassifier(_TorchWindowClassifier):
                 f"{type(self).__name__}(warm_start=True) continues training the "
                 "fitted network, but its architecture parameters changed since it "
                 f"was built: {changes}. Use warm_start=False for a new network."
+            )
+        if not _same_callable(params.get("optimizer"), self.optimizer):
+            raise ValueError(
+                f"{type(self).__name__}(warm_start=True) continues the fitted "
+                f"network's optimizer state, but optimizer changed since it was "
+                f"built: {params.get('optimizer')!r} -> {self.optimizer!r}. Use "
+                "warm_start=False for a new optimizer."
             )
         changed = {k: v for k, v in training.items() if params.get(k) != v}
         # skorch's set_params refuses iterator parameters on an initialised
@@ -384,7 +415,9 @@ _COMMON_PARAMS_DOC = """\
         run on the CPU, from a copy built from the float32 weights when first
         needed (and rebuilt if they change): ``"int8"``, torch's dynamic
         quantization of the LSTM and linear layers (int8 weights, activations
-        quantized per call); ``"onnx"``, the network exported to ONNX and run
+        quantized per call, so a window's probability depends slightly on the
+        other windows of the same call: up to about 1e-3 on the demo
+        networks); ``"onnx"``, the network exported to ONNX and run
         by ONNX Runtime in float32 (the same outputs to float32 rounding);
         ``"onnx-int8"``, the same with the weights of the LSTM and linear
         layers quantized to int8. The ONNX options need the ``onnx`` extra
@@ -409,7 +442,8 @@ _COMMON_PARAMS_DOC = """\
         optimizer state (with the current `lr`, `batch_size` and `max_epochs`)
         instead of building a new one;
         the windows must have the same shape and classes as before, and the
-        architecture parameters the same values (a change raises). It
+        architecture parameters and `optimizer` the same values (a change
+        raises). It
         reproduces protocols where one model keeps training from fold to fold
         (see ``sksiam reproduce --audit carry-over``), which leaks each
         fold's test data into later folds' models. Keep it False for

@@ -113,6 +113,43 @@ class _TorchWindowClassifier(BaseWindowClassifier):
     #: The dict parameter the flat architecture parameters replace, if any.
     _deprecated_architecture = None
 
+    def set_params(self, **params):
+        """Set the parameters of this estimator (scikit-learn's ``set_params``).
+
+        The parameters are flat (``lr``, ``conv_channels``, ...); skorch-style
+        nested names of a parameter that is not an estimator
+        (``optimizer__weight_decay``) are refused with what to pass instead.
+
+        Parameters
+        ----------
+        **params : dict
+            Estimator parameters.
+
+        Returns
+        -------
+        self : estimator instance
+            Estimator instance.
+        """
+        own = self.get_params(deep=False)
+        for key in params:
+            head, nested, _ = key.partition("__")
+            if nested and head in own and not hasattr(own[head], "set_params"):
+                hint = (
+                    "e.g. optimizer=functools.partial(torch.optim.Adam, "
+                    "weight_decay=1e-4)"
+                    if head == "optimizer"
+                    else f"a new {head}"
+                )
+                shown = repr(own[head])
+                if len(shown) > 60 or "\n" in shown:  # a torch module, say
+                    shown = f"a {type(own[head]).__name__}"
+                raise ValueError(
+                    f"{type(self).__name__}.set_params: {key!r} sets a parameter "
+                    f"of {head} ({shown}), which is not an estimator and has none "
+                    f"to set; pass {head} itself instead ({hint})."
+                )
+        return super().set_params(**params)
+
     def _train(self, windows, y, side, *, device, seed, rng, warm):
         raise NotImplementedError
 

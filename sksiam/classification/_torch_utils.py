@@ -53,6 +53,18 @@ def check_device(device, *, name="device"):
             f"{name}={device!r} asks for CUDA, but CUDA is not available on this "
             "machine (torch.cuda.is_available() is False); use device='cpu'."
         )
+    if dev.type not in ("cpu", "cuda"):
+        # mps, xpu, ...: torch's own errors come late and name no parameter.
+        checks = [
+            getattr(getattr(where, dev.type, None), "is_available", None)
+            for where in (torch.backends, torch)  # torch.backends.mps, torch.xpu
+        ]
+        if not any(check is not None and check() for check in checks):
+            raise ValueError(
+                f"{name}={device!r} asks for the {dev.type!r} backend, which is "
+                "not available in this torch build on this machine; use "
+                "device='cpu' (or 'cuda' where CUDA is available)."
+            )
     return dev
 
 

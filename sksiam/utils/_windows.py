@@ -92,6 +92,12 @@ def get_sequences(X, *, name="X"):
         )
     out = []
     for i, s in enumerate(seqs):
+        if np.iscomplexobj(s):
+            # A float cast would drop the imaginary part with only a warning.
+            raise ValueError(
+                f"{name}: row {i} holds complex numbers; complex data is not "
+                "supported."
+            )
         try:
             a = np.asarray(s, dtype=float)
         except (TypeError, ValueError) as exc:

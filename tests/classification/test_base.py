@@ -79,3 +79,17 @@ def test_aggregate_rows_refuses_a_row_without_windows_and_nan_casts_no_vote():
     np.testing.assert_array_equal(majority[0], [0.5, 0.5])
     assert np.isnan(majority[1]).all()  # as "mean" gives
     assert np.isnan(aggregate_rows(proba, np.array([0, 0, 1, 1]), 2)[1]).all()
+
+
+def test_aggregate_any_with_three_classes_fails_in_fit():
+    rng = np.random.RandomState(0)
+    X = [rng.normal(size=(2, 3, 4)) for _ in range(9)]
+    y3 = np.arange(9) % 3
+    clf = WindowClassifier(aggregate="any")
+    with pytest.raises(ValueError, match=r"aggregate='any' .*two classes; y has 3"):
+        clf.fit(X, y3)
+    assert not hasattr(clf, "classes_")
+    # A model fitted on three classes and switched to "any" says the same.
+    clf = WindowClassifier().fit(X, y3).set_params(aggregate="any")
+    with pytest.raises(ValueError, match="two classes; y has 3"):
+        clf.predict(X)

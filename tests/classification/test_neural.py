@@ -167,6 +167,12 @@ def test_to_device(data, monkeypatch):
         clone(clf).set_params(device="cuda").fit(X, y)
     with pytest.raises(ValueError, match="not a torch device"):
         clone(clf).set_params(device="gpu0").fit(X, y)
+    # Other backends: named by the parameter too, where this build lacks them.
+    monkeypatch.setattr(torch.backends.mps, "is_available", lambda: False)
+    with pytest.raises(ValueError, match=r"device='mps' asks for the 'mps' backend"):
+        clone(clf).set_params(device="mps").fit(X, y)
+    with pytest.raises(ValueError, match="'mps' backend"):
+        clf.to_device("mps")
 
 
 def test_grid_search(data):
@@ -306,3 +312,19 @@ def test_an_interrupted_fit_is_not_taken_for_a_finished_one(monkeypatch):
         clf.fit(X, y)
     monkeypatch.setattr(skorch.NeuralNet, "train_step", train_step)
     assert len(clf.fit(X, y).net_.history) == 3
+
+
+def test_batches_of_one_window_too_short_for_batch_norm_are_named():
+    from sklearn.exceptions import NotFittedError
+
+    from sksiam.classification import ResNetClassifier
+
+    rng = np.random.RandomState(0)
+    y = np.arange(6) % 2
+    X = [rng.normal(size=(1, 4, 1)) + yi for yi in y]
+    clf = ResNetClassifier(max_epochs=1, batch_size=1, random_state=0)
+    with pytest.raises(ValueError, match=r"batch_size=1 gives training batches of one"):
+        clf.fit(X, y)
+    with pytest.raises(NotFittedError):
+        clf.predict(X)
+    clf.set_params(batch_size=4).fit(X, y)

@@ -177,3 +177,18 @@ def test_default_sizes_refuse_short_windows_with_one_clear_error():
     for clf in (SiameseVotingClassifier(), CNNClassifier()):
         with pytest.raises(ValueError, match="length 2 are too short.*at least 16"):
             clf.fit(X, y)
+
+
+def test_nested_parameters_of_a_non_estimator_say_what_to_pass():
+    from sksiam.classification import CNNClassifier, SiameseVotingClassifier
+    from sksiam.networks import CNNEncoder
+
+    with pytest.raises(ValueError, match=r"'optimizer__weight_decay' .*functools"):
+        CNNClassifier().set_params(optimizer__weight_decay=1e-4)
+    siamese = SiameseVotingClassifier(encoder=CNNEncoder(26, 30))
+    with pytest.raises(ValueError, match=r"of encoder \(a CNNEncoder\)"):
+        siamese.set_params(encoder__dropout=0.5)
+    # Flat parameters, and nested ones of an unknown name, as before.
+    assert CNNClassifier().set_params(lr=0.1).lr == 0.1
+    with pytest.raises(ValueError, match="Invalid parameter 'module'"):
+        CNNClassifier().set_params(module__dropout=0.5)

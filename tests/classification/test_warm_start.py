@@ -195,3 +195,61 @@ def test_warm_refit_follows_new_training_settings():
     assert clf.net_.iterator_train__drop_last is True
     assert len(clf.net_.history) == 3
     assert clf.net_.optimizer_.param_groups[0]["lr"] == 1e-3
+
+
+@pytest.mark.parametrize("name", sorted(TINY))
+def test_a_refused_refit_leaves_the_fitted_model_as_it_was(name):
+    X, y = _data()
+    clf = clone(TINY[name]).set_params(random_state=0).fit(X, y)
+    proba, labels = clf.predict_proba(X), clf.predict(X)
+    one_class = np.zeros_like(y)
+    with pytest.raises(ValueError, match="class"):
+        clf.fit(X, one_class)
+    with pytest.raises(ValueError, match="pos_label"):
+        clf.fit(X, np.where(y == 1, "erroneous", "normal"))
+    np.testing.assert_array_equal(clf.classes_, [0, 1])
+    np.testing.assert_array_equal(clf.predict_proba(X), proba)
+    np.testing.assert_array_equal(clf.predict(X), labels)
+    # Under warm_start, other channels are refused; the model keeps its own.
+    warm = clone(TINY[name]).set_params(random_state=0, warm_start=True).fit(X, y)
+    proba = warm.predict_proba(X)
+    with pytest.raises(ValueError, match="channels"):
+        warm.fit([x[:, :1] for x in X], y)
+    assert warm.n_channels_ == 2
+    np.testing.assert_array_equal(warm.predict_proba(X), proba)
+
+
+@pytest.mark.parametrize("est", [WindowClassifier(), *TINY.values()], ids=repr)
+def test_a_first_fit_that_raises_leaves_the_estimator_unfitted(est):
+    from sklearn.exceptions import NotFittedError
+    from sklearn.utils.validation import check_is_fitted
+
+    X, y = _data()
+    est = clone(est)
+    with pytest.raises(ValueError, match="class"):
+        est.fit(X, np.zeros_like(y))
+    with pytest.raises(NotFittedError):
+        check_is_fitted(est)
+    with pytest.raises(NotFittedError):
+        est.predict(X)
+
+
+def test_a_warm_refit_refuses_another_optimizer_and_keeps_one_it_can_load(tmp_path):
+    from functools import partial
+
+    from sksiam.io import load, save
+
+    X, y = _data()
+    clf = clone(TINY["cnn"]).set_params(random_state=0, warm_start=True).fit(X, y)
+    proba = clf.predict_proba(X)
+    clf.set_params(optimizer=torch.optim.SGD)
+    with pytest.raises(ValueError, match="optimizer changed since it was built"):
+        clf.fit(X, y)
+    np.testing.assert_array_equal(clf.predict_proba(X), proba)
+    # The same optimizer, given anew (a partial, or after saving), continues.
+    adam = partial(torch.optim.Adam, weight_decay=1e-4)
+    clf = clone(TINY["cnn"]).set_params(random_state=0, warm_start=True, optimizer=adam)
+    clf.fit(X, y).set_params(optimizer=partial(torch.optim.Adam, weight_decay=1e-4))
+    clf.fit(X, y)
+    clf = clone(TINY["cnn"]).set_params(random_state=0, warm_start=True).fit(X, y)
+    load(save(clf, tmp_path / "cnn.skm")).fit(X, y)

@@ -80,3 +80,11 @@ def test_window_stacks_where_sequences_are_expected_get_a_hint():
         Downsample().fit(stacks)
     with pytest.raises(ValueError, match="already hold windows"):
         SlidingWindows(2, 1).fit(stacks)
+
+
+def test_complex_rows_are_refused_as_complex_arrays_are():
+    rows = [np.zeros((5, 2)), np.ones((4, 2)) * (1 + 2j)]
+    with pytest.raises(ValueError, match="row 1 holds complex numbers"):
+        Downsample(2).fit(rows)
+    with pytest.raises(ValueError, match="[Cc]omplex"):
+        Downsample(2).fit(np.ones((5, 2)) * 1j)
