@@ -89,6 +89,36 @@ def _check_object_numbers(X):
             )
 
 
+def check_choices(owner, param, values, valid=None):
+    """A parameter naming several choices: non-empty, distinct, among `valid`.
+
+    For the tuple parameters whose entries the constraints of
+    ``_parameter_constraints`` cannot check (``stats``, ``aggregates``,
+    ``manipulators``, ``indicators``); raises scikit-learn's
+    ``InvalidParameterError`` naming the parameter, as the constraints do.
+    `valid=None` accepts any entries (column names).
+    """
+    from sklearn.utils._param_validation import InvalidParameterError
+
+    values = list(values)
+    unknown = [] if valid is None else [v for v in values if v not in valid]
+    twice = sorted({str(v) for v in values if values.count(v) > 1})
+    if not values or unknown or twice:
+        among = "" if valid is None else f" among {list(valid)}"
+        problem = (
+            "it is empty"
+            if not values
+            else f"{unknown} unknown"
+            if unknown
+            else f"{twice} named twice"
+        )
+        raise InvalidParameterError(
+            f"The {param!r} parameter of {owner} must be a non-empty sequence of "
+            f"distinct names{among}; got {tuple(values)!r}: {problem}."
+        )
+    return values
+
+
 def _first_nonfinite(a):
     """Index along axis 0 of the first non-finite entry of `a`, or None."""
     bad = ~np.isfinite(a.reshape(len(a), -1)).all(axis=1)

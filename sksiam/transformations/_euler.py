@@ -10,7 +10,7 @@ from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted
 
 from ..utils import BLOCK_FIELDS, KINEMATICS_FEATURE_NAMES, MANIPULATORS, block_slice
-from ._base import _RowTransformer
+from ._base import _RowTransformer, check_choices
 from ._streaming import check_chunk, check_finite_chunk
 
 __all__ = ["EulerFeatures"]
@@ -333,20 +333,9 @@ class EulerFeatures(_RowTransformer):
         self.rotation_tol = rotation_tol
 
     def _check_manipulators(self):
-        manips = list(self.manipulators)
-        if not manips:
-            raise ValueError("EulerFeatures: manipulators is empty; name at least one.")
-        for m in manips:
-            if m not in MANIPULATORS:
-                raise ValueError(
-                    f"EulerFeatures: unknown manipulator {m!r} in manipulators; "
-                    f"choose from {list(MANIPULATORS)}."
-                )
-        if len(set(manips)) != len(manips):
-            raise ValueError(
-                f"EulerFeatures: manipulators {manips} names a manipulator twice."
-            )
-        return manips
+        return check_choices(
+            "EulerFeatures", "manipulators", self.manipulators, MANIPULATORS
+        )
 
     def _check_row_channels(self, n_channels, where):
         n = len(KINEMATICS_FEATURE_NAMES)

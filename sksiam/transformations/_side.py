@@ -14,7 +14,7 @@ the same features as the batch transform.
 """
 
 import warnings
-from numbers import Integral
+from numbers import Integral, Real
 
 import numpy as np
 import pandas as pd
@@ -30,7 +30,7 @@ from ..utils import (
     get_sequences,
     side_feature_names,
 )
-from ._base import _RowsOutputMixin
+from ._base import _RowsOutputMixin, check_choices
 
 __all__ = ["InstanceHistory", "WindowContext", "WindowStatistics"]
 
@@ -235,15 +235,12 @@ class WindowContext(_SideTransformer):
                 "WindowContext(position=False, indicators=()) adds no feature; "
                 "enable position or name indicator columns."
             )
+        if cols:
+            check_choices("WindowContext", "indicators", cols)
         if self.categories == "auto":
             self.categories_ = {c: sorted(set(self._column(X, c))) for c in cols}
             return
-        missing = [c for c in cols if c not in self.categories]
-        if missing:
-            raise ValueError(
-                f"WindowContext: categories has no list for the indicator "
-                f"column(s) {missing}; give one per column of indicators={cols}."
-            )
+        self._check_categories(cols)
         self.categories_ = {c: list(self.categories[c]) for c in cols}
         for c in cols:
             values = self._column(X, c)
@@ -254,6 +251,33 @@ class WindowContext(_SideTransformer):
                     f"WindowContext: X row {i} has {c}={values[i]!r}, which is not "
                     f"among the categories {self.categories_[c]} given for {c!r}."
                 )
+
+    def _check_categories(self, cols):
+        """A list of distinct categories for each indicator column, no other key."""
+        from sklearn.utils._param_validation import InvalidParameterError
+
+        missing = [c for c in cols if c not in self.categories]
+        if missing:
+            raise ValueError(
+                f"WindowContext: categories has no list for the indicator "
+                f"column(s) {missing}; give one per column of indicators={cols}."
+            )
+        extra = [c for c in self.categories if c not in cols]
+        if extra:
+            raise InvalidParameterError(
+                f"The 'categories' parameter of WindowContext names {extra}, which "
+                f"are not indicator columns (indicators={tuple(cols)!r}); give a "
+                "list for each indicator column and no other."
+            )
+        for c in cols:
+            given = self.categories[c]
+            if isinstance(given, str) or not isinstance(given, (list, tuple)):
+                raise InvalidParameterError(
+                    f"The 'categories' parameter of WindowContext must map {c!r} "
+                    f"to a list of its values, e.g. ['Suturing', 'Needle_Passing']; "
+                    f"got {given!r}."
+                )
+            check_choices("WindowContext", f"categories[{c!r}]", given)
 
     def _column(self, X, col):
         if not isinstance(X, pd.DataFrame) or col not in X.columns:
@@ -279,9 +303,24 @@ class WindowContext(_SideTransformer):
         return values
 
     def _offsets(self, X, n):
-        if isinstance(X, pd.DataFrame) and WINDOW_OFFSET in X.columns:
-            return X[WINDOW_OFFSET].to_numpy(dtype=float)
-        return np.zeros(n)
+        if not (isinstance(X, pd.DataFrame) and WINDOW_OFFSET in X.columns):
+            return np.zeros(n)
+        values = X[WINDOW_OFFSET].to_numpy(dtype=object)
+        for i, v in enumerate(values):
+            # Windows of the instance before the row's first: a count.
+            if (
+                isinstance(v, bool | np.bool_)
+                or not isinstance(v, Real | np.number)
+                or not np.isfinite(v)
+                or v < 0
+                or v != int(v)
+            ):
+                raise ValueError(
+                    f"WindowContext: X row {i} has {WINDOW_OFFSET}={v!r}; the "
+                    f"{WINDOW_OFFSET!r} column counts the instance's windows "
+                    "before the row's first, a whole number >= 0."
+                )
+        return values.astype(float)
 
     def _indicator_row(self, values):
         out = []
@@ -526,14 +565,9 @@ class WindowStatistics(_SideTransformer):
         self.stats = stats
 
     def _stats(self):
-        stats = STATISTICS if self.stats == "all" else tuple(self.stats)
-        unknown = [s for s in stats if s not in STATISTICS]
-        if unknown or not stats:
-            raise ValueError(
-                f"WindowStatistics(stats={self.stats!r}): unknown or no statistics "
-                f"{unknown}; use some of {STATISTICS} or 'all'."
-            )
-        return stats
+        if self.stats == "all":
+            return STATISTICS
+        return tuple(check_choices("WindowStatistics", "stats", self.stats, STATISTICS))
 
     def _fit_rows(self, X, stacks):
         self._stats()
@@ -629,12 +663,7 @@ class InstanceHistory(_SideTransformer):
         return 0 if self.last is None else self.n_side_in_ - self.last
 
     def _fit_rows(self, X, stacks):
-        bad = [a for a in self.aggregates if a not in _AGGREGATES]
-        if bad or not self.aggregates:
-            raise ValueError(
-                f"InstanceHistory(aggregates={self.aggregates!r}): use some of "
-                f"{_AGGREGATES}."
-            )
+        check_choices("InstanceHistory", "aggregates", self.aggregates, _AGGREGATES)
         if self.n_side_in_ == 0:
             raise ValueError(
                 "InstanceHistory aggregates side features, but X carries none; put "

@@ -257,9 +257,9 @@ def test_nan_in_used_columns_raises_but_not_in_unused(identity_kinematics):
 @pytest.mark.parametrize(
     "params, error, match",
     [
-        ({"manipulators": ("PSML", "XYZ")}, ValueError, "unknown manipulator 'XYZ'"),
-        ({"manipulators": ("PSML", "PSML")}, ValueError, "twice"),
-        ({"manipulators": ()}, ValueError, "empty"),
+        ({"manipulators": ("PSML", "XYZ")}, InvalidParameterError, "'XYZ'. unknown"),
+        ({"manipulators": ("PSML", "PSML")}, InvalidParameterError, "twice"),
+        ({"manipulators": ()}, InvalidParameterError, "empty"),
         ({"manipulators": "PSML"}, InvalidParameterError, "manipulators"),
         ({"convention": "xyx1"}, InvalidParameterError, "convention"),
         ({"convention": "xYz"}, InvalidParameterError, "convention"),

@@ -230,7 +230,9 @@ def test_monitor_with_side_steps_equals_batch(synthetic):
 def test_errors(windowed):
     with pytest.raises(ValueError, match="carries none"):
         InstanceHistory().fit(windowed)
-    with pytest.raises(ValueError, match="unknown or no statistics"):
+    with pytest.raises(
+        ValueError, match=r"'stats' parameter .*\['median_ish'\] unknown"
+    ):
         WindowStatistics(stats=("median_ish",)).fit(windowed)
     with pytest.raises(ValueError, match="needs the column 'hand'"):
         WindowContext(indicators=("hand",)).fit(windowed)
@@ -307,3 +309,41 @@ def test_monitor_warns_once_for_a_caller_gesture_without_indicator(synthetic):
         events = list(monitor.replay(frames, gestures=[wrong] * len(frames)))
     assert len(events) > 1
     assert sum("was not seen" in str(w.message) for w in got) == 1
+
+
+def test_choice_parameters_are_checked_like_the_constraints(windowed):
+    from sklearn.utils._param_validation import InvalidParameterError
+
+    rows = windowed.assign(task="Suturing")
+    for step, match in [
+        (WindowStatistics(stats=("mean", "mean")), r"'stats' .*\['mean'\] named twice"),
+        (WindowStatistics(stats=()), "'stats' .*empty"),
+        (InstanceHistory(aggregates=("median",)), "'aggregates' .*unknown"),
+        (WindowContext(indicators=("task", "task")), "'indicators' .*twice"),
+        (
+            WindowContext(indicators=("task",), categories={"task": "Suturing"}),
+            r"map 'task' to a list of its values",
+        ),
+        (
+            WindowContext(indicators=("task",), categories={"task": ["a", "a"]}),
+            "twice",
+        ),
+        (
+            WindowContext(categories={"task": ["Suturing"]}),
+            r"names \['task'\], which are not indicator columns",
+        ),
+    ]:
+        X = WindowStatistics(stats=("mean",)).fit_transform(rows)
+        with pytest.raises(InvalidParameterError, match=match):
+            step.fit(X if isinstance(step, InstanceHistory) else rows)
+
+
+@pytest.mark.parametrize("offset", [np.nan, "x", -5, "3", 2.5, True])
+def test_window_offset_must_be_a_count(windowed, offset):
+    rows = windowed.assign(window_offset=0)
+    ctx = WindowContext().fit(rows)
+    values = [0] * len(rows)
+    values[1] = offset
+    rows["window_offset"] = pd.Series(values, index=rows.index, dtype=object)
+    with pytest.raises(ValueError, match=r"X row 1 has window_offset="):
+        ctx.transform(rows)
