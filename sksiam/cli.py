@@ -559,7 +559,8 @@ def _add_reproduce_arguments(parser):
         parser,
         default="quick",
         help="hyper-parameters: 'quick' (the whole table in minutes on a CPU), "
-        "'paper' (the paper's sizes and epochs; hours on a CPU), 'demo' (tiny)",
+        "'paper' (the paper's sizes and epochs; hours on a CPU), 'leaderboard' "
+        "(halved networks, 2 epochs: sksiam benchmark's default), 'demo' (tiny)",
     )
     parser.add_argument(
         "--tune",

@@ -405,8 +405,9 @@ class _Session:
         if gesture is None and self.need_gesture:
             self.bad(
                 lineno,
-                "no gesture for this frame, and the model routes windows by gesture "
-                "(give --gesture, or a 'gesture' value in the CSV line).",
+                "no gesture for this frame, and the model needs the gesture of "
+                "every window (give --gesture, or a 'gesture' value in the CSV "
+                "line).",
             )
             return
         self.pending.append((lineno, frame, gesture))
@@ -556,8 +557,9 @@ def run_monitor(args):
                 rows = kind(monitor.n_columns)
                 if need_gesture and args.gesture is None and fmt == "jigsaws":
                     raise ValueError(
-                        f"{name}: the model routes windows by gesture and JIGSAWS "
-                        "text lines hold none: give --gesture, or CSV input with a "
+                        f"{name}: the model needs the gesture of every window "
+                        "(it routes by gesture, or encodes it) and JIGSAWS text "
+                        "lines hold none: give --gesture, or CSV input with a "
                         "'gesture' column."
                     )
             try:

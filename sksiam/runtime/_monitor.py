@@ -252,14 +252,32 @@ class _Detector:
     def uses_gesture(self):
         return "gesture" in self.columns
 
+    #: The WindowContext steps that encode the gesture as indicators (names),
+    #: set by the monitor from the whole pipeline.
+    gesture_indicators = ()
+
     def check_gesture_source(self):
-        """Raise if windows must be routed by gesture and none can be had."""
-        if self.uses_gesture and self.gesture_classifier is None:
+        """Raise if windows need their gesture and none can be had.
+
+        They do where the router routes by gesture, and where a
+        WindowContext encodes the gesture as indicators: without it those
+        indicators would all be zero and the instances never restart.
+        """
+        if self.gesture_classifier is not None:
+            return
+        if self.uses_gesture:
             raise ValueError(
                 f"RuntimeMonitor: the pipeline routes windows by gesture "
                 f"(GestureRouter(by={self.router.by!r})) but no gesture was given: "
                 "pass gesture= to update(), or fit the router with a "
                 "gesture_classifier to predict it."
+            )
+        if self.gesture_indicators:
+            raise ValueError(
+                f"RuntimeMonitor: the pipeline encodes each window's gesture as "
+                f"indicators ({', '.join(self.gesture_indicators)}) but no gesture "
+                "was given: pass gesture= to update(), or fit a GestureRouter with "
+                "a gesture_classifier to predict it."
             )
 
     def check_context(self, context):
@@ -332,6 +350,18 @@ class _Detector:
 
 
 # ----------------------------------------------------------------- monitor
+
+
+def _gesture_indicators(pipeline):
+    """The WindowContext steps of `pipeline` (nested ones too) that encode gestures."""
+    from ..transformations import WindowContext
+
+    found = [
+        ("WindowContext" if name is None else name)
+        for name, est in [(None, pipeline), *pipeline.get_params(deep=True).items()]
+        if isinstance(est, WindowContext) and "gesture" in tuple(est.indicators)
+    ]
+    return tuple(dict.fromkeys(found))
 
 
 def _threshold_of(estimator):
@@ -617,6 +647,7 @@ class RuntimeMonitor:
         else:
             self._used = np.arange(self.n_columns)
         self._detector = _Detector(steps[-1][1], self.pos_label)
+        self._detector.gesture_indicators = _gesture_indicators(pipeline)
         if self._detector.gesture_classifier is None:
             _warn_nested_gesture_classifiers(steps[w + 1 : -1])
 

@@ -350,6 +350,36 @@ def test_caller_gestures_route_windows(synthetic):
     assert {e.gesture for e in monitor.update(trial[:100], gesture="G6")} == {"G6"}
 
 
+def test_gesture_is_required_where_a_context_step_encodes_it(synthetic):
+    from sksiam.transformations import WindowContext
+
+    head = [EulerFeatures(), Downsample(2), SlidingWindows(30, 20)]
+    X, y = synthetic.frame, synthetic.frame["error"]
+    encoded = make_pipeline(
+        *head, WindowContext(indicators=("gesture",)), WindowClassifier(features=None)
+    ).fit(X, y)
+    monitor = RuntimeMonitor(encoded)
+    frames = spinning_trial(synthetic, n_frames=59)
+    with pytest.raises(ValueError, match=r"encodes each window's gesture .*gesture="):
+        monitor.update(frames)
+    assert monitor.n_frames_seen == 0
+    assert len(monitor.update(frames, gesture="G2")) == 1
+    # Nested in a router (by task) too; the position alone needs no gesture.
+    routed = make_pipeline(
+        *head,
+        GestureRouter(
+            make_pipeline(
+                WindowContext(indicators=("gesture",)), WindowClassifier(features=None)
+            ),
+            by="task",
+        ),
+    ).fit(X, y)
+    with pytest.raises(ValueError, match="encodes each window's gesture"):
+        RuntimeMonitor(routed, context={"task": "Suturing"}).update(frames)
+    plain = make_pipeline(*head, WindowContext(), WindowClassifier(features=None))
+    assert len(RuntimeMonitor(plain.fit(X, y)).update(frames)) == 1
+
+
 def test_gesture_is_required_when_routing_by_gesture(synthetic):
     monitor = RuntimeMonitor(router_pipeline(synthetic))
     frame = spinning_trial(synthetic, n_frames=1)[0]

@@ -226,6 +226,29 @@ def test_the_python_monitor_takes_the_model_threshold_too(synthetic, trial):
     assert RuntimeMonitor(pipeline(WindowClassifier()).fit(X, y)).threshold == 0.5
 
 
+def test_a_model_that_encodes_the_gesture_needs_one(
+    monkeypatch, capsys, synthetic, trial, tmp_path
+):
+    from sksiam.transformations import WindowContext
+
+    model = make_pipeline(
+        EulerFeatures(),
+        Downsample(2),
+        SlidingWindows(30, 20),
+        WindowContext(indicators=("gesture",)),
+        WindowClassifier(features=None),
+    ).fit(synthetic.frame, synthetic.frame["error"])
+    joblib.dump(model, path := tmp_path / "context.joblib")
+    code, _, err = run(monkeypatch, capsys, ["--model", path], text_lines(trial))
+    assert code == 2 and "needs the gesture of every window" in err
+    assert "--gesture" in err
+    argv = ["--model", path, "--gesture", "G3"]
+    code, records, _ = run(monkeypatch, capsys, argv, text_lines(trial))
+    events = list(RuntimeMonitor(model).replay(trial, gestures=["G3"] * len(trial)))
+    assert code == 0
+    assert_same_events(records, events)
+
+
 # ------------------------------------------------------------- bad lines
 
 
