@@ -47,8 +47,10 @@ _CACHE = weakref.WeakKeyDictionary()
 
 def _stamp(module):
     """What identifies the weights a backend was built from (device, versions)."""
-    tensors = module.state_dict(keep_vars=True).values()
-    return (str(next(module.parameters()).device), *(t._version for t in tensors))
+    tensors = list(module.state_dict(keep_vars=True).values())
+    # A module without weights (an encoder of fixed arithmetic) runs on the CPU.
+    device = str(tensors[0].device) if tensors else "cpu"
+    return (device, *(t._version for t in tensors))
 
 
 class _TorchBackend:

@@ -253,6 +253,12 @@ def mean_fold_report(reports):
                 f"reports[{i}] is not a window_report table: it lacks {missing}."
             )
     order = list(dict.fromkeys(label for r in reports for label in r.index))
+    # The pooled line is every report's last; it stays last when a gesture
+    # first appears in a later fold.
+    last = {r.index[-1] for r in reports if len(r)}
+    if len(last) == 1:
+        pooled = last.pop()
+        order = [label for label in order if label != pooled] + [pooled]
     stacked = pd.concat(reports, keys=range(len(reports)), names=["fold", "line"])
     present = stacked[stacked["instances"] > 0]
     grouped = present.groupby(level="line", sort=False)

@@ -115,6 +115,18 @@ class _WindowPredictions:
         return self._proba[:, col[0]]
 
 
+def _name(metric):
+    """A callable metric's name (a ``functools.partial`` has none of its own)."""
+    return getattr(metric, "__name__", None) or repr(metric)
+
+
+def _takes_pos_label(metric):
+    try:
+        return "pos_label" in signature(metric).parameters
+    except (TypeError, ValueError):  # a builtin without a signature
+        return False
+
+
 class _WindowScorer(_BaseScorer):
     """Scorer computing a metric over windows; see :func:`make_window_scorer`.
 
@@ -134,6 +146,12 @@ class _WindowScorer(_BaseScorer):
         self.kwargs = kwargs
         if callable(metric):
             func, sk_kwargs = metric, dict(kwargs)
+            if (
+                response == "predict"
+                and "pos_label" not in sk_kwargs
+                and _takes_pos_label(metric)
+            ):
+                sk_kwargs["pos_label"] = pos_label
         else:
             func, _, pos_mode = _METRICS[metric]
             sk_kwargs = dict(kwargs)
@@ -147,7 +165,7 @@ class _WindowScorer(_BaseScorer):
         )
 
     def __repr__(self):
-        name = self.metric if isinstance(self.metric, str) else self.metric.__name__
+        name = self.metric if isinstance(self.metric, str) else _name(self.metric)
         args = [repr(name), f"response={self.response!r}"]
         args.append(f"pos_label={self.pos_label!r}")
         if self.subset:
@@ -218,7 +236,13 @@ class _WindowScorer(_BaseScorer):
             )
         kwargs = dict(kwargs)
         if kwargs.get("sample_weight") is not None:
-            kwargs["sample_weight"] = np.asarray(kwargs["sample_weight"])[preds.rows]
+            weight = np.asarray(kwargs["sample_weight"])
+            if weight.ndim != 1 or len(weight) != preds.n_rows:
+                raise ValueError(
+                    f"{self!r}: sample_weight must hold one weight per row of X "
+                    f"({preds.n_rows} rows); got shape {weight.shape}."
+                )
+            kwargs["sample_weight"] = weight[preds.rows]
         mask = self._row_mask(X, preds.n_rows)
         window_mask = None if mask is None else mask[preds.rows]
         return y[preds.rows], window_mask, kwargs
@@ -254,6 +278,12 @@ class _WindowScorer(_BaseScorer):
     def _metric(self, y_true, y_windows, **kwargs):
         kwargs = {**self.kwargs, **kwargs}
         if callable(self.metric):
+            if self.response != "predict":
+                # The scores are the probability of pos_label: the metric
+                # must see pos_label as the positive class, 1 against 0.
+                y_true = _binarize(y_true, self.pos_label, _name(self.metric))
+            elif "pos_label" not in kwargs and _takes_pos_label(self.metric):
+                kwargs["pos_label"] = self.pos_label
             return self.metric(y_true, y_windows, **kwargs)
         func, _, pos_mode = _METRICS[self.metric]
         if pos_mode is not None:
@@ -354,7 +384,9 @@ def make_window_scorer(
         ``"roc_auc"`` and ``"average_precision"``, ``"predict"`` otherwise.
     pos_label : int or str, default=1
         The positive class (1, erroneous, in JIGSAWS). Passed to F1,
-        precision and recall; the probability column scored for ``"proba"``.
+        precision and recall (and to a callable `metric` that takes it, for
+        ``"predict"``); the probability column scored for ``"proba"``, where
+        a callable `metric` gets the true labels as 1 (`pos_label`) and 0.
     subset : dict, default=None
         Score only the rows whose columns equal these values, e.g.
         ``{"gesture": "G3"}`` (per-gesture F1, as in Table I of the paper);
@@ -424,6 +456,13 @@ def make_window_scorer(
         response = default_response
     if response not in ("predict", "proba"):
         raise ValueError(f"response must be 'predict' or 'proba'; got {response!r}.")
+    if not isinstance(greater_is_better, bool | np.bool_):
+        from sklearn.utils._param_validation import InvalidParameterError
+
+        raise InvalidParameterError(
+            f"The 'greater_is_better' parameter of make_window_scorer must be an "
+            f"instance of bool; got {greater_is_better!r}."
+        )
     if subset is not None and not isinstance(subset, dict):
         raise TypeError(
             "subset must be a dict {column: value}, e.g. {'gesture': 'G1'}; got "
@@ -473,6 +512,8 @@ def window_scoring(metrics=None, *, gestures=None, pos_label=1, prefix="window_"
     metrics = DEFAULT_WINDOW_METRICS if metrics is None else metrics
     if isinstance(metrics, str):
         metrics = [metrics]
+    if isinstance(gestures, str):
+        gestures = [gestures]  # one gesture, not its characters
     scoring = {}
     for metric in metrics:
         scoring[f"{prefix}{metric}"] = make_window_scorer(metric, pos_label=pos_label)
@@ -494,13 +535,39 @@ class _MultiWindowScorer:
     def __repr__(self):
         return f"make_window_multi_scorer({self.scorers!r})"
 
-    def __call__(self, estimator, X, y):
-        """Return ``{name: score}`` for every scorer, predicting once."""
+    def get_metadata_routing(self):
+        """The routing of every scorer's ``score`` (their ``set_score_request``).
+
+        Returns
+        -------
+        routing : MetadataRouter
+        """
+        from sklearn.utils._metadata_requests import MetadataRouter, MethodMapping
+
+        return MetadataRouter(owner=self).add(
+            **self.scorers,
+            method_mapping=MethodMapping().add(caller="score", callee="score"),
+        )
+
+    def __call__(self, estimator, X, y, **kwargs):
+        """Return ``{name: score}`` for every scorer, predicting once.
+
+        `kwargs` (``sample_weight``) go to every scorer; with scikit-learn's
+        metadata routing on, to the scorers that request them
+        (``set_score_request``), as its multi-metric scorer routes them.
+        """
+        from sklearn.utils._metadata_requests import _routing_enabled, process_routing
+
+        if _routing_enabled():
+            routed = process_routing(self, "score", **kwargs)
+            params = {name: routed[name].score for name in self.scorers}
+        else:
+            params = {name: kwargs for name in self.scorers}
         preds = _WindowPredictions(estimator, X)
         out = {}
         for name, scorer in self.scorers.items():
             try:
-                out[name] = scorer._score_windows(preds, X, y)
+                out[name] = scorer._score_windows(preds, X, y, **params[name])
             except ValueError as exc:
                 if self.error_score == "raise":
                     raise
@@ -528,9 +595,10 @@ def make_window_multi_scorer(scoring=None, *, error_score=np.nan):
         ``{name: window scorer}`` as made by :func:`make_window_scorer` or
         :func:`window_scoring`. ``None`` means ``window_scoring()``.
     error_score : "raise" or float, default=np.nan
-        Value of a metric that raises a ``ValueError`` (for instance ROC AUC
-        on a fold with a single class), with a warning naming it; "raise"
-        lets the error through.
+        Value of a metric that raises a ``ValueError`` (for instance F1 with a
+        `pos_label` that the fold's labels lack), with a warning naming it;
+        "raise" lets the error through. (ROC AUC on a fold with a single
+        class does not raise: it is ``nan`` with scikit-learn's warning.)
 
     Returns
     -------
@@ -565,6 +633,9 @@ def make_window_multi_scorer(scoring=None, *, error_score=np.nan):
     return _MultiWindowScorer(scoring, error_score)
 
 
+# The predefined scorers are shared objects: a metadata request set on one
+# (set_score_request) holds for every user of the name. Route on a scorer of
+# one's own: make_window_scorer("f1").set_score_request(sample_weight=True).
 window_f1_scorer = make_window_scorer("f1")
 window_precision_scorer = make_window_scorer("precision")
 window_recall_scorer = make_window_scorer("recall")

@@ -216,3 +216,26 @@ def test_building_an_int8_lstm_backend_leaves_torch_random_state_alone():
     after = torch.rand(1)
     torch.manual_seed(0)
     assert torch.equal(after, torch.rand(1))
+
+
+class _MeanEncoder(torch.nn.Module):
+    """An encoder without weights: the mean of channel 0."""
+
+    output_dim = 1
+
+    def forward(self, x):
+        return x[:, 0, :].mean(dim=1, keepdim=True)
+
+
+def test_an_encoder_without_weights_runs_on_every_cpu_backend():
+    from sksiam.classification import SiameseVotingClassifier
+
+    X = np.random.RandomState(0).normal(size=(6, 2, 12))
+    y = np.array([0, 0, 0, 0, 1, 1])
+    clf = SiameseVotingClassifier(
+        _MeanEncoder(), head_hidden=(2,), n_pairs=8, max_epochs=1, random_state=0
+    ).fit(X, y)
+    expected = clf.predict_proba_windows(X)
+    quantized = clf.set_params(inference="int8").predict_proba_windows(X)
+    np.testing.assert_allclose(quantized, expected, atol=0.2)
+    assert quantized.shape == expected.shape

@@ -152,3 +152,16 @@ def test_text_rendering():
     assert len(lines) == 5
     mean_text = format_window_report(mean_fold_report([report, report]))
     assert "f1 std" in mean_text.splitlines()[0]
+
+
+def test_mean_fold_report_keeps_the_pooled_line_last():
+    frame = pd.DataFrame(
+        {"gesture": ["G1", "G1", "G2", "G2", "G3", "G3"], "error": [1, 0, 1, 0, 1, 0]}
+    )
+    p = np.array([1, 0, 0, 0, 1, 1])
+    rows = np.arange(6)  # one window a row
+    first = window_report(frame.iloc[:4], p[:4], rows[:4], zero_division=0.0)
+    second = window_report(frame, p, rows, zero_division=0.0)
+    mean = mean_fold_report([first, second])
+    assert mean.index.tolist() == ["G1", "G2", "G3", "micro"]
+    assert format_window_report(mean).splitlines()[-1].lstrip().startswith("micro")

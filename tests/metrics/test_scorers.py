@@ -354,3 +354,71 @@ def test_scorer_with_metadata_routing_enabled():
         )
     # The groups swap the fold order: rows 2, 3 (F1 0) are tested first.
     np.testing.assert_allclose(scores, [0.0, 2 / 3])
+
+
+def test_callable_metrics_score_the_positive_class_they_are_given():
+    from functools import partial
+
+    from sklearn.metrics import f1_score, fbeta_score, roc_auc_score
+
+    X = learnable_frame()
+    y = X["error"].to_numpy()
+    named = np.where(y == 1, "err", "ok")
+    clf = WindowClassifier().fit(X, named)
+    by_name = make_window_scorer("roc_auc", pos_label="err")(clf, X, named)
+    by_call = make_window_scorer(roc_auc_score, response="proba", pos_label="err")
+    assert by_call(clf, X, named) == pytest.approx(by_name) and by_name > 0.5
+    ints = WindowClassifier().fit(X, y)
+    zero = make_window_scorer(roc_auc_score, response="proba", pos_label=0)
+    assert zero(ints, X, y) == pytest.approx(
+        make_window_scorer("roc_auc", pos_label=0)(ints, X, y)
+    )
+    f1 = make_window_scorer(f1_score, pos_label="err")
+    assert f1(clf, X, named) == pytest.approx(
+        make_window_scorer("f1", pos_label="err")(clf, X, named)
+    )
+    f2 = make_window_scorer(partial(fbeta_score, beta=2), pos_label="err")
+    assert "functools.partial" in repr(f2) and 0 <= f2(clf, X, named) <= 1
+    with pytest.raises(ValueError, match="needs the true labels"):
+        f2(clf, X, None)
+
+
+def test_scorer_arguments_are_checked():
+    from sklearn.utils._param_validation import InvalidParameterError
+
+    X = learnable_frame()
+    y = X["error"].to_numpy()
+    clf = WindowClassifier().fit(X, y)
+    for bad in ("False", None):
+        with pytest.raises(InvalidParameterError, match="greater_is_better"):
+            make_window_scorer("f1", greater_is_better=bad)
+    for n in (len(y) - 1, len(y) + 4):
+        with pytest.raises(ValueError, match="one weight per row"):
+            window_f1_scorer(clf, X, y, sample_weight=np.ones(n))
+    # One gesture as a string, not its characters.
+    assert sorted(window_scoring(["f1"], gestures="G1")) == [
+        "window_f1",
+        "window_f1_G1",
+    ]
+
+
+def test_multi_scorer_passes_and_routes_sample_weights():
+    X = learnable_frame()
+    y = X["error"].to_numpy()
+    clf = WindowClassifier().fit(X, y)
+    w = np.linspace(0.5, 2.0, len(y))
+    multi = make_window_multi_scorer(window_scoring(["f1", "roc_auc"]))
+    got = multi(clf, X, y, sample_weight=w)
+    assert got["window_f1"] == pytest.approx(
+        window_f1_scorer(clf, X, y, sample_weight=w)
+    )
+    assert got["window_f1"] != pytest.approx(multi(clf, X, y)["window_f1"])
+    with sklearn.config_context(enable_metadata_routing=True):
+        scoring = window_scoring(["f1", "roc_auc"])
+        scoring["window_f1"].set_score_request(sample_weight=True)
+        scoring["window_roc_auc"].set_score_request(sample_weight=False)
+        routed = make_window_multi_scorer(scoring)(clf, X, y, sample_weight=w)
+        assert routed["window_f1"] == pytest.approx(got["window_f1"])
+        assert routed["window_roc_auc"] == pytest.approx(
+            multi(clf, X, y)["window_roc_auc"]
+        )
