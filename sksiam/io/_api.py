@@ -243,10 +243,15 @@ def load(path, *, max_bytes=None):
             estimator = reader.decode(manifest["root"], "root")
         except RecursionError:
             raise ModelFileError(f"{path}: the manifest is nested too deeply") from None
-        if not hasattr(estimator, "get_params"):
+        if isinstance(estimator, type) or not hasattr(estimator, "get_params"):
             raise ModelFileError(
-                f"{path}: the root entry is a {type(estimator).__name__}, not an "
-                "estimator"
+                f"{path}: the root entry is "
+                + (
+                    f"the class {estimator.__name__}"
+                    if isinstance(estimator, type)
+                    else f"a {type(estimator).__name__}"
+                )
+                + ", not an estimator"
             )
     if reader.defaulted:
         added = "; ".join(

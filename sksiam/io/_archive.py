@@ -95,7 +95,15 @@ def _read_manifest(archive, path):
             f"{path} is not a sksiam model file: it has no {MANIFEST}."
         ) from None
     try:
-        raw = archive.read(info)
+        # Never more than the declared size: a deflated entry can hold far
+        # more than its header says, and archive.read would inflate it all.
+        with archive.open(info) as f:
+            raw = f.read(info.file_size + 1)
+        if len(raw) != info.file_size:
+            raise ValueError(
+                f"it holds {'more' if len(raw) > info.file_size else 'fewer'} "
+                f"bytes than the {info.file_size} its header declares"
+            )
     except Exception as exc:  # zlib, CRC, truncation: the archive is damaged
         raise ModelFileError(
             f"{path}: the entry {MANIFEST} is damaged ({type(exc).__name__}: {exc})"
@@ -106,10 +114,16 @@ def _read_manifest(archive, path):
         raise ModelFileError(f"{path}: {MANIFEST} is not valid JSON ({exc})") from None
     if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
         raise ModelFileError(f"{path}: {MANIFEST} does not describe a {FORMAT} file.")
-    if manifest.get("format_version") != FORMAT_VERSION:
+    version = manifest.get("format_version")
+    if type(version) is not int or version != FORMAT_VERSION:
+        writer = manifest.get("versions", {})
+        writer = writer.get("sksiam") if isinstance(writer, dict) else None
+        newer = type(version) is int and version > FORMAT_VERSION
         raise ModelFileError(
-            f"{path} uses format version {manifest.get('format_version')!r}; this "
-            f"sksiam reads version {FORMAT_VERSION}."
+            f"{path} uses format version {version!r}"
+            + (f", written by sksiam {writer}" if isinstance(writer, str) else "")
+            + f"; this sksiam reads version {FORMAT_VERSION}"
+            + (": upgrade sksiam to read it." if newer else ".")
         )
     return manifest
 

@@ -142,6 +142,14 @@ class Reader:
         for k in state:
             if not isinstance(k, str) or not k.isidentifier() or k.startswith("__"):
                 self.fail(where, f"invalid attribute name {k!r}")
+            # Fitted state never replaces a method or property of the class.
+            member = getattr(type(obj), k, None)
+            if callable(member) or isinstance(member, property):
+                self.fail(
+                    where,
+                    f"the fitted state sets {k!r}, which is a method or property of "
+                    f"{type(obj).__name__}; sksiam.io never writes such state",
+                )
 
     def state_dict(self, node, where):
         if not isinstance(node, dict) or node.get("__kind__") != "state_dict":
@@ -159,6 +167,44 @@ class Reader:
             out[name] = self.decode(tensor, f"{where}[{name!r}]")
         return out
 
+    def check_shapes(self, build, node, where):
+        """Refuse weights that the network `build()` makes would not take.
+
+        The network is first built on torch's "meta" device, which allocates
+        nothing, and its tensor shapes compared with the shapes the manifest
+        gives (checked against each array when it is read): a small file
+        cannot make the loader allocate a huge network first.
+        """
+        if not isinstance(node, dict) or not isinstance(node.get("items"), list):
+            self.fail(where, "missing state_dict")
+        stored = {}
+        for item in node["items"]:
+            if not (isinstance(item, list) and len(item) == 2):
+                self.fail(where, "state_dict items are [name, tensor] pairs")
+            name, tensor = item
+            if not isinstance(tensor, dict):
+                self.fail(where, f"state_dict entry {name!r} is not a tensor")
+            stored[name] = tuple(self.shape(tensor, f"{where}[{name!r}]"))
+        try:
+            with quiet_rng(), torch().device("meta"):
+                probe = build()
+        except (TypeError, ValueError, AttributeError, RuntimeError) as exc:
+            self.fail(where, f"cannot rebuild the network: {exc}")
+        built = {k: tuple(v.shape) for k, v in probe.state_dict().items()}
+        if built != stored:
+            wrong = sorted(
+                k for k in set(built) | set(stored) if built.get(k) != stored.get(k)
+            )[:3]
+            self.fail(
+                where,
+                "the weights do not fit the rebuilt network, as its parameters "
+                "build it (first "
+                + ", ".join(
+                    f"{k}: built {built.get(k)}, stored {stored.get(k)}" for k in wrong
+                )
+                + ")",
+            )
+
     def load_weights(self, module, node, where):
         """Pour a stored ``state_dict`` into a freshly built network."""
         state = self.state_dict(node, where)
@@ -168,6 +214,7 @@ class Reader:
             self.fail(where, f"the weights do not fit the rebuilt network: {exc}")
 
     def build_module(self, est, builder, node, where):
+        self.check_shapes(lambda: builder(est), node.get("state_dict"), where)
         try:
             with quiet_rng():
                 module = builder(est)
@@ -428,6 +475,73 @@ def _added_params(reader, cls, params, where):
     return {k: signature[k].default for k in missing}
 
 
+#: skorch parameters a sksiam net has and the values sksiam.io writes for
+#: those it never changes: anything else (compile=True, compile__*, callbacks)
+#: would let a file choose code to run, so it is refused.
+_SKORCH_FIXED = {
+    "compile": False,
+    "callbacks": None,
+    "train_split": None,
+    "torch_load_kwargs": None,
+    "predict_nonlinearity": "auto",
+    "use_caching": "auto",
+    "classes": None,
+}
+_SKORCH_FREE = frozenset(
+    {
+        "batch_size",
+        "criterion",
+        "device",
+        "lr",
+        "max_epochs",
+        "module",
+        "optimizer",
+        "threshold",
+        "verbose",
+        "warm_start",
+        "dataset",
+        "iterator_train",
+        "iterator_valid",
+        "criterion__pos_weight",
+        "criterion__weight",
+        "iterator_train__drop_last",
+        "iterator_train__shuffle",
+    }
+)
+
+
+def _check_skorch_params(reader, kwargs, where):
+    from skorch.dataset import Dataset
+    from torch.utils.data import DataLoader
+
+    for key, value in kwargs.items():
+        if key in _SKORCH_FIXED:
+            fixed = _SKORCH_FIXED[key]
+            same = (
+                value is fixed
+                if fixed is None or isinstance(fixed, bool)
+                else (value == fixed)
+            )
+            if not same:
+                reader.fail(
+                    where,
+                    f"the net sets {key}={value!r}; sksiam.io writes {key}="
+                    f"{fixed!r} only, so the file was refused",
+                )
+        elif key not in _SKORCH_FREE and not key.startswith("module__"):
+            reader.fail(
+                where,
+                f"the net has the parameter {key!r}, which sksiam.io never writes",
+            )
+    for key, expected in (
+        ("dataset", Dataset),
+        ("iterator_train", DataLoader),
+        ("iterator_valid", DataLoader),
+    ):
+        if key in kwargs and kwargs[key] is not expected:
+            reader.fail(where, f"the net's {key} must be {expected.__name__}")
+
+
 @_decodes("skorch")
 def _decode_skorch(reader, node, where):
     from skorch.history import History
@@ -440,6 +554,13 @@ def _decode_skorch(reader, node, where):
     module_class = kwargs.get("module")
     if not isinstance(module_class, type) or module_class not in sksiam_networks():
         reader.fail(where, f"the net's module {module_class!r} is not a sksiam network")
+    _check_skorch_params(reader, kwargs, where)
+    module_kwargs = {
+        k[len("module__") :]: v for k, v in kwargs.items() if k.startswith("module__")
+    }
+    reader.check_shapes(
+        lambda: module_class(**module_kwargs), node.get("module_state"), where
+    )
     device = torch().device(kwargs.get("device", "cpu"))
     if device.type == "cuda" and not torch().cuda.is_available():
         warnings.warn(

@@ -120,7 +120,12 @@ class LeaveOneSupertrialOut(_LeaveOneColumnOut):
     :class:`~sklearn.model_selection.GridSearchCV` nested inside another
     cross-validation: the inner search receives the training-fold DataFrame
     and reads its column. Explicit groups are not passed on to such an inner
-    search; it always reads the column.
+    search, which reads the column, as long as scikit-learn's metadata routing
+    is off. With routing on (``sklearn.set_config(enable_metadata_routing=
+    True)``), ``params={"groups": ...}`` given to the outer tool reaches every
+    splitter that requests groups, this one inside an inner search included,
+    which then splits by those groups: there, pass no groups and let each
+    splitter read its column.
 
     Folds come in sorted order of the supertrial held out.
 

@@ -275,6 +275,32 @@ HOSTILE = {
     "skorch-class": _set("skorch", "class", "skorch.NeuralNet"),
     "skorch-device": lambda m: _first(m, "skorch")["params"].update(device="nowhere"),
     "skorch-params-not-a-dict": _set("skorch", "params", {"device": "cpu"}),
+    # A file must not choose code to run: torch.compile and its options
+    # (a compiler to call, a folder to write), callbacks, unknown parameters.
+    "skorch-compile": lambda m: _first(m, "skorch")["params"].update(
+        compile=True, compile__backend="inductor"
+    ),
+    "skorch-compile-options": lambda m: _first(m, "skorch")["params"].update(
+        compile__options={"__kind__": "dict", "items": [["cpp.cxx", "/bin/sh"]]}
+    ),
+    "skorch-callbacks": lambda m: _first(m, "skorch")["params"].update(
+        callbacks__print_log__sink="x"
+    ),
+    "skorch-unknown-param": lambda m: _first(m, "skorch")["params"].update(evil=1),
+    "skorch-dataset": lambda m: _first(m, "skorch")["params"].update(
+        dataset={"__kind__": "ref", "path": "torch.utils.data.DataLoader"}
+    ),
+    # A tiny file must not make the loader build a huge network first.
+    "skorch-huge-module": lambda m: _first(m, "skorch")["params"].update(
+        module__head_hidden={"__kind__": "tuple", "items": [10**6]}
+    ),
+    "state-shadows-a-method": _state("estimator", "predict_proba", 1),
+    "state-shadows-get-params": _state("estimator", "get_params", 1),
+    "root-a-class": _replace_root(
+        {"__kind__": "ref", "path": "sksiam.classification.CNNClassifier"}
+    ),
+    "format-version-bool": _manifest_key("format_version", True),
+    "format-version-float": _manifest_key("format_version", 1.0),
     "params-not-a-dict": _set("estimator", "params", [1, 2]),
     "state-dunder-class": _state("estimator", "__class__", "x"),
     "state-bad-name": _state("estimator", "not an identifier", 1),
@@ -335,3 +361,47 @@ def test_unreadable_manifest(manifest, model_file, tmp_path):
     with zipfile.ZipFile(path, "w") as archive:
         archive.writestr("manifest.json", manifest)
     _assert_refused(path)
+
+
+def test_a_manifest_larger_than_it_declares_is_read_no_further(model_file, tmp_path):
+    """Valid JSON then 64 MB of spaces, its header patched to the JSON's size:
+    the reader stops at the declared size instead of inflating it all."""
+    import struct
+    import tracemalloc
+    import zlib
+
+    src, _, _, _ = model_file
+    with zipfile.ZipFile(src) as archive:
+        members = {name: archive.read(name) for name in archive.namelist()}
+    real = members["manifest.json"]
+    path = tmp_path / "bomb.skm"
+    with zipfile.ZipFile(path, "w") as archive:
+        for name, data in members.items():
+            if name == "manifest.json":
+                info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
+                info.compress_type = zipfile.ZIP_DEFLATED
+                archive.writestr(info, real + b" " * (64 << 20))
+            else:
+                archive.writestr(name, data)
+    data = bytearray(path.read_bytes())
+    name = b"manifest.json"
+    for signature, crc_at, size_at, name_at in (
+        (b"PK\x03\x04", 14, 22, 30),
+        (b"PK\x01\x02", 16, 24, 46),
+    ):
+        i = data.find(signature)
+        while data[i + name_at : i + name_at + len(name)] != name:
+            i = data.find(signature, i + 1)
+        struct.pack_into("<I", data, i + crc_at, zlib.crc32(real))
+        struct.pack_into("<I", data, i + size_at, len(real))
+    path.write_bytes(bytes(data))
+    with zipfile.ZipFile(path) as archive:
+        assert archive.getinfo("manifest.json").file_size == len(real)
+    tracemalloc.start()
+    try:
+        load(path, max_bytes=10**7)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    # The declared sizes, not the 64 MB the entry would inflate to.
+    assert peak < 16 << 20
