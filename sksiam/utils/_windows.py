@@ -95,8 +95,7 @@ def get_sequences(X, *, name="X"):
         if np.iscomplexobj(s):
             # A float cast would drop the imaginary part with only a warning.
             raise ValueError(
-                f"{name}: row {i} holds complex numbers; complex data is not "
-                "supported."
+                f"{name}: row {i} holds complex numbers; complex data is not supported."
             )
         try:
             a = np.asarray(s, dtype=float)
