@@ -399,7 +399,8 @@ def _add_execution(parser):
         "--scheduler",
         metavar="ADDRESS",
         default=None,
-        help="address of a dask.distributed scheduler, with --backend dask",
+        help="address of a dask.distributed scheduler, with --backend dask "
+        "(default: a local cluster of --n-jobs single-threaded workers)",
     )
     _add_resume(parser, what="units")
     parser.add_argument(

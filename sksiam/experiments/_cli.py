@@ -9,6 +9,7 @@ import importlib.util
 import shlex
 import sys
 import warnings
+from pathlib import Path
 
 __all__ = ["run_benchmark", "run_demo", "run_end_to_end", "run_reproduce"]
 
@@ -71,9 +72,15 @@ def _run_units(run, report, args, command_line, params):
             command=shlex.join(command_line),
         )
     except KeyboardInterrupt:
+        units = Path(args.out) / "units"
         print(
-            f"sksiam {command}: interrupted; the finished units are in "
-            f"{args.out}/units: run the same command with --resume to continue.",
+            f"sksiam {command}: interrupted; "
+            + (
+                f"the finished units are in {units}: run the same command with "
+                "--resume to continue."
+                if units.is_dir()
+                else "no unit had started; run the command again."
+            ),
             file=sys.stderr,
         )
         return 130
@@ -187,6 +194,20 @@ def _make_gesture_classifier(network, *, profile, epochs, device, random_state):
     return GestureClassifier(network, **params)
 
 
+_TABLES = (
+    "end_to_end_windows.csv",
+    "end_to_end_instances.csv",
+    "end_to_end_per_gesture.csv",
+    "end_to_end_per_fold.csv",
+    "end_to_end_summary.csv",
+)
+
+
+def _clear_tables(out):
+    for name in _TABLES:
+        (Path(out) / name).unlink(missing_ok=True)
+
+
 def _write_tables(result, out):
     """The tables of an end-to-end result as CSV files in the folder `out`."""
     from pathlib import Path
@@ -258,21 +279,36 @@ def run_end_to_end(args):
             data = load_jigsaws(args.data_home, tasks=args.tasks)
         for w in caught:
             print(f"sksiam end-to-end: note: {w.message}", file=sys.stderr)
-    result = evaluate_end_to_end(
-        data,
-        detector=detector,
-        gesture_classifier=gesture_classifier,
-        setup=args.setup,
-        cv=cvs[args.cv](),
-        threshold=args.threshold,
-        # The function's default unless given (the CLI only checks its use).
-        **({} if args.alarm_recall is None else {"alarm_recall": args.alarm_recall}),
-        gestures=args.gestures,
-        verbose=1,
-        n_jobs=args.n_jobs,
-        out_dir=args.out,
-        resume=args.resume,
-    )
+    if args.out is not None and args.resume:
+        # The tables of the run resumed are rewritten at the end: an
+        # interrupted resume with other settings must not leave them behind.
+        _clear_tables(args.out)
+    try:
+        result = evaluate_end_to_end(
+            data,
+            detector=detector,
+            gesture_classifier=gesture_classifier,
+            setup=args.setup,
+            cv=cvs[args.cv](),
+            threshold=args.threshold,
+            # The function's default unless given (the CLI only checks its use).
+            **(
+                {} if args.alarm_recall is None else {"alarm_recall": args.alarm_recall}
+            ),
+            gestures=args.gestures,
+            verbose=1,
+            n_jobs=args.n_jobs,
+            out_dir=args.out,
+            resume=args.resume,
+        )
+    except KeyboardInterrupt:
+        folds = "" if args.out is None else f" the finished folds are in {args.out}:"
+        print(
+            f"sksiam end-to-end: interrupted;{folds} run the same command"
+            + (" with --resume to continue." if args.out is not None else " again."),
+            file=sys.stderr,
+        )
+        return 130
     print(format_end_to_end(result))
     if args.out is not None:
         _write_tables(result, args.out)

@@ -55,7 +55,6 @@ from ._constants import (
 from ._profiles import Profile, get_profile, make_detector
 from ._runner import (
     _COST,
-    _READ_CSV,
     _RUN_CONSTRAINTS,
     _atomic_write,
     _check_names,
@@ -66,6 +65,7 @@ from ._runner import (
     _unit_config,
     _unit_paths,
     _units_to_run,
+    read_units,
     unit_seed,
 )
 
@@ -607,11 +607,7 @@ def run_leaderboard(
     )
 
     predictions = pd.concat(
-        [
-            pd.read_csv(_unit_paths(units_dir, u)[0], dtype={"fold": str}, **_READ_CSV)
-            for u in units
-        ],
-        ignore_index=True,
+        read_units(units_dir, units, hashes, dtype={"fold": str}), ignore_index=True
     )
     board, paired = summarize_leaderboard(
         predictions, n_bootstraps=n_bootstraps, random_state=random_state

@@ -230,6 +230,10 @@ def write_report(
     _atomic_write(out_dir / "summary.md", "# Table I, reproduced\n\n" + table)
 
     info = read_unit_info(out_dir)
+    names = results.attrs.get("unit_names")
+    if names is not None:
+        # This run's units only: a resumed folder may keep other settings' too.
+        info = {k: v for k, v in info.items() if k in set(names)}
     unit_seconds = sum(r.get("seconds", 0.0) for r in info.values())
     best = {
         name: record["best_params"]

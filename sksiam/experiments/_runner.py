@@ -403,6 +403,26 @@ def _is_done(units_dir, unit, config_hash):
     )
 
 
+def read_units(units_dir, units, hashes, **read_csv):
+    """The stored results of `units`, each checked to be this run's own.
+
+    A unit whose files no longer hold this run's configuration (another run
+    wrote into the same folder meanwhile) is an error, never read.
+    """
+    changed = [u for u in units if not _is_done(units_dir, u, hashes[u])]
+    if changed:
+        raise RuntimeError(
+            f"{len(changed)} unit(s) in {units_dir} changed while this run went "
+            f"on (first: {changed[0].name}): another run with other settings "
+            "wrote into the same folder. Run one command per output folder at a "
+            "time; rerun this one with --resume (resume=True)."
+        )
+    return [
+        pd.read_csv(_unit_paths(units_dir, u)[0], **_READ_CSV, **read_csv)
+        for u in units
+    ]
+
+
 def _run_and_write(tasks, units_dir, configs, hashes, bar, seconds, **parallel):
     """Run `tasks` (delayed unit runs), store each finished unit with its config,
     hash and ``seconds(frame, info)``, and tick `bar` by those seconds; `bar`
@@ -491,7 +511,34 @@ def _units_to_run(units, configs, units_dir, out_dir, resume, kind):
     # Only now: a refused folder is left as it was.
     units_dir.mkdir(parents=True, exist_ok=True)
     todo = [u for u in units if not _is_done(units_dir, u, hashes[u])]
+    if todo:
+        # The tables of an earlier run are rewritten at the end; until then an
+        # interrupted run with other settings must not leave them behind.
+        for name in _OUTPUTS[kind]:
+            for path in Path(out_dir).glob(name):
+                path.unlink(missing_ok=True)
     return hashes, todo
+
+
+#: The files a command writes at the end of a run, beside its units.
+_OUTPUTS = {
+    "reproduce": (
+        "results.csv",
+        "summary.csv",
+        "summary.md",
+        "report.md",
+        "fig2a_f1_vs_error*.png",
+        "fig2b_kl.png",
+        "fig3_setups*.png",
+    ),
+    "benchmark": (
+        "leaderboard.csv",
+        "leaderboard.md",
+        "paired.csv",
+        "predictions.csv",
+        "roc_pr_*.png",
+    ),
+}
 
 
 def _write_unit(units_dir, unit, frame, info, config, config_hash):
@@ -642,6 +689,18 @@ def _parallel_results(tasks, n_jobs, backend, scheduler, shared=()):
             ) from exc
         if scheduler is not None:
             client = Client(scheduler)
+        else:
+            from distributed import get_client
+
+            try:
+                get_client()  # a client the caller made: joblib uses it
+            except ValueError:
+                # None: a local cluster, one single-threaded worker per job.
+                client = Client(
+                    n_workers=max(1, effective_n_jobs(n_jobs)),
+                    threads_per_worker=1,
+                    dashboard_address=None,
+                )
     elif scheduler is not None:
         raise ValueError(
             "scheduler= is the address of a dask scheduler; use backend='dask'."
@@ -652,7 +711,12 @@ def _parallel_results(tasks, n_jobs, backend, scheduler, shared=()):
             config["backend"] = backend
         if backend == "dask" and shared:
             config["scatter"] = list(shared)
-        with parallel_config(**config):
+        with parallel_config(**config), warnings.catch_warnings():
+            # On Ctrl-C joblib warns that it cancelled the running tasks; the
+            # command says so itself, with what to do next.
+            warnings.filterwarnings(
+                "ignore", message=r".*tasks which were still being processed"
+            )
             try:
                 parallel = Parallel(return_as="generator_unordered", batch_size=1)
             except ValueError as exc:
@@ -796,7 +860,8 @@ def run_experiments(
         joblib backend (``"loky"``, ``"threading"``, ``"dask"``, ...);
         ``None`` uses the active :func:`joblib.parallel_config`. With
         ``"dask"``, `scheduler` is the address of a ``dask.distributed``
-        scheduler (``None``: the current client, or a local cluster).
+        scheduler (``None``: the current client, or else a local cluster of
+        `n_jobs` single-threaded worker processes, closed at the end).
     scheduler : str, default=None
         Address of the dask scheduler, e.g. ``"tcp://10.0.0.5:8786"``. To use
         a cluster set up elsewhere, ``with joblib.parallel_config("dask"):``
@@ -920,11 +985,12 @@ def run_experiments(
         shared=[data],
     )
 
-    frames = [pd.read_csv(_unit_paths(units_dir, u)[0], **_READ_CSV) for u in units]
+    frames = read_units(units_dir, units, hashes)
     results = _results_in_order(pd.concat(frames, ignore_index=True))
     _atomic_write(out_dir / "results.csv", results.to_csv(index=False))
     results.attrs.update(
         wall_seconds=time.perf_counter() - started,
+        unit_names=[u.name for u in units],
         n_units=len(units),
         n_run=len(todo),
         preprocessing=preprocessing,

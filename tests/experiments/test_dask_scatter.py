@@ -52,3 +52,11 @@ def test_other_backends_ignore_the_shared_objects():
     tasks = [delayed(_task)(i, data) for i in range(3)]
     out = sorted(_runner._parallel_results(tasks, 1, None, None, [data]))
     assert out == [(i, float(i)) for i in range(3)]
+
+
+def test_dask_without_a_scheduler_starts_a_local_cluster():
+    tasks = [delayed(_task)(i, _Prepared()) for i in range(4)]
+    out = sorted(_runner._parallel_results(tasks, 2, "dask", None))
+    assert out == [(i, float(i)) for i in range(4)]
+    with pytest.raises(ValueError):
+        distributed.get_client()  # closed again

@@ -358,7 +358,7 @@ def test_command_on_synthetic_data(tmp_path, capsys):
     assert (tmp_path / "end_to_end_instances.csv").is_file()
 
 
-def test_command_builds_make_detectors_detector(monkeypatch):
+def test_command_builds_make_detectors_detector(monkeypatch, capsys, tmp_path):
     from sksiam.experiments import _end_to_end, make_detector
 
     seen = {}
@@ -370,8 +370,14 @@ def test_command_builds_make_detectors_detector(monkeypatch):
     monkeypatch.setattr(_end_to_end, "evaluate_end_to_end", fake_evaluate)
     args = ["end-to-end", "--synthetic", "--detector", "lstm", "--profile", "demo"]
     args += ["--epochs", "2", "--random-state", "3", "--tasks", "Suturing"]
-    with pytest.raises(KeyboardInterrupt):
-        cli.main(args)
+    # Ctrl-C: a message and exit code 130, as reproduce and benchmark give.
+    assert cli.main(args) == 130
+    assert "interrupted; run the same command again." in capsys.readouterr().err
+    (tmp_path / "end_to_end_summary.csv").write_text("old")
+    assert cli.main([*args, "--out", str(tmp_path), "--resume"]) == 130
+    assert "--resume to continue" in capsys.readouterr().err
+    # The tables of the run resumed go: they are rewritten at its end.
+    assert not (tmp_path / "end_to_end_summary.csv").exists()
     expected = make_detector("lstm", "demo", max_epochs=2, random_state=3)
     assert seen["detector"].get_params() == expected.get_params()
     assert seen["gesture_classifier"].conv_channels == (16, 32)  # shrunk by "demo"

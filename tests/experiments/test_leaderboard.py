@@ -561,3 +561,41 @@ def test_rocket_needs_sktime_only_when_asked_for(monkeypatch):
     assert lb._leaderboard_detectors(["context", "context"]) == (["context"], {})
     with pytest.raises(ImportError, match=r"sksiam\[rocket\]"):
         lb._leaderboard_detectors({"rocket": "rocket"})
+
+
+def test_units_changed_by_another_run_are_refused_not_read(Xy, tmp_path, monkeypatch):
+    real = lb._run_and_write
+
+    def and_another_run(tasks, units_dir, configs, hashes, *args, **kwargs):
+        real(tasks, units_dir, configs, hashes, *args, **kwargs)
+        # Another run, other settings, writes a unit into the same folder.
+        sidecar = sorted(units_dir.glob("*.json"))[0]
+        record = json.loads(sidecar.read_text())
+        record["config_hash"] = "another run's"
+        sidecar.write_text(json.dumps(record))
+
+    monkeypatch.setattr(lb, "_run_and_write", and_another_run)
+    with pytest.raises(RuntimeError, match="changed while this run went on"):
+        _run(Xy, tmp_path, setups=["G*T*"], cv=["loso"], detectors=CHEAP[:1])
+
+
+def test_a_run_that_starts_units_removes_the_tables_it_will_rewrite(
+    Xy, tmp_path, monkeypatch
+):
+    kwargs = dict(setups=["G*T*"], cv=["loso"], detectors=CHEAP[:2])
+    _run(Xy, tmp_path, **kwargs)
+    assert (tmp_path / "leaderboard.csv").exists()
+    # Resumed as is: nothing to run, the tables stay and are rewritten.
+    _run(Xy, tmp_path, resume=True, **kwargs)
+    assert (tmp_path / "leaderboard.csv").exists()
+
+    def interrupted(*args, **kw):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(lb, "_run_and_write", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        _run(Xy, tmp_path, resume=True, random_state=1, **kwargs)
+    # Another seed stopped half-way: the old tables no longer stand beside
+    # the new units as if they were its results.
+    for name in ("leaderboard.csv", "leaderboard.md", "paired.csv", "predictions.csv"):
+        assert not (tmp_path / name).exists(), name

@@ -468,3 +468,24 @@ def test_real_data_slice(data_home, tmp_path):
     assert np.allclose(allerr["window_f1"], 2 * p / (1 + p))
     pooled = res.query("network == 'cnn' and task == 'both' and gesture == 'all'")
     assert pooled.groupby("setup")["n_instances"].sum().tolist() == [len(X)] * 2
+
+
+def test_report_counts_the_units_of_this_run_only(Xy, tmp_path):
+    from sksiam.experiments._report import write_report
+
+    both = {"setups": ["G*T*"], "networks": ["logreg-summary", "all-erroneous"]}
+    _run(Xy, tmp_path, **both)
+    # The same folder, one network only: the other's units stay in units/.
+    one = _run(Xy, tmp_path, resume=True, setups=["G*T*"], networks=["all-erroneous"])
+    for path in (tmp_path / "units").glob("*__logreg-summary__*.json"):
+        record = json.loads(path.read_text())
+        path.write_text(json.dumps({**record, "seconds": 1000.0}))
+    write_report(one, tmp_path, profile="demo", networks=["all-erroneous"])
+    mine = [
+        json.loads(p.read_text())["seconds"]
+        for p in (tmp_path / "units").glob("*__all-erroneous__*.json")
+    ]
+    report = (tmp_path / "report.md").read_text()
+    assert f"{one.attrs['n_units']} units, 0 run now" in report
+    assert f"fit + predict time of all units {sum(mine):.0f} s." in report
+    assert len(list((tmp_path / "units").glob("*.json"))) > len(mine)
