@@ -11,6 +11,7 @@ from sklearn.utils._param_validation import StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
 from ..utils import KINEMATICS, SIDE_FEATURES, check_side_features, check_windows
+from ..utils._fitting import restore_on_error
 from ..utils._windows import _check_row_labels, _holds_stacks
 
 __all__ = ["BaseWindowClassifier", "aggregate_rows"]
@@ -312,6 +313,7 @@ class BaseWindowClassifier(ClassifierMixin, BaseEstimator):
         y_enc = self._label_encoder.transform(y)
         return windows, y_enc[rows], rows, side
 
+    @restore_on_error
     def fit(self, X, y):
         """Fit on every window of `X`, each labelled with its row's label.
 
@@ -333,20 +335,14 @@ class BaseWindowClassifier(ClassifierMixin, BaseEstimator):
         A fit that raises leaves the estimator as it was: a fitted one keeps
         its classes, window shape and model (a refit with one class, new
         labels or, under ``warm_start``, other channels is refused without
-        changing them), an unfitted one stays unfitted.
+        changing them), an unfitted one stays unfitted. (Under ``warm_start``
+        a network that fails part way through its training keeps the weights
+        that training gave it.)
         """
         self._validate_params()
-        before = dict(self.__dict__)
-        try:
-            windows, y_windows, rows, side = self._fit_prepare(X, y)
-            self._aggregate_pos_index()  # an unknown pos_label fails before training
-            self._fit_windows(windows, y_windows, rows, **self._side_kwargs(side))
-        except BaseException:
-            # The checks run after classes_ and the window shape are read from
-            # the new data: put the previous state back.
-            self.__dict__.clear()
-            self.__dict__.update(before)
-            raise
+        windows, y_windows, rows, side = self._fit_prepare(X, y)
+        self._aggregate_pos_index()  # an unknown pos_label fails before training
+        self._fit_windows(windows, y_windows, rows, **self._side_kwargs(side))
         return self
 
     @abstractmethod

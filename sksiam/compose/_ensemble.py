@@ -21,6 +21,7 @@ from sklearn.utils.validation import (
 from ..classification import BaseWindowClassifier, aggregate_rows
 from ..model_selection import LeaveOneSupertrialOut
 from ..utils import check_side_features
+from ..utils._fitting import restore_on_error
 from ..utils._predict import _resolve_window_estimator
 from ..utils._predict import predict_proba_windows as _predict_proba_windows
 from ..utils._windows import _check_row_labels, _holds_stacks
@@ -503,6 +504,7 @@ class WindowVotingClassifier(_BaseWindowEnsemble):
             )
         return kept
 
+    @restore_on_error
     def fit(self, X, y):
         """Fit a clone of every member on all rows of `X`.
 
@@ -675,6 +677,7 @@ class WindowStackingClassifier(_BaseWindowEnsemble):
             self.n_side_features_ = side.shape[1]
         return np.hstack([meta, side])
 
+    @restore_on_error
     def fit(self, X, y):
         """Fit the final estimator on out-of-fold windows, then every member.
 

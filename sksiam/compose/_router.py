@@ -31,6 +31,7 @@ from sklearn.utils.validation import (
 
 from ..classification import BaseWindowClassifier, TrivialWindowClassifier
 from ..utils import SIDE_FEATURES, natural_sort_key, window_rows
+from ..utils._fitting import restore_on_error
 from ..utils._predict import _resolve_window_estimator
 from ..utils._windows import _check_row_labels
 
@@ -133,6 +134,9 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
         where one model keeps training from fold to fold (see
         ``sksiam reproduce --audit carry-over``), which leaks each fold's test
         data into later folds' models. Keep it False for cross-validation.
+        A refit that raises leaves the router as it was, but under
+        `warm_start` the key models refitted before the failure keep that
+        training.
 
     Attributes
     ----------
@@ -387,6 +391,7 @@ class GestureRouter(MetaEstimatorMixin, ClassifierMixin, BaseEstimator):
         )
 
     # -- fit ---------------------------------------------------------------
+    @restore_on_error
     @_fit_context(
         # The estimator and the gesture classifier are validated in their fit.
         prefer_skip_nested_validation=False

@@ -25,6 +25,7 @@ from ..utils import (
     side_feature_names,
     window_rows,
 )
+from ..utils._fitting import restore_on_error
 from ..utils._predict import predict_proba_windows
 from ._streams import detector_stream
 
@@ -153,6 +154,7 @@ class CrossFitScores(_RowsOutputMixin, TransformerMixin, BaseEstimator):
                 "class."
             )
 
+    @restore_on_error
     @_fit_context(prefer_skip_nested_validation=False)
     def fit(self, X, y=None, **fit_params):
         """Fit `estimator` on all rows.
@@ -176,6 +178,7 @@ class CrossFitScores(_RowsOutputMixin, TransformerMixin, BaseEstimator):
         self._fit_all(X, y, fit_params)
         return self
 
+    @restore_on_error
     @_fit_context(prefer_skip_nested_validation=False)
     def fit_transform(self, X, y=None, **fit_params):
         """Fit on all rows; return `X` with cross-fitted scores appended.

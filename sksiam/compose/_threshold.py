@@ -16,6 +16,7 @@ from ..metrics._scorers import (
     make_window_scorer,
 )
 from ..model_selection import LeaveOneSupertrialOut
+from ..utils._fitting import restore_on_error
 from ..utils._predict import predict_proba_windows as _predict_proba_windows
 from ..utils._predict import predict_windows as _predict_windows
 
@@ -166,6 +167,7 @@ class WindowThresholdClassifierCV(TunedThresholdClassifierCV):
             )
         return _WindowCurveScorer(scorer, self.thresholds)
 
+    @restore_on_error
     def _fit(self, X, y, **params):
         cv = self.cv
         try:
