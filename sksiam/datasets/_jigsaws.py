@@ -160,8 +160,8 @@ def _check_layout(home, source, tasks):
 # ------------------------------------------------------------------ meta file
 
 
-def _read_meta(path):
-    """trial -> skill letter, from a tab separated meta file."""
+def _read_meta(path, task):
+    """trial -> skill letter, from `task`'s tab separated meta file."""
     skills = {}
     # utf-8-sig: a byte-order mark (Windows editors' UTF-8) is not a trial name.
     text = path.read_text(encoding="utf-8-sig", errors="replace")
@@ -176,6 +176,13 @@ def _read_meta(path):
             )
         if fields[0] in skills:
             raise ValueError(f"{path}, line {lineno}: trial {fields[0]!r} twice.")
+        m = _TRIAL_RE.fullmatch(fields[0])
+        if m is not None and m["task"] != task:
+            # Merged over the tasks, it would replace that trial's own level.
+            raise ValueError(
+                f"{path}, line {lineno}: trial {fields[0]!r} is not a {task} trial; "
+                f"its skill level belongs in meta_file_{m['task']}.txt."
+            )
         skills[fields[0]] = fields[1]
     return skills
 
@@ -429,6 +436,12 @@ def _read_label_file(path, task, *, allow_missing):
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise ValueError(f"{path}: not a readable CSV label file ({exc}).") from exc
     header = [h.strip() for h in table[0]] if table else []
+    both = [c for c in _CLIP_COLUMNS if c in header]
+    if len(both) > 1:
+        raise ValueError(
+            f"{path}: the header has both clip columns {both}; keep one, so that "
+            "every row names its clip once."
+        )
     clip_col = next((header.index(c) for c in _CLIP_COLUMNS if c in header), None)
     if clip_col is None or _LABEL not in header:
         raise ValueError(
@@ -539,7 +552,14 @@ def _read_task_labels(folder, task, include_drafts):
                 f"and {path}."
             )
         seen[gesture] = path
-        for rec in _read_label_file(path, task, allow_missing=False):
+        rows = _read_label_file(path, task, allow_missing=False)
+        if not rows:
+            raise ValueError(
+                f"{path}: the consensus label file holds no label row (a header "
+                f"only); its gesture {gesture} would be lost without a word. Restore "
+                "the file or remove it."
+            )
+        for rec in rows:
             rec.update(task=task, gesture=gesture, error=rec.pop("label"))
             rec.update(dict.fromkeys(ERROR_MODES))
             records.append(rec)
@@ -694,7 +714,7 @@ def load_jigsaws(
     for task in tasks:
         where = _task_paths(home, task)
         metas[task], kin_dirs[task] = where["meta"], where["kinematics"]
-        task_skills = _read_meta(where["meta"])
+        task_skills = _read_meta(where["meta"], task)
         files = _kinematics_files(where["kinematics"], task)
         if not files:
             raise FileNotFoundError(

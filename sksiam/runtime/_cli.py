@@ -193,7 +193,9 @@ def _load_model(path):
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"--model {path}: no such file.")
-    if zipfile.is_zipfile(path):
+    if zipfile.is_zipfile(path) or path.suffix.lower() == ".skm":
+        # A .skm file is read as data only, never handed to pickle: a damaged
+        # or foreign one is refused by sksiam.io.
         from ..io import load
 
         model = load(path)
@@ -277,6 +279,7 @@ class _CsvRows:
     def __init__(self, n_columns):
         self.n_columns = n_columns
         self.header = None
+        self.ignored = []  # header columns that are neither kinematics nor gesture
 
     @staticmethod
     def _cells(line):
@@ -325,6 +328,7 @@ class _CsvRows:
                     + "; the names are those of sksiam.utils.KINEMATICS_FEATURE_NAMES."
                 )
             columns = [names.index(c) for c in kinematics]
+            self.ignored = [n for n in names if n not in kinematics and n != "gesture"]
         else:
             # A pipeline fitted on other features: its columns in file order.
             columns = [i for i, n in enumerate(names) if n != "gesture"]
@@ -494,6 +498,64 @@ class _Session:
         self.n_events += 1
 
 
+def _model_columns(monitor):
+    """The routing and indicator columns the model reads (gesture included).
+
+    Every GestureRouter's ``by`` and every WindowContext's indicators, nested
+    ones (an ensemble member's) too.
+    """
+    from ..compose import GestureRouter
+    from ..transformations import WindowContext
+
+    pipeline = monitor.pipeline
+    columns = set(monitor._detector.columns)
+    for est in [pipeline, *pipeline.get_params(deep=True).values()]:
+        if isinstance(est, WindowContext):
+            columns.update(est.indicators)
+        elif isinstance(est, GestureRouter) and est.by is not None:
+            columns.update([est.by] if isinstance(est.by, str) else est.by)
+    return columns
+
+
+def _check_fixed_values(monitor, args):
+    """Refuse a --gesture no model knows, and --task/--context the model ignores.
+
+    At the start, as a misspelt --task is: a fixed gesture that no detector
+    and no indicator has would give every window no alarm, or all-zero
+    gesture indicators, for the whole stream.
+    """
+    used = _model_columns(monitor)
+    given = {**dict(args.context), **({"task": args.task} if args.task else {})}
+    unused = sorted(k for k in given if k not in used)
+    if unused:
+        raise ValueError(
+            f"--model {args.model} reads no {unused} (it reads "
+            f"{sorted(used) or 'no routing or context column'}): "
+            + ", ".join(
+                "--task" if k == "task" else f"--context {k}=..." for k in unused
+            )
+            + " would do nothing."
+        )
+    gesture = args.gesture
+    if gesture is None:
+        return
+    router = monitor._detector.router
+    if router is not None and "gesture" in monitor._detector.columns:
+        i = monitor._detector.columns.index("gesture")
+        keys = {k[i] if isinstance(k, tuple) else k for k in router.keys_}
+        if gesture not in keys and router.unknown_key != "fallback":
+            raise ValueError(
+                f"--gesture {gesture!r}: the model has no detector for it (its "
+                f"gestures: {sorted(map(str, keys))})."
+            )
+    known = monitor._chain.unseen("gesture", gesture)
+    if known is not None:
+        raise ValueError(
+            f"--gesture {gesture!r}: the model's WindowContext never saw it (its "
+            f"gestures: {known}); its gesture indicators would all be zero."
+        )
+
+
 def _routes_by_gesture(monitor):
     """Whether windows need a gesture from the caller (no gesture classifier)."""
     try:
@@ -543,6 +605,7 @@ def run_monitor(args):
         if "context" in str(exc):  # a routing value the model needs
             hint = " On the command line: --task NAME or --context KEY=VALUE."
         raise ValueError(f"--model {args.model}: {exc}{hint}") from None
+    _check_fixed_values(monitor, args)
     stream, name, guess = _open_input(args.input)
     need_gesture = _routes_by_gesture(monitor)
     session = _Session(monitor, args, name, sys.stdout, sys.stderr, need_gesture)
@@ -562,6 +625,7 @@ def run_monitor(args):
                         "lines hold none: give --gesture, or CSV input with a "
                         "'gesture' column."
                     )
+            header = getattr(rows, "header", None)
             try:
                 parsed = rows.parse(line)
             except _BadLine as exc:
@@ -569,6 +633,14 @@ def run_monitor(args):
                     raise ValueError(f"{name}, line {lineno}: {exc}") from None
                 session.bad(lineno, str(exc))
                 continue
+            if header is None and getattr(rows, "ignored", None):
+                ignored = rows.ignored
+                print(
+                    f"sksiam monitor: {name}, line {lineno}: the CSV columns "
+                    f"{ignored[:5]}{' ...' if len(ignored) > 5 else ''} are neither "
+                    "kinematics nor 'gesture' (lower case): they are ignored.",
+                    file=sys.stderr,
+                )
             if parsed is not None:
                 session.add(lineno, *parsed)
         session.flush()
@@ -585,6 +657,17 @@ def run_monitor(args):
         print(
             f"sksiam monitor: {name}: skipped {session.n_bad} bad line(s); "
             f"{session.n_frames} frames, {session.n_events} windows.",
+            file=sys.stderr,
+        )
+    if session.n_frames == 0:
+        # A monitor that watched nothing must not look like one that saw no
+        # error.
+        print(f"sksiam monitor: error: {name}: no frame was read.", file=sys.stderr)
+        return 2
+    if session.n_events == 0:
+        print(
+            f"sksiam monitor: {name}: {session.n_frames} frame(s), fewer than one "
+            f"window ({monitor.window_frames} frames): no window was monitored.",
             file=sys.stderr,
         )
     return 0

@@ -441,6 +441,38 @@ def test_upper_case_suffixes_and_label_resource_forks_read_as_the_release(tree):
     assert got.frame["gesture"].eq("G2").sum() == 3
 
 
+def test_a_meta_line_of_another_tasks_trial_is_refused(tree):
+    root, _ = tree
+    meta = root / "Needle_Passing" / "meta_file_Needle_Passing.txt"
+    # Merged over the tasks, it would have replaced Suturing_B001's own level.
+    meta.write_bytes(
+        meta.read_bytes() + b"Suturing_B001\t\tE\t8\t\t1\t1\t1\t2\t1\t2\r\n"
+    )
+    with pytest.raises(ValueError, match=r"line 2: trial 'Suturing_B001' is not a "):
+        _load(root)
+
+
+def test_a_label_file_with_only_a_header_is_refused(tree):
+    root, _ = tree
+    labels = root / "error_labels" / "Consensus_error_labels_needle_passing"
+    (labels / "error_NP_G1.csv").write_text("name,label_err1_nor0\r\n")
+    for path in (labels / "Error_specific").glob("G1_*"):
+        path.unlink()
+    with pytest.raises(ValueError, match=r"error_NP_G1.csv: .*no label row"):
+        _load(root)
+
+
+def test_a_label_header_with_both_clip_columns_is_refused(tree):
+    root, _ = tree
+    path = root / "error_labels" / "Consensus_error_labels_suturing" / "error_S_G1.csv"
+    rows = path.read_text().splitlines()
+    rows[0] += ",name"
+    rows[1:] = [row + ",Suturing_B001_1_2.avi" for row in rows[1:]]
+    path.write_text("\n".join(rows) + "\n")
+    with pytest.raises(ValueError, match=r"both clip columns \['files', 'name'\]"):
+        _load(root)
+
+
 def test_the_missing_kinematics_warning_points_at_the_caller(tree):
     root, _ = tree
     with pytest.warns(MissingKinematicsWarning) as record:

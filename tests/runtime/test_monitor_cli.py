@@ -249,6 +249,76 @@ def test_a_model_that_encodes_the_gesture_needs_one(
     assert_same_events(records, events)
 
 
+def test_nothing_monitored_is_said_and_no_frame_is_an_error(
+    monkeypatch, capsys, model_file, trial
+):
+    code, records, err = run(monkeypatch, capsys, ["--model", model_file, "-"], "")
+    assert code == 2 and records == [] and "no frame was read" in err
+    code, records, err = run(
+        monkeypatch, capsys, ["--model", model_file, "-"], text_lines(trial[:20])
+    )
+    assert code == 0 and records == []
+    assert "20 frame(s), fewer than one window (59 frames)" in err
+    bad = "".join("x y z\n" for _ in range(5))
+    code, _, err = run(monkeypatch, capsys, ["--model", model_file, "-"], bad)
+    assert code == 2 and "skipped 5 bad line(s)" in err and "no frame" in err
+
+
+def test_a_pickle_named_skm_is_never_unpickled(monkeypatch, capsys, tmp_path):
+    marker = tmp_path / "ran"
+    path = tmp_path / "evil.skm"
+    joblib.dump(_Marker(str(marker)), path)
+    code, _, err = run(monkeypatch, capsys, ["--model", path, "-"], "")
+    assert code == 2 and "sksiam model file" in err
+    assert not marker.exists()
+
+
+class _Marker:
+    """Unpickling it creates the file `path`: a stand-in for a hostile pickle."""
+
+    def __init__(self, path):
+        self.path = path
+
+    def __reduce__(self):
+        return (open, (self.path, "w"))
+
+
+@pytest.mark.filterwarnings("ignore:GestureRouter. the training rows of key")
+def test_fixed_values_the_model_cannot_use_are_refused_at_start(
+    monkeypatch, capsys, synthetic, trial, tmp_path
+):
+    router = pipeline(GestureRouter(WindowClassifier(), by="gesture"))
+    router.fit(synthetic.frame, synthetic.frame["error"])
+    model = save(router, tmp_path / "router.skm")
+    lines = text_lines(trial)
+    code, _, err = run(
+        monkeypatch, capsys, ["--model", model, "--gesture", "g3"], lines
+    )
+    assert code == 2 and "--gesture 'g3': the model has no detector for it" in err
+    argv = ["--model", model, "--gesture", "G3", "--task", "Suturing"]
+    code, _, err = run(monkeypatch, capsys, argv, lines)
+    assert code == 2 and "reads no ['task']" in err and "--task" in err
+    argv = ["--model", model, "--gesture", "G3", "--context", "skill=N"]
+    code, _, err = run(monkeypatch, capsys, argv, lines)
+    assert code == 2 and "--context skill=... would do nothing" in err
+    code, records, _ = run(
+        monkeypatch, capsys, ["--model", model, "--gesture", "G3"], lines
+    )
+    assert code == 0 and records
+
+
+def test_csv_columns_that_are_not_read_are_named(
+    monkeypatch, capsys, model_file, trial, tmp_path
+):
+    header = ",".join(["Gesture", *COLUMNS]) + "\n"
+    rows = ["G3," + ",".join(f"{v:.17g}" for v in row) + "\n" for row in trial]
+    path = tmp_path / "trial.csv"
+    path.write_text(header + "".join(rows))
+    code, records, err = run(monkeypatch, capsys, ["--model", model_file, path])
+    assert code == 0 and records
+    assert "line 1: the CSV columns ['Gesture'] are neither kinematics" in err
+
+
 # ------------------------------------------------------------- bad lines
 
 
