@@ -161,6 +161,12 @@ def _cv_folds(meta, cv):
 _DETECTOR_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9.-]*\Z")
 
 
+def _built_in_names():
+    from ._constants import BASELINES, DETECTORS, NETWORKS
+
+    return frozenset(NETWORKS + BASELINES + DETECTORS)
+
+
 def _own_detectors(detectors):
     """Split a dict of `detectors` into their names and the given estimators.
 
@@ -168,12 +174,19 @@ def _own_detectors(detectors):
     names become file names, so they are checked here, before any unit runs.
     """
     names, given = [], {}
+    built_in = _built_in_names()
     for name, value in detectors.items():
         if not isinstance(name, str) or not _DETECTOR_NAME.match(name):
             raise ValueError(
                 f"detectors: the name {name!r} cannot name a unit's files; use "
                 "letters, digits, '.' and '-' (starting with a letter or a "
                 "digit)."
+            )
+        if not isinstance(value, str) and name in built_in:
+            # A built-in's name carries its threshold tuning and cost rules.
+            raise ValueError(
+                f"detectors: {name!r} is the name of a built-in detector; give "
+                "your own detector another name."
             )
         if isinstance(value, str):
             if value != name:

@@ -186,7 +186,7 @@ def add_monitor_parser(subparsers):
 # ------------------------------------------------------------------- model
 
 
-def _load_model(path):
+def _load_model(path, check_pos_label=True):
     """Load the model file and return ``(pipeline, threshold)``."""
     from sklearn.pipeline import Pipeline
 
@@ -214,7 +214,9 @@ def _load_model(path):
     try:
         # A threshold classifier around the whole pipeline, or ending it: the
         # monitor alarms at its threshold.
-        model, threshold = unwrap_threshold(model)
+        model, threshold = unwrap_threshold(
+            model, pos_label=1 if check_pos_label else None
+        )
     except ValueError as exc:
         raise ValueError(f"--model {path}: {exc}") from None
     if not isinstance(model, Pipeline):
@@ -588,7 +590,8 @@ def run_monitor(args):
     """
     from ._monitor import RuntimeMonitor
 
-    pipeline, threshold = _load_model(args.model)
+    # A --threshold of one's own replaces the model's: its class is not checked.
+    pipeline, threshold = _load_model(args.model, args.threshold is None)
     if args.threshold is not None:
         threshold = args.threshold
     context = dict(args.context)

@@ -364,11 +364,13 @@ def _gesture_indicators(pipeline):
     return tuple(dict.fromkeys(found))
 
 
-def _threshold_of(estimator):
+def _threshold_of(estimator, pos_label=None):
     """The decision threshold of a fitted threshold classifier, else None.
 
     The monitor alarms on predicted probabilities, so a threshold tuned on
-    another response (``decision_function``) does not apply and is refused.
+    another response (``decision_function``) does not apply and is refused;
+    so is one set for another positive class than `pos_label` (None: not
+    checked).
     """
     from sklearn.model_selection import (
         FixedThresholdClassifier,
@@ -385,6 +387,14 @@ def _threshold_of(estimator):
             "it needs a threshold tuned on predict_proba ('auto' or "
             "'predict_proba'), or a threshold given."
         )
+    theirs = getattr(estimator, "pos_label", None)
+    if pos_label is not None and theirs is not None and theirs != pos_label:
+        raise ValueError(
+            f"RuntimeMonitor: the {type(estimator).__name__} set its threshold for "
+            f"pos_label={theirs!r}, but the monitor alarms on the probability of "
+            f"pos_label={pos_label!r}; give RuntimeMonitor(pos_label={theirs!r}) "
+            "or a threshold of its own."
+        )
     if isinstance(estimator, TunedThresholdClassifierCV):
         check_is_fitted(estimator, "best_threshold_")
         return float(estimator.best_threshold_)
@@ -392,18 +402,20 @@ def _threshold_of(estimator):
     return 0.5 if isinstance(t, str) else float(t)
 
 
-def unwrap_threshold(model):
+def unwrap_threshold(model, pos_label=None):
     """``(pipeline, threshold or None)`` of a model the monitor is given.
 
     A threshold classifier around the whole pipeline gives its fitted inner
     pipeline and its threshold; a pipeline ending with one gives itself and
-    that threshold; any other model gives itself and None.
+    that threshold; any other model gives itself and None. A threshold set
+    for another positive class than `pos_label` is refused (None: not
+    checked, for a caller who gives a threshold of its own).
     """
-    threshold = _threshold_of(model)
+    threshold = _threshold_of(model, pos_label)
     if threshold is not None:
         return getattr(model, "estimator_", model), threshold
     if isinstance(model, Pipeline) and model.steps:
-        return model, _threshold_of(model.steps[-1][1])
+        return model, _threshold_of(model.steps[-1][1], pos_label)
     return model, None
 
 
@@ -449,12 +461,15 @@ class RuntimeMonitor:
     threshold : float or None, default=None
         An event raises an alarm when its error probability is at least
         this. None takes the threshold of a fitted threshold classifier
-        around the pipeline or ending it (the ``best_threshold_`` of a
+        around the pipeline (the ``best_threshold_`` of a
         :class:`~sklearn.model_selection.TunedThresholdClassifierCV` such as
         :class:`~sksiam.compose.WindowThresholdClassifierCV`, the
         ``threshold`` of a
-        :class:`~sklearn.model_selection.FixedThresholdClassifier`), as
-        ``sksiam monitor`` does, and 0.5 where there is none.
+        :class:`~sklearn.model_selection.FixedThresholdClassifier`) or ending
+        it (a :class:`~sksiam.compose.WindowThresholdClassifierCV`, which
+        follows the window protocol), as ``sksiam monitor`` does, and 0.5
+        where there is none. A threshold set for another positive class than
+        `pos_label` is refused.
     pos_label : int or str, default=1
         The erroneous class of the final estimator.
     context : dict, default=None
@@ -582,7 +597,10 @@ class RuntimeMonitor:
                 f"RuntimeMonitor: frame_rate must be a positive number; got "
                 f"{frame_rate!r}."
             )
-        pipeline, tuned = unwrap_threshold(pipeline)
+        # The threshold's class is checked only where the monitor uses it.
+        pipeline, tuned = unwrap_threshold(
+            pipeline, pos_label if threshold is None else None
+        )
         if threshold is None:
             threshold = 0.5 if tuned is None else tuned
         self.pipeline = pipeline

@@ -442,6 +442,9 @@ def test_own_detectors_run_on_the_same_folds(Xy, tmp_path):
         _run(Xy, tmp_path / "c", detectors={"mine": 3})
     with pytest.raises(ValueError, match="Unknown detector"):
         _run(Xy, tmp_path / "d", detectors={"oracle": "oracle"})
+    # A built-in's name carries its rules (no threshold for all-erroneous).
+    with pytest.raises(ValueError, match="'all-erroneous' is the name of a built-in"):
+        _run(Xy, tmp_path / "e", detectors={"all-erroneous": mine})
 
 
 def test_own_search_records_its_choice_per_fold(Xy, tmp_path):

@@ -490,3 +490,15 @@ def test_real_trial_lines_on_stdin_equal_replay(
     code, records, _ = run(monkeypatch, capsys, ["--model", model_file], "".join(lines))
     assert code == 0
     assert_same_events(records, list(RuntimeMonitor(fitted).replay(frames)))
+
+
+def test_a_threshold_set_for_the_other_class_is_refused(synthetic, trial):
+    X, y = synthetic.frame, synthetic.frame["error"]
+    other = FixedThresholdClassifier(
+        pipeline(WindowClassifier()), threshold=0.3, pos_label=0
+    ).fit(X, y)
+    with pytest.raises(ValueError, match=r"pos_label=0, but the monitor alarms"):
+        RuntimeMonitor(other)
+    # A threshold of one's own, or the monitor told the class, is fine.
+    assert RuntimeMonitor(other, threshold=0.6).threshold == 0.6
+    assert RuntimeMonitor(other, pos_label=0).threshold == 0.3
