@@ -45,9 +45,12 @@ from ..model_selection import LeaveOneSupertrialOut, LeaveOneUserOut
 from ..utils import natural_sort_key
 from ._constants import (
     ALL_TASKS,
+    BASELINES,
     CV_NAMES,
+    DETECTORS,
     LEADERBOARD_DETECTORS,
     LEADERBOARD_SETUPS,
+    NETWORKS,
     SETUP_NAMES,
     TABLE1_GESTURES,
     setup_slug,
@@ -161,12 +164,6 @@ def _cv_folds(meta, cv):
 _DETECTOR_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9.-]*\Z")
 
 
-def _built_in_names():
-    from ._constants import BASELINES, DETECTORS, NETWORKS
-
-    return frozenset(NETWORKS + BASELINES + DETECTORS)
-
-
 def _own_detectors(detectors):
     """Split a dict of `detectors` into their names and the given estimators.
 
@@ -174,7 +171,6 @@ def _own_detectors(detectors):
     names become file names, so they are checked here, before any unit runs.
     """
     names, given = [], {}
-    built_in = _built_in_names()
     for name, value in detectors.items():
         if not isinstance(name, str) or not _DETECTOR_NAME.match(name):
             raise ValueError(
@@ -182,7 +178,7 @@ def _own_detectors(detectors):
                 "letters, digits, '.' and '-' (starting with a letter or a "
                 "digit)."
             )
-        if not isinstance(value, str) and name in built_in:
+        if not isinstance(value, str) and name in NETWORKS + BASELINES + DETECTORS:
             # A built-in's name carries its threshold tuning and cost rules.
             raise ValueError(
                 f"detectors: {name!r} is the name of a built-in detector; give "

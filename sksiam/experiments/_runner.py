@@ -8,6 +8,7 @@ configuration), so that a killed run continues with ``resume=True``.
 """
 
 import hashlib
+import io
 import json
 import os
 import sys
@@ -387,20 +388,27 @@ def _is_done(units_dir, unit, config_hash):
     swapped CSV is fitted again, not read (a sidecar written before the
     digest was recorded is taken at its word).
     """
+    return _stored_csv(units_dir, unit, config_hash) is not None
+
+
+def _stored_csv(units_dir, unit, config_hash):
+    """The bytes of `unit`'s CSV if it is stored whole with `config_hash`, else None."""
     csv, sidecar = _unit_paths(units_dir, unit)
     if not (csv.exists() and sidecar.exists()):
-        return False
+        return None
     try:
         stored = json.loads(sidecar.read_text(encoding="utf-8"))
-        digest = _text_digest(csv.read_bytes())
+        data = csv.read_bytes()
     except (OSError, ValueError):
-        return False
-    return (
+        return None
+    digest = _text_digest(data)
+    whole = (
         isinstance(stored, dict)
         and stored.get("config_hash") == config_hash
         and stored.get("unit") == unit.name
         and stored.get("csv_sha256", digest) == digest
     )
+    return data if whole else None
 
 
 def read_units(units_dir, units, hashes, **read_csv):
@@ -409,7 +417,9 @@ def read_units(units_dir, units, hashes, **read_csv):
     A unit whose files no longer hold this run's configuration (another run
     wrote into the same folder meanwhile) is an error, never read.
     """
-    changed = [u for u in units if not _is_done(units_dir, u, hashes[u])]
+    # Each CSV read once: its digest checked, then parsed from the same bytes.
+    stored = {u: _stored_csv(units_dir, u, hashes[u]) for u in units}
+    changed = [u for u in units if stored[u] is None]
     if changed:
         raise RuntimeError(
             f"{len(changed)} unit(s) in {units_dir} changed while this run went "
@@ -417,10 +427,7 @@ def read_units(units_dir, units, hashes, **read_csv):
             "wrote into the same folder. Run one command per output folder at a "
             "time; rerun this one with --resume (resume=True)."
         )
-    return [
-        pd.read_csv(_unit_paths(units_dir, u)[0], **_READ_CSV, **read_csv)
-        for u in units
-    ]
+    return [pd.read_csv(io.BytesIO(stored[u]), **_READ_CSV, **read_csv) for u in units]
 
 
 def _run_and_write(tasks, units_dir, configs, hashes, bar, seconds, **parallel):

@@ -151,21 +151,26 @@ class Reader:
                     f"{type(obj).__name__}; sksiam.io never writes such state",
                 )
 
-    def state_dict(self, node, where):
+    def state_items(self, node, where):
+        """The ``(name, tensor entry)`` pairs of a stored ``state_dict``, checked."""
         if not isinstance(node, dict) or node.get("__kind__") != "state_dict":
             self.fail(where, "missing state_dict")
         items = node.get("items")
         if not isinstance(items, list):
             self.fail(where, "state_dict needs 'items'")
-        out = {}
         for item in items:
             if not (isinstance(item, list) and len(item) == 2):
                 self.fail(where, "state_dict items are [name, tensor] pairs")
             name, tensor = item
             if not isinstance(tensor, dict) or tensor.get("__kind__") != "tensor":
                 self.fail(where, f"state_dict entry {name!r} is not a tensor")
-            out[name] = self.decode(tensor, f"{where}[{name!r}]")
-        return out
+        return items
+
+    def state_dict(self, node, where):
+        return {
+            name: self.decode(tensor, f"{where}[{name!r}]")
+            for name, tensor in self.state_items(node, where)
+        }
 
     def check_shapes(self, build, node, where):
         """Refuse weights that the network `build()` makes would not take.
@@ -175,16 +180,10 @@ class Reader:
         gives (checked against each array when it is read): a small file
         cannot make the loader allocate a huge network first.
         """
-        if not isinstance(node, dict) or not isinstance(node.get("items"), list):
-            self.fail(where, "missing state_dict")
-        stored = {}
-        for item in node["items"]:
-            if not (isinstance(item, list) and len(item) == 2):
-                self.fail(where, "state_dict items are [name, tensor] pairs")
-            name, tensor = item
-            if not isinstance(tensor, dict):
-                self.fail(where, f"state_dict entry {name!r} is not a tensor")
-            stored[name] = tuple(self.shape(tensor, f"{where}[{name!r}]"))
+        stored = {
+            name: tuple(self.shape(tensor, f"{where}[{name!r}]"))
+            for name, tensor in self.state_items(node, where)
+        }
         try:
             with quiet_rng(), torch().device("meta"):
                 probe = build()

@@ -501,21 +501,12 @@ class _Session:
 
 
 def _model_columns(monitor):
-    """The routing and indicator columns the model reads (gesture included).
+    """The routing and indicator columns the model reads (gesture included)."""
+    from ._monitor import context_readers
 
-    Every GestureRouter's ``by`` and every WindowContext's indicators, nested
-    ones (an ensemble member's) too.
-    """
-    from ..compose import GestureRouter
-    from ..transformations import WindowContext
-
-    pipeline = monitor.pipeline
     columns = set(monitor._detector.columns)
-    for est in [pipeline, *pipeline.get_params(deep=True).values()]:
-        if isinstance(est, WindowContext):
-            columns.update(est.indicators)
-        elif isinstance(est, GestureRouter) and est.by is not None:
-            columns.update([est.by] if isinstance(est.by, str) else est.by)
+    for _, read, _ in context_readers(monitor.pipeline):
+        columns.update(read)
     return columns
 
 

@@ -21,7 +21,7 @@ from ..compose._streams import (
     pipeline_steps,
     routing_key,
 )
-from ..transformations import EulerFeatures, SlidingWindows
+from ..transformations import EulerFeatures, SlidingWindows, WindowContext
 from ..utils import KINEMATICS, KINEMATICS_FEATURE_NAMES
 
 __all__ = [
@@ -352,16 +352,31 @@ class _Detector:
 # ----------------------------------------------------------------- monitor
 
 
+def context_readers(pipeline):
+    """``[(step name, columns, is_context)]`` of the steps that read columns.
+
+    The indicators of each WindowContext (``is_context``) and the ``by`` of
+    each GestureRouter in `pipeline`, nested ones (an ensemble member's) too:
+    what a caller must give the monitor, the gesture with each update and
+    the rest as its context.
+    """
+    readers = []
+    for name, est in [("pipeline", pipeline), *pipeline.get_params(deep=True).items()]:
+        if isinstance(est, WindowContext):
+            readers.append((name, tuple(est.indicators), True))
+        elif isinstance(est, GestureRouter) and est.by is not None:
+            by = (est.by,) if isinstance(est.by, str) else tuple(est.by)
+            readers.append((name, by, False))
+    return readers
+
+
 def _gesture_indicators(pipeline):
     """The WindowContext steps of `pipeline` (nested ones too) that encode gestures."""
-    from ..transformations import WindowContext
-
-    found = [
-        ("WindowContext" if name is None else name)
-        for name, est in [(None, pipeline), *pipeline.get_params(deep=True).items()]
-        if isinstance(est, WindowContext) and "gesture" in tuple(est.indicators)
-    ]
-    return tuple(dict.fromkeys(found))
+    return tuple(
+        name
+        for name, columns, is_context in context_readers(pipeline)
+        if is_context and "gesture" in columns
+    )
 
 
 def _threshold_of(estimator, pos_label=None):

@@ -305,22 +305,34 @@ class WindowContext(_SideTransformer):
     def _offsets(self, X, n):
         if not (isinstance(X, pd.DataFrame) and WINDOW_OFFSET in X.columns):
             return np.zeros(n)
-        values = X[WINDOW_OFFSET].to_numpy(dtype=object)
-        for i, v in enumerate(values):
-            # Windows of the instance before the row's first: a count.
-            if (
-                isinstance(v, bool | np.bool_)
-                or not isinstance(v, Real | np.number)
-                or not np.isfinite(v)
-                or v < 0
-                or v != int(v)
-            ):
-                raise ValueError(
-                    f"WindowContext: X row {i} has {WINDOW_OFFSET}={v!r}; the "
-                    f"{WINDOW_OFFSET!r} column counts the instance's windows "
-                    "before the row's first, a whole number >= 0."
-                )
-        return values.astype(float)
+        column = X[WINDOW_OFFSET]
+        values = column.to_numpy(dtype=object)
+        if pd.api.types.is_numeric_dtype(column) and not (
+            pd.api.types.is_bool_dtype(column)
+        ):
+            a = column.to_numpy(dtype=float, na_value=np.nan)
+            numbers = np.ones(len(a), dtype=bool)
+        else:  # text, objects: each value a number or not
+            numbers = np.array(
+                [
+                    isinstance(v, Real | np.number)
+                    and not isinstance(v, bool | np.bool_)
+                    for v in values
+                ],
+                dtype=bool,
+            )
+            a = np.where(numbers, values, np.nan).astype(float)
+        # Windows of the instance before the row's first: a count.
+        with np.errstate(invalid="ignore"):
+            bad = ~numbers | ~np.isfinite(a) | (a < 0) | (a != np.floor(a))
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise ValueError(
+                f"WindowContext: X row {i} has {WINDOW_OFFSET}={values[i]!r}; the "
+                f"{WINDOW_OFFSET!r} column counts the instance's windows before "
+                "the row's first, a whole number >= 0."
+            )
+        return a
 
     def _indicator_row(self, values):
         out = []
