@@ -99,7 +99,19 @@ class WindowThresholdClassifierCV(TunedThresholdClassifierCV):
     See Also
     --------
     sklearn.model_selection.TunedThresholdClassifierCV : Tuning on row scores.
+
     sksiam.metrics.make_window_scorer : Window scorers to tune on.
+
+    Notes
+    -----
+    The threshold is tuned on window probabilities and applied to rows
+    through their probability, the window classifier's ``aggregate`` of its
+    windows: with ``"mean"`` (the default) a row is positive when its
+    windows' mean probability reaches it, with ``"any"`` when one of its
+    windows does. With ``"majority"`` a row's probability is the share of its
+    windows whose most probable class is the positive one, another scale, so
+    the row labels can disagree with the majority of the thresholded window
+    labels.
 
     Examples
     --------
