@@ -145,13 +145,13 @@ def window_report(
     else:
         y_true = np.asarray(frame_or_y)
     _check_pos_label(y_true, pos_label, "window_report")
-    y_windows, y_pred = _window_targets(
+    y_windows, y_pred, _ = _window_targets(
         y_true, y_pred_windows, rows, what="y_pred_windows"
     )
     rows = np.asarray(rows)
     y_score = None
     if y_score_windows is not None:
-        _, y_score = _window_targets(
+        _, y_score, _ = _window_targets(
             y_true, y_score_windows, rows, what="y_score_windows"
         )
     if gestures is not None:

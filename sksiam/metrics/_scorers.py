@@ -45,7 +45,7 @@ from sklearn.utils.validation import _num_samples
 
 from ..utils import window_rows
 from ..utils._predict import _resolve_window_estimator
-from ._window import _binarize
+from ._window import _binarize, _window_sample_weight
 
 __all__ = [
     "make_window_multi_scorer",
@@ -187,8 +187,9 @@ class _WindowScorer(_BaseScorer):
         y_true : array-like of shape (n_rows,)
             True label of every row.
         **kwargs : dict
-            ``sample_weight`` (one per row, given to each of its windows) and
-            other metric arguments, routed as scikit-learn's scorers route them.
+            ``sample_weight`` (one per row, given to each of its windows;
+            finite, non-negative and not all zero) and other metric
+            arguments, routed as scikit-learn's scorers route them.
 
         Returns
         -------
@@ -236,13 +237,13 @@ class _WindowScorer(_BaseScorer):
             )
         kwargs = dict(kwargs)
         if kwargs.get("sample_weight") is not None:
-            weight = np.asarray(kwargs["sample_weight"])
-            if weight.ndim != 1 or len(weight) != preds.n_rows:
-                raise ValueError(
-                    f"{self!r}: sample_weight must hold one weight per row of X "
-                    f"({preds.n_rows} rows); got shape {weight.shape}."
-                )
-            kwargs["sample_weight"] = weight[preds.rows]
+            kwargs["sample_weight"] = _window_sample_weight(
+                kwargs["sample_weight"],
+                preds.rows,
+                preds.n_rows,
+                rows_of="X",
+                owner=repr(self),
+            )
         mask = self._row_mask(X, preds.n_rows)
         window_mask = None if mask is None else mask[preds.rows]
         return y[preds.rows], window_mask, kwargs

@@ -4,8 +4,9 @@ The paper (Li et al., ICRA 2022) scores error detectors per *window*: each
 window of a gesture instance inherits the instance's label (erroneous or
 normal) and the detector's prediction for that window is compared with it.
 These functions take the labels per row, the predictions per window and the
-row of every window (:func:`sksiam.utils.window_rows`), expand the labels to
-the windows and call the matching scikit-learn metric.
+row of every window (:func:`sksiam.utils.window_rows`), expand the labels (and
+the row weights, ``sample_weight``) to the windows and call the matching
+scikit-learn metric.
 """
 
 from numbers import Real
@@ -22,6 +23,7 @@ from sklearn.metrics import (
     roc_auc_score,
 )
 from sklearn.utils._param_validation import Options, StrOptions, validate_params
+from sklearn.utils.validation import _check_sample_weight
 
 __all__ = [
     "expand_to_windows",
@@ -42,7 +44,12 @@ _ZERO_DIVISION = [Options(Real, {0.0, 1.0}), "nan", StrOptions({"warn"})]
 def _constraints(scores, **more):
     """validate_params constraints of a window metric (`scores` per window)."""
     return validate_params(
-        {"y_true": ["array-like"], scores: ["array-like"], "rows": ["array-like"]}
+        {
+            "y_true": ["array-like"],
+            scores: ["array-like"],
+            "rows": ["array-like"],
+            "sample_weight": ["array-like", None],
+        }
         | more,
         prefer_skip_nested_validation=True,
     )
@@ -65,6 +72,29 @@ def _check_rows(rows, n_rows, *, name="rows"):
             f"there are {n_rows} rows; every position must be in [0, {n_rows})."
         )
     return rows
+
+
+def _window_sample_weight(sample_weight, rows, n_rows, *, rows_of, owner=None):
+    """Check one weight per row and give every window its row's weight.
+
+    The one place where row weights become window weights: the window
+    metrics and the window scorers call it. `rows` must be checked already;
+    `rows_of` names what the rows are rows of (``"y_true"``, ``"X"``) and
+    `owner` prefixes the message. Non-finite, negative and all-zero weights
+    are refused by scikit-learn's own check.
+    """
+    if sample_weight is None:
+        return None
+    weight = np.asarray(sample_weight)
+    if weight.ndim != 1 or len(weight) != n_rows:
+        raise ValueError(
+            f"{owner + ': ' if owner else ''}sample_weight must hold one weight "
+            f"per row of {rows_of} ({n_rows} rows); got shape {weight.shape}."
+        )
+    # The length is checked above with a clearer message; `weight` stands in
+    # for the n_rows samples whose count _check_sample_weight wants.
+    weight = _check_sample_weight(weight, weight, ensure_non_negative=True)
+    return weight[rows]
 
 
 @validate_params(
@@ -101,8 +131,8 @@ def expand_to_windows(values, rows):
     return values[_check_rows(rows, len(values))]
 
 
-def _window_targets(y_true, y_windows, rows, *, what):
-    """Check the three inputs and return the labels and `y_windows` per window."""
+def _window_targets(y_true, y_windows, rows, *, what, sample_weight=None):
+    """Check the inputs; return the labels, `y_windows` and weights per window."""
     y_true = np.asarray(y_true)
     if y_true.ndim != 1:
         raise ValueError(
@@ -125,7 +155,8 @@ def _window_targets(y_true, y_windows, rows, *, what):
             f"{what} has {len(y_windows)} windows but rows has {len(rows)}; give "
             "the row of every window."
         )
-    return y_true[rows], y_windows
+    weight = _window_sample_weight(sample_weight, rows, len(y_true), rows_of="y_true")
+    return y_true[rows], y_windows, weight
 
 
 def _check_pos_label(y_true, pos_label, what):
@@ -155,7 +186,15 @@ def _binarize(y_true_windows, pos_label, metric):
 
 
 @_constraints("y_pred_windows", pos_label=_POS_LABEL, zero_division=_ZERO_DIVISION)
-def window_f1_score(y_true, y_pred_windows, rows, *, pos_label=1, zero_division="warn"):
+def window_f1_score(
+    y_true,
+    y_pred_windows,
+    rows,
+    *,
+    pos_label=1,
+    sample_weight=None,
+    zero_division="warn",
+):
     """F1 score of the positive class over windows.
 
     Each window is labelled with its row's label. Pooling the windows of
@@ -174,6 +213,10 @@ def window_f1_score(y_true, y_pred_windows, rows, *, pos_label=1, zero_division=
         Row position of every window (:func:`sksiam.utils.window_rows`).
     pos_label : int or str, default=1
         The positive class: 1, erroneous, in JIGSAWS.
+    sample_weight : array-like of shape (n_rows,), default=None
+        Weight of every row, given to each of its windows (the metric sees
+        ``sample_weight[rows]``); finite, non-negative and not all zero.
+        ``None`` weighs every window 1.
     zero_division : {"warn", 0.0, 1.0, np.nan}, default="warn"
         Value when F1 is undefined (no positive window, none predicted); see
         :func:`sklearn.metrics.f1_score`.
@@ -196,14 +239,34 @@ def window_f1_score(y_true, y_pred_windows, rows, *, pos_label=1, zero_division=
     >>> from sksiam.metrics import window_f1_score
     >>> window_f1_score([1, 0], [1, 1, 0, 1, 0], [0, 0, 0, 1, 1])
     0.666...
+
+    Weight 2 on the normal row counts its wrongly flagged window twice
+    (FP=2, so F1 = 4/7):
+
+    >>> window_f1_score(
+    ...     [1, 0], [1, 1, 0, 1, 0], [0, 0, 0, 1, 1], sample_weight=[1, 2]
+    ... )
+    0.571...
     """
-    yt, yp = _window_targets(y_true, y_pred_windows, rows, what="y_pred_windows")
-    return float(f1_score(yt, yp, pos_label=pos_label, zero_division=zero_division))
+    yt, yp, sw = _window_targets(
+        y_true, y_pred_windows, rows, what="y_pred_windows", sample_weight=sample_weight
+    )
+    return float(
+        f1_score(
+            yt, yp, pos_label=pos_label, sample_weight=sw, zero_division=zero_division
+        )
+    )
 
 
 @_constraints("y_pred_windows", pos_label=_POS_LABEL, zero_division=_ZERO_DIVISION)
 def window_precision_score(
-    y_true, y_pred_windows, rows, *, pos_label=1, zero_division="warn"
+    y_true,
+    y_pred_windows,
+    rows,
+    *,
+    pos_label=1,
+    sample_weight=None,
+    zero_division="warn",
 ):
     """Precision of the positive class over windows.
 
@@ -217,6 +280,10 @@ def window_precision_score(
         Row position of every window.
     pos_label : int or str, default=1
         The positive class.
+    sample_weight : array-like of shape (n_rows,), default=None
+        Weight of every row, given to each of its windows (the metric sees
+        ``sample_weight[rows]``); finite, non-negative and not all zero.
+        ``None`` weighs every window 1.
     zero_division : {"warn", 0.0, 1.0, np.nan}, default="warn"
         Value when no window is predicted positive.
 
@@ -230,15 +297,25 @@ def window_precision_score(
     >>> window_precision_score([1, 0], [1, 1, 0, 1, 0], [0, 0, 0, 1, 1])
     0.666...
     """
-    yt, yp = _window_targets(y_true, y_pred_windows, rows, what="y_pred_windows")
+    yt, yp, sw = _window_targets(
+        y_true, y_pred_windows, rows, what="y_pred_windows", sample_weight=sample_weight
+    )
     return float(
-        precision_score(yt, yp, pos_label=pos_label, zero_division=zero_division)
+        precision_score(
+            yt, yp, pos_label=pos_label, sample_weight=sw, zero_division=zero_division
+        )
     )
 
 
 @_constraints("y_pred_windows", pos_label=_POS_LABEL, zero_division=_ZERO_DIVISION)
 def window_recall_score(
-    y_true, y_pred_windows, rows, *, pos_label=1, zero_division="warn"
+    y_true,
+    y_pred_windows,
+    rows,
+    *,
+    pos_label=1,
+    sample_weight=None,
+    zero_division="warn",
 ):
     """Recall of the positive class over windows.
 
@@ -252,6 +329,10 @@ def window_recall_score(
         Row position of every window.
     pos_label : int or str, default=1
         The positive class.
+    sample_weight : array-like of shape (n_rows,), default=None
+        Weight of every row, given to each of its windows (the metric sees
+        ``sample_weight[rows]``); finite, non-negative and not all zero.
+        ``None`` weighs every window 1.
     zero_division : {"warn", 0.0, 1.0, np.nan}, default="warn"
         Value when no window is truly positive.
 
@@ -265,12 +346,20 @@ def window_recall_score(
     >>> window_recall_score([1, 0], [1, 1, 0, 1, 0], [0, 0, 0, 1, 1])
     0.666...
     """
-    yt, yp = _window_targets(y_true, y_pred_windows, rows, what="y_pred_windows")
-    return float(recall_score(yt, yp, pos_label=pos_label, zero_division=zero_division))
+    yt, yp, sw = _window_targets(
+        y_true, y_pred_windows, rows, what="y_pred_windows", sample_weight=sample_weight
+    )
+    return float(
+        recall_score(
+            yt, yp, pos_label=pos_label, sample_weight=sw, zero_division=zero_division
+        )
+    )
 
 
 @_constraints("y_pred_windows", adjusted=["boolean"])
-def window_balanced_accuracy_score(y_true, y_pred_windows, rows, *, adjusted=False):
+def window_balanced_accuracy_score(
+    y_true, y_pred_windows, rows, *, sample_weight=None, adjusted=False
+):
     """Balanced accuracy over windows (mean of the per-class recalls).
 
     Chance-corrected when ``adjusted=True`` (0 for chance, 1 for perfect).
@@ -283,6 +372,10 @@ def window_balanced_accuracy_score(y_true, y_pred_windows, rows, *, adjusted=Fal
         Predicted label of every window.
     rows : array-like of int of shape (n_windows,)
         Row position of every window.
+    sample_weight : array-like of shape (n_rows,), default=None
+        Weight of every row, given to each of its windows (the metric sees
+        ``sample_weight[rows]``); finite, non-negative and not all zero.
+        ``None`` weighs every window 1.
     adjusted : bool, default=False
         See :func:`sklearn.metrics.balanced_accuracy_score`.
 
@@ -296,12 +389,14 @@ def window_balanced_accuracy_score(y_true, y_pred_windows, rows, *, adjusted=Fal
     >>> window_balanced_accuracy_score([1, 0], [1, 1, 0, 1, 0], [0, 0, 0, 1, 1])
     0.583...
     """
-    yt, yp = _window_targets(y_true, y_pred_windows, rows, what="y_pred_windows")
-    return float(balanced_accuracy_score(yt, yp, adjusted=adjusted))
+    yt, yp, sw = _window_targets(
+        y_true, y_pred_windows, rows, what="y_pred_windows", sample_weight=sample_weight
+    )
+    return float(balanced_accuracy_score(yt, yp, sample_weight=sw, adjusted=adjusted))
 
 
 @_constraints("y_pred_windows")
-def window_matthews_corrcoef(y_true, y_pred_windows, rows):
+def window_matthews_corrcoef(y_true, y_pred_windows, rows, *, sample_weight=None):
     """Matthews correlation coefficient over windows.
 
     Chance-corrected: 0 for a constant or random detector, 1 for a perfect
@@ -315,6 +410,10 @@ def window_matthews_corrcoef(y_true, y_pred_windows, rows):
         Predicted label of every window.
     rows : array-like of int of shape (n_windows,)
         Row position of every window.
+    sample_weight : array-like of shape (n_rows,), default=None
+        Weight of every row, given to each of its windows (the metric sees
+        ``sample_weight[rows]``); finite, non-negative and not all zero.
+        ``None`` weighs every window 1.
 
     Returns
     -------
@@ -326,12 +425,16 @@ def window_matthews_corrcoef(y_true, y_pred_windows, rows):
     >>> window_matthews_corrcoef([1, 0], [1, 1, 0, 1, 0], [0, 0, 0, 1, 1])
     0.166...
     """
-    yt, yp = _window_targets(y_true, y_pred_windows, rows, what="y_pred_windows")
-    return float(matthews_corrcoef(yt, yp))
+    yt, yp, sw = _window_targets(
+        y_true, y_pred_windows, rows, what="y_pred_windows", sample_weight=sample_weight
+    )
+    return float(matthews_corrcoef(yt, yp, sample_weight=sw))
 
 
 @_constraints("y_score_windows", pos_label=_POS_LABEL)
-def window_roc_auc_score(y_true, y_score_windows, rows, *, pos_label=1):
+def window_roc_auc_score(
+    y_true, y_score_windows, rows, *, pos_label=1, sample_weight=None
+):
     """Area under the ROC curve over windows (threshold-free).
 
     Parameters
@@ -345,6 +448,10 @@ def window_roc_auc_score(y_true, y_score_windows, rows, *, pos_label=1):
         Row position of every window.
     pos_label : int or str, default=1
         The positive class.
+    sample_weight : array-like of shape (n_rows,), default=None
+        Weight of every row, given to each of its windows (the metric sees
+        ``sample_weight[rows]``); finite, non-negative and not all zero.
+        ``None`` weighs every window 1.
 
     Returns
     -------
@@ -356,12 +463,22 @@ def window_roc_auc_score(y_true, y_score_windows, rows, *, pos_label=1):
     >>> window_roc_auc_score([1, 0], [0.9, 0.6, 0.2, 0.4, 0.1], [0, 0, 0, 1, 1])
     0.833...
     """
-    yt, ys = _window_targets(y_true, y_score_windows, rows, what="y_score_windows")
-    return float(roc_auc_score(_binarize(yt, pos_label, "ROC AUC"), ys))
+    yt, ys, sw = _window_targets(
+        y_true,
+        y_score_windows,
+        rows,
+        what="y_score_windows",
+        sample_weight=sample_weight,
+    )
+    return float(
+        roc_auc_score(_binarize(yt, pos_label, "ROC AUC"), ys, sample_weight=sw)
+    )
 
 
 @_constraints("y_score_windows", pos_label=_POS_LABEL)
-def window_average_precision_score(y_true, y_score_windows, rows, *, pos_label=1):
+def window_average_precision_score(
+    y_true, y_score_windows, rows, *, pos_label=1, sample_weight=None
+):
     """Average precision (area under the precision-recall curve) over windows.
 
     Parameters
@@ -374,6 +491,10 @@ def window_average_precision_score(y_true, y_score_windows, rows, *, pos_label=1
         Row position of every window.
     pos_label : int or str, default=1
         The positive class.
+    sample_weight : array-like of shape (n_rows,), default=None
+        Weight of every row, given to each of its windows (the metric sees
+        ``sample_weight[rows]``); finite, non-negative and not all zero.
+        ``None`` weighs every window 1.
 
     Returns
     -------
@@ -387,7 +508,15 @@ def window_average_precision_score(y_true, y_score_windows, rows, *, pos_label=1
     ... )
     0.916...
     """
-    yt, ys = _window_targets(y_true, y_score_windows, rows, what="y_score_windows")
+    yt, ys, sw = _window_targets(
+        y_true,
+        y_score_windows,
+        rows,
+        what="y_score_windows",
+        sample_weight=sample_weight,
+    )
     return float(
-        average_precision_score(_binarize(yt, pos_label, "Average precision"), ys)
+        average_precision_score(
+            _binarize(yt, pos_label, "Average precision"), ys, sample_weight=sw
+        )
     )
