@@ -10,12 +10,26 @@ units in place of the float32 ones, and how far each Table I cell moves:
 pooled micro window F1 and mean window ROC AUC per setup, task and detector.
 Resumes: units already in ``--out`` are kept.
 
+``--setups``, ``--networks`` and ``--folds`` (held-out supertrials) run a part
+of it, as in ``sksiam reproduce``; the figures then cover only those units,
+on both sides (the whole profile's line: every detector of ``--float32`` in
+those setups and folds), so ``--float32`` needs at least those units.
+
 Example (the figures of the performance page)::
 
     OMP_NUM_THREADS=1 sksiam reproduce --data-home DIR --out PAPER \\
         --profile paper --n-jobs 2 --no-figures --quiet
     OMP_NUM_THREADS=1 python benchmarks/bench_paper_precision.py \\
         --data-home DIR --float32 PAPER --out PAPER_BF16 --n-jobs 2
+
+A check in minutes (one setup, one network, one fold)::
+
+    OMP_NUM_THREADS=1 sksiam reproduce --data-home DIR --out PAPER1 \\
+        --profile paper --setups 'G*T*' --networks lstm --baselines \\
+        --folds 1 --no-figures --quiet
+    OMP_NUM_THREADS=1 python benchmarks/bench_paper_precision.py \\
+        --data-home DIR --float32 PAPER1 --out PAPER1_BF16 \\
+        --setups 'G*T*' --networks lstm --folds 1
 """
 
 import argparse
@@ -28,20 +42,30 @@ import numpy as np
 import pandas as pd
 
 from sksiam.datasets import load_jigsaws
-from sksiam.experiments import PROFILES, run_experiments, summarize_results
-from sksiam.experiments._constants import ALL_GESTURES, TABLE1_GESTURES
+from sksiam.experiments import (
+    PROFILES,
+    SETUP_NAMES,
+    run_experiments,
+    summarize_results,
+)
+from sksiam.experiments._constants import ALL_GESTURES, TABLE1_GESTURES, setup_slug
 
 NETWORKS = ("lstm", "siamese-lstm")
 
 
-def unit_seconds(out):
-    """Unit time by detector of a finished run folder."""
+def unit_seconds(out, places):
+    """Unit time by detector of a run folder's units in `places`.
+
+    `places` holds the (setup slug, ``foldK``) pairs of the unit names
+    (``<setup>__<detector>__foldK``) to count.
+    """
     seconds = {}
     for path in pathlib.Path(out, "units").glob("*.json"):
-        detector = path.name.split("__")[1]
-        seconds[detector] = (
-            seconds.get(detector, 0.0) + json.loads(path.read_text())["seconds"]
-        )
+        setup, detector, where = path.stem.split("__")
+        if (setup, where) in places:
+            seconds[detector] = (
+                seconds.get(detector, 0.0) + json.loads(path.read_text())["seconds"]
+            )
     return seconds
 
 
@@ -70,7 +94,30 @@ def main():
     parser.add_argument("--float32", required=True, help="a paper-profile run folder")
     parser.add_argument("--out", required=True)
     parser.add_argument("--n-jobs", type=int, default=1)
+    parser.add_argument(
+        "--setups",
+        nargs="+",
+        choices=SETUP_NAMES,
+        default=list(SETUP_NAMES),
+        help="setups to run (default: all)",
+    )
+    parser.add_argument(
+        "--networks",
+        nargs="+",
+        choices=NETWORKS,
+        default=list(NETWORKS),
+        help="networks to run (default: both)",
+    )
+    parser.add_argument(
+        "--folds",
+        nargs="+",
+        type=int,
+        default=None,
+        metavar="K",
+        help="held-out supertrials to run, e.g. --folds 1 3 (default: all)",
+    )
     args = parser.parse_args()
+    networks = [n for n in NETWORKS if n in args.networks]
 
     paper = PROFILES["paper"]
     detectors = {k: dict(v) for k, v in paper.detectors.items()}
@@ -80,32 +127,54 @@ def main():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         bunch = load_jigsaws(args.data_home, gestures=TABLE1_GESTURES)
-    run_experiments(
+    # The float32 side is checked first, not after the bfloat16 units train.
+    held = sorted(pd.unique(bunch.data["supertrial"]).tolist())
+    where = [f"fold{k}" for k in held if args.folds is None or k in args.folds]
+    places = {(setup_slug(setup), w) for setup in args.setups for w in where}
+    names = [f"{slug}__{n}__{w}" for slug, w in sorted(places) for n in networks]
+    stored = pathlib.Path(args.float32, "units")
+    missing = [name for name in names if not (stored / f"{name}.json").exists()]
+    if missing:
+        raise SystemExit(
+            f"--float32 {args.float32} lacks the float32 unit(s) {missing[:4]}"
+            f"{' ...' if len(missing) > 4 else ''} ({len(missing)} in all): run "
+            "sksiam reproduce --profile paper into it with the same --setups, "
+            "--networks and --folds."
+        )
+    results = run_experiments(
         bunch.data,
         np.asarray(bunch.target),
         args.out,
-        networks=NETWORKS,
+        setups=args.setups,
+        networks=networks,
+        folds=args.folds,
         profile=profile,
         n_jobs=args.n_jobs,
         resume=True,
         progress=False,
     )
 
-    f32, bf16 = unit_seconds(args.float32), unit_seconds(args.out)
-    for name in NETWORKS:
+    f32, bf16 = unit_seconds(args.float32, places), unit_seconds(args.out, places)
+    for name in networks:
         print(
             f"{name:13s} unit time float32 {f32[name]:7.0f} s  bfloat16 "
             f"{bf16[name]:7.0f} s  ratio {f32[name] / bf16[name]:.2f}x"
         )
     total = sum(f32.values())
-    mixed = total - sum(f32[n] for n in NETWORKS) + sum(bf16[n] for n in NETWORKS)
+    mixed = total - sum(f32[n] for n in networks) + sum(bf16[n] for n in networks)
     print(
         f"paper profile unit time: float32 {total:.0f} s, with bfloat16 "
         f"LSTM-family units {mixed:.0f} s (ratio {total / mixed:.2f}x)"
     )
     base = pd.read_csv(pathlib.Path(args.float32, "results.csv"))
-    a = cells(base[base["network"].isin(NETWORKS)])
-    b = cells(pd.read_csv(pathlib.Path(args.out, "results.csv")))
+    same = (
+        base["setup"].isin(args.setups)
+        & base["network"].isin(networks)
+        & base["fold"].isin(results["fold"].unique())
+        & (base["protocol"] == "leak-free")
+    )
+    a = cells(base[same])
+    b = cells(results)
     moved = (b - a).dropna()
     print(moved.round(3).rename(columns=lambda c: f"{c} change").to_string())
     print(
