@@ -314,9 +314,21 @@ def _add_data_home(parser):
 
 
 def _out_dir(text):
-    """A folder to write in: refused early when a file is in its place."""
-    if Path(text).exists() and not Path(text).is_dir():
-        raise argparse.ArgumentTypeError(f"{text} is a file, not a folder")
+    """A folder to write in: refused early when a file is in its place or above it.
+
+    Under a file (``--out notes.txt/run``) the folder cannot be made, and the
+    operating system would only say "Not a directory" once the run starts.
+    """
+    path = Path(text)
+    for folder in (path, *path.parents):
+        if folder.exists():  # the nearest one that exists
+            if folder.is_dir():
+                break
+            if folder == path:
+                raise argparse.ArgumentTypeError(f"{text} is a file, not a folder")
+            raise argparse.ArgumentTypeError(
+                f"{text} lies under {folder}, which is a file, not a folder"
+            )
     return text
 
 

@@ -7,7 +7,9 @@ there, and the remaining ones are here. Each asserts a clear error (what,
 where, what was expected) or a documented, warned fallback.
 """
 
+import gzip
 import importlib.util
+import re
 import warnings
 from pathlib import Path
 
@@ -103,6 +105,44 @@ def test_load_non_finite_kinematics_names_file_line_and_column(tree, value):
         ValueError,
         match=rf"Suturing_B002.txt, line 4, column 5: non-finite value '{value}'",
     ):
+        _load(tree)
+
+
+# Values that Python's float() or str.split() would read and the file parsers
+# do not: (the bad value from columns 5 and 6, how many columns it takes, why).
+NOT_PLAIN = {
+    "underscore": (lambda a, b: "1_000.5", 1, "it holds an underscore"),
+    "no-break space after a value": (
+        lambda a, b: f"{a}\u00a0",
+        1,
+        "it holds U+00A0 (NO-BREAK SPACE)",
+    ),
+    "no-break space as the separator": (
+        lambda a, b: f"{a}\u00a0{b}",
+        2,
+        "it holds U+00A0 (NO-BREAK SPACE)",
+    ),
+    "other digits": (
+        lambda a, b: "\u0661.5",
+        1,
+        "it holds U+0661 (ARABIC-INDIC DIGIT ONE)",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(NOT_PLAIN))
+def test_load_value_only_python_reads_names_file_line_and_column(tree, case):
+    # They were "could not be parsed as kinematics", without the line.
+    make, taken, why = NOT_PLAIN[case]
+    path = tree / "Suturing/kinematics/AllGestures/Suturing_B001.txt.gz"
+    lines = gzip.decompress(path.read_bytes()).decode().splitlines()
+    fields = lines[3].split()
+    bad = make(fields[4], fields[5])
+    fields[4 : 4 + taken] = [bad]
+    lines[3] = " ".join(fields)
+    path.write_bytes(gzip.compress(("\n".join(lines) + "\n").encode()))
+    message = f"Suturing_B001.txt.gz, line 4, column 5: {bad!r} is not a number: {why}"
+    with pytest.raises(ValueError, match=re.escape(message)):
         _load(tree)
 
 
@@ -336,8 +376,6 @@ def test_dataframe_without_kinematics(synthetic_Xy):
 
 def test_bad_input_table_names_existing_tests():
     """Every ``file::test`` on docs/bad_input.rst is a test that exists."""
-    import re
-
     root = Path(__file__).resolve().parents[1]
     text = (root / "docs" / "bad_input.rst").read_text(encoding="utf-8")
     refs = re.findall(r"``(tests/[\w/]+\.py)::(\w+)``", text)

@@ -210,15 +210,36 @@ def test_bad_values_are_usage_errors(argv, message, capsys):
     assert err.startswith(f"usage: sksiam {argv[0]} ") and message in err
 
 
+def _commands_with_out():
+    _, sub = cli._build_parser()
+    return sorted(
+        name
+        for name, parser in sub.choices.items()
+        if any("--out" in a.option_strings for a in parser._actions)
+    )
+
+
 def test_an_out_folder_taken_by_a_file_is_refused_before_anything_runs(
     tmp_path, capsys
 ):
     taken = tmp_path / "taken"
     taken.write_text("")
-    for command in ("reproduce", "benchmark", "demo", "end-to-end"):
+    commands = _commands_with_out()
+    assert {"reproduce", "benchmark", "demo", "end-to-end"} <= set(commands)
+    for command in commands:
         assert cli.main([command, "--out", str(taken)]) == 2
         assert f"argument --out: {taken} is a file, not a folder" in (
             capsys.readouterr().err
+        )
+        # Under a file, the folder cannot be made: said before anything runs
+        # (it was the operating system's "[Errno 20] Not a directory").
+        under = taken / "run" / "1"
+        assert cli.main([command, "--out", str(under)]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"usage: sksiam {command} ")
+        assert (
+            f"argument --out: {under} lies under {taken}, which is a file, not a "
+            "folder" in err
         )
 
 

@@ -23,7 +23,7 @@ from ._common import (
     MissingKinematicsWarning,
     make_bunch,
 )
-from ._text import parse_fixed_decimal
+from ._text import NumberError, parse_fixed_decimal, plain_floats, split_fields
 
 __all__ = ["get_data_home", "load_jigsaws"]
 
@@ -231,11 +231,17 @@ def _read_bytes(path):
 
 
 def _diagnose(path, raw):
-    """Find the first bad line of a kinematics file and raise about it."""
-    text = raw.decode("utf-8", errors="replace")
+    """Find the first bad line of a kinematics file and raise about it.
+
+    Only called when the parsers refused the file, so it may be slow; it reads
+    the values as strictly as they do (a no-break space, or an underscore that
+    ``float()`` would take, is named, not passed over).
+    """
     n_lines, blank = 0, None
-    for lineno, line in enumerate(text.splitlines(), 1):
-        fields = line.split()
+    # Bytes' splitlines: the parsers' line ends only (str's also splits at
+    # \x0b, \x85, U+2028, ..., which would shift the line numbers).
+    for lineno, line in enumerate(raw.splitlines(), 1):
+        fields = split_fields(line.decode("utf-8", errors="replace"))
         if not fields:
             blank = blank or lineno
             continue
@@ -246,22 +252,25 @@ def _diagnose(path, raw):
                 "one); remove it."
             )
         n_lines += 1
+        try:
+            # Before the count: a no-break space joins two values into one.
+            values = plain_floats(fields)
+        except NumberError as exc:
+            raise ValueError(
+                f"{path}, line {lineno}, column {exc.index + 1}: {exc}."
+            ) from None
         if len(fields) != _N_COLUMNS:
             raise ValueError(
                 f"{path}, line {lineno}: expected {_N_COLUMNS} whitespace-separated "
                 f"values (the JIGSAWS kinematics layout), got {len(fields)}."
             )
-        for col, field in enumerate(fields, 1):
-            try:
-                value = float(field)
-            except ValueError:
-                raise ValueError(
-                    f"{path}, line {lineno}, column {col}: {field!r} is not a number."
-                ) from None
-            if not np.isfinite(value):
-                raise ValueError(
-                    f"{path}, line {lineno}, column {col}: non-finite value {field!r}."
-                )
+        bad = np.flatnonzero(~np.isfinite(values))
+        if len(bad):
+            col = int(bad[0])
+            raise ValueError(
+                f"{path}, line {lineno}, column {col + 1}: non-finite value "
+                f"{fields[col]!r}."
+            )
     if n_lines == 0:
         raise ValueError(f"{path}: the kinematics file holds no data line.")
     raise ValueError(f"{path}: could not be parsed as kinematics ({_LAYOUT}).")

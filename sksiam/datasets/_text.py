@@ -8,11 +8,20 @@ values that ``float()`` (and pandas) give: each value is computed as the exact
 integer of its digits divided by ``10**n_decimals``, and IEEE division is
 correctly rounded, like ``strtod``. Any file that does not match the layout of
 its first line exactly returns None, and the caller uses a general parser.
+
+:func:`split_fields` and :func:`plain_floats` read one line the way the
+parsers read a file (the loader's diagnosis of a bad line and ``sksiam
+monitor`` use them): Python's ``str.split`` and ``float`` accept more than a
+plain number, a no-break space as a separator, ``1_000.5`` (underscores as
+digit separators) and other scripts' digits, that the fast parsers refuse.
 """
+
+import re
+import unicodedata
 
 import numpy as np
 
-__all__ = ["parse_fixed_decimal"]
+__all__ = ["NumberError", "parse_fixed_decimal", "plain_floats", "split_fields"]
 
 _SPACE, _SIGN, _DIGIT, _OTHER = 0, 1, 2, 3
 _CLASS = np.full(256, _OTHER, dtype=np.uint8)
@@ -110,3 +119,115 @@ def parse_fixed_decimal(raw, n_columns):
     values = mantissas / 10.0**n_dec
     negative = is_sign.any(axis=-1)
     return np.where(negative, -values, values)
+
+
+# A plain number as C strtod and pandas read it: ASCII digits, an optional sign,
+# point and exponent; nan and inf(inity) too (refused later as non-finite).
+_PLAIN_NUMBER = re.compile(
+    r"\s*[+-]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|inf(?:inity)?|nan)\s*",
+    re.ASCII | re.IGNORECASE,
+)
+_SEPARATORS = re.compile(r"[ \t\r\n]+")
+
+
+class NumberError(ValueError):
+    """A field that is not a plain number; ``index`` is its position (from 0)."""
+
+    def __init__(self, index, message):
+        super().__init__(message)
+        self.index = index
+
+
+def split_fields(line):
+    r"""The values of a whitespace-separated line, split at ASCII whitespace only.
+
+    Parameters
+    ----------
+    line : str
+        One line, with or without its line end.
+
+    Returns
+    -------
+    fields : list of str
+        Empty for a blank line. A no-break space (U+00A0) or another Unicode
+        space stays inside its field, as the file parsers leave it, where
+        :func:`plain_floats` refuses it; ``str.split`` would take it for a
+        separator.
+
+    Examples
+    --------
+    >>> from sksiam.datasets._text import split_fields
+    >>> split_fields(" 1.5\t-2 \n")
+    ['1.5', '-2']
+    >>> split_fields("1.5\u00a02.5 3")
+    ['1.5\xa02.5', '3']
+    """
+    if line.isascii():
+        return line.split()  # the fast case
+    line = line.strip(" \t\r\n")
+    return _SEPARATORS.split(line) if line else []
+
+
+def plain_floats(fields):
+    r"""Parse text fields as float64, refusing what is not a plain number.
+
+    Parameters
+    ----------
+    fields : sequence of str
+        The values, optionally padded with ASCII whitespace.
+
+    Returns
+    -------
+    values : ndarray of shape (len(fields),)
+        The values (``nan`` and ``inf`` included: finiteness is the caller's
+        check).
+
+    Raises
+    ------
+    NumberError
+        For the first field that is empty or not a plain number (ASCII
+        digits, an optional sign, decimal point and exponent), naming the
+        character at fault: ``float()`` alone would read ``'1_000.5'`` as
+        1000.5 and ``'\u0661.5'`` as 1.5.
+
+    Examples
+    --------
+    >>> from sksiam.datasets._text import plain_floats
+    >>> plain_floats(["1.5", " -2e3", "nan"])
+    array([ 1.5e+00, -2.0e+03,      nan])
+    >>> plain_floats(["1.5", "1_000.5"])
+    Traceback (most recent call last):
+    ...
+    sksiam.datasets._text.NumberError: '1_000.5' is not a number: it holds an ...
+    """
+    joined = "".join(fields)
+    # Fast case: on ASCII text without underscores, float() reads plain
+    # numbers only (whitespace padding aside).
+    if joined.isascii() and "_" not in joined:
+        try:
+            return np.array(fields, dtype=np.float64)
+        except ValueError:
+            pass
+    for i, field in enumerate(fields):
+        if not _PLAIN_NUMBER.fullmatch(field):
+            raise NumberError(i, _not_a_number(field))
+    return np.array(fields, dtype=np.float64)
+
+
+def _not_a_number(field):
+    """Why `field` is not a plain number, for an error message."""
+    if not field.strip():
+        return "is empty"
+    odd = next(
+        (c for c in field if c not in " \t" and not (c.isascii() and c.isprintable())),
+        None,
+    )
+    if odd is not None:
+        name = unicodedata.name(odd, "a control character")
+        return f"{field!r} is not a number: it holds U+{ord(odd):04X} ({name})"
+    if "_" in field:
+        return (
+            f"{field!r} is not a number: it holds an underscore (numbers are read "
+            "without digit separators)"
+        )
+    return f"{field!r} is not a number"

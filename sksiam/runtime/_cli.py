@@ -235,51 +235,62 @@ class _BadLine(ValueError):
     """A line that is not a frame; the message says why."""
 
 
-def _floats(cells, names):
-    """The cells as float64, or a _BadLine naming the first bad one."""
-    try:
-        return np.array(cells, dtype=float)
-    except ValueError:
-        pass
-    values = []
-    for cell, name in zip(cells, names, strict=True):
-        try:
-            values.append(float(cell))
-        except ValueError:
-            what = "is empty" if not cell.strip() else f"{cell!r} is not a number"
-            raise _BadLine(f"{name}: {what}.") from None
-    return np.array(values)
-
-
-class _JigsawsRows:
-    """Whitespace-separated values a line (the JIGSAWS kinematics layout)."""
+class _Rows:
+    """Parses input lines into frames; subclasses read one layout."""
 
     has_gestures = False
 
     def __init__(self, n_columns):
+        # Bound once here: an import statement a line costs more than the check.
+        from ..datasets._text import NumberError, plain_floats, split_fields
+
         self.n_columns = n_columns
+        self._split, self._plain, self._error = split_fields, plain_floats, NumberError
+
+    def floats(self, cells, names):
+        """The cells as float64, or a _BadLine naming the first bad one.
+
+        As strict as the JIGSAWS loader: ``float()`` alone would read
+        ``'1_000.5'`` as 1000.5, a frame the loader refuses.
+        """
+        try:
+            return self._plain(cells)
+        except self._error as exc:
+            raise _BadLine(f"{names[exc.index]}: {exc}.") from None
+
+
+class _JigsawsRows(_Rows):
+    """Whitespace-separated values a line (the JIGSAWS kinematics layout)."""
+
+    def __init__(self, n_columns):
+        super().__init__(n_columns)
         self.names = [f"column {i}" for i in range(1, n_columns + 1)]
 
     def parse(self, line):
-        fields = line.split()
+        fields = self._split(line)
         if not fields:
             return None
         if len(fields) != self.n_columns:
-            hint = " The line holds commas: CSV input needs --format csv." * (
-                "," in line
-            )
+            if "," in line:
+                raise _BadLine(
+                    f"expected {self.n_columns} whitespace-separated values (the "
+                    f"JIGSAWS kinematics layout), got {len(fields)}. The line holds "
+                    "commas: CSV input needs --format csv."
+                )
+            # A bad value first: a no-break space joins two values into one.
+            self.floats(fields, [f"column {i}" for i in range(1, len(fields) + 1)])
             raise _BadLine(
                 f"expected {self.n_columns} whitespace-separated values (the JIGSAWS "
-                f"kinematics layout), got {len(fields)}.{hint}"
+                f"kinematics layout), got {len(fields)}."
             )
-        return _floats(fields, self.names), None
+        return self.floats(fields, self.names), None
 
 
-class _CsvRows:
+class _CsvRows(_Rows):
     """CSV lines after a header naming the columns."""
 
     def __init__(self, n_columns):
-        self.n_columns = n_columns
+        super().__init__(n_columns)
         self.header = None
         self.ignored = []  # header columns that are neither kinematics nor gesture
 
@@ -357,7 +368,7 @@ class _CsvRows:
                 f"expected {len(self.header)} comma-separated cells, as in the "
                 f"header; got {len(cells)}."
             )
-        frame = _floats([cells[i] for i in self.columns], self.names)
+        frame = self.floats([cells[i] for i in self.columns], self.names)
         gesture = None
         if self.gesture is not None:
             gesture = cells[self.gesture].strip() or None
@@ -515,7 +526,8 @@ def _check_fixed_values(monitor, args):
 
     At the start, as a misspelt --task is: a fixed gesture that no detector
     and no indicator has would give every window no alarm, or all-zero
-    gesture indicators, for the whole stream.
+    gesture indicators, for the whole stream. A --gesture for a model that
+    reads none is said once on stderr: it only labels the events.
     """
     used = _model_columns(monitor)
     given = {**dict(args.context), **({"task": args.task} if args.task else {})}
@@ -531,6 +543,16 @@ def _check_fixed_values(monitor, args):
         )
     gesture = args.gesture
     if gesture is None:
+        return
+    if "gesture" not in used:
+        # Not an error: labelling the events is a use; but a user who meant
+        # to route by it should know that it changes no probability.
+        print(
+            f"sksiam monitor: warning: --model {args.model} reads no gesture (it "
+            f"reads {sorted(used) or 'no routing or context column'}): --gesture "
+            f"{gesture!r} only labels the events.",
+            file=sys.stderr,
+        )
         return
     router = monitor._detector.router
     if router is not None and "gesture" in monitor._detector.columns:

@@ -1,11 +1,17 @@
-"""The fixed-width fast path of the kinematics parser is exact or declines."""
+"""The fixed-width fast path of the kinematics parser is exact or declines; the
+line helpers read numbers as strictly as the parsers."""
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sksiam.datasets._text import parse_fixed_decimal
+from sksiam.datasets._text import (
+    NumberError,
+    parse_fixed_decimal,
+    plain_floats,
+    split_fields,
+)
 
 
 def _reference(text):
@@ -69,3 +75,41 @@ def test_other_layouts_decline(text):
 
 def test_wrong_column_count_declines():
     assert parse_fixed_decimal(b" 1.50  2.25\n", 3) is None
+
+
+@pytest.mark.parametrize(
+    "field, why",
+    [
+        ("1_000.5", "an underscore"),
+        ("1.5\u00a0", "U+00A0 (NO-BREAK SPACE)"),
+        ("\u0661.5", "U+0661 (ARABIC-INDIC DIGIT ONE)"),
+        ("\uff11.5", "U+FF11 (FULLWIDTH DIGIT ONE)"),
+        ("1.5\u2009", "U+2009 (THIN SPACE)"),
+        ("0x10", None),
+        ("1,5", None),
+    ],
+)
+def test_plain_floats_refuse_what_only_python_reads(field, why):
+    # Each but the last two is a number to float(), and none to the parsers.
+    with pytest.raises(NumberError) as info:
+        plain_floats(["2.5", field])
+    assert info.value.index == 1
+    assert str(info.value).startswith(f"{field!r} is not a number")
+    assert why is None or f": it holds {why}" in str(info.value)
+    with pytest.raises(NumberError, match="^is empty$"):
+        plain_floats(["1", " "])
+
+
+def test_plain_floats_read_what_the_parsers_read():
+    fields = ["1", "-2.5", "+.5", "5.", "1e3", "-1.5E-2", " 7 ", "nan", "-inf"]
+    expected = [float(f) for f in fields]
+    np.testing.assert_array_equal(plain_floats(fields), expected)
+    # The same through the checked path (a non-ASCII field later on).
+    with pytest.raises(NumberError):
+        plain_floats([*fields, "\u00a0"])
+
+
+def test_split_fields_splits_at_ascii_whitespace_only():
+    assert split_fields(" 1.5\t-2 \r\n") == ["1.5", "-2"]
+    assert split_fields("1.5\u00a02.5 3\n") == ["1.5\u00a02.5", "3"]
+    assert split_fields(" \t\r\n") == []

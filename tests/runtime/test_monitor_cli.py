@@ -301,10 +301,30 @@ def test_fixed_values_the_model_cannot_use_are_refused_at_start(
     argv = ["--model", model, "--gesture", "G3", "--context", "skill=N"]
     code, _, err = run(monkeypatch, capsys, argv, lines)
     assert code == 2 and "--context skill=... would do nothing" in err
-    code, records, _ = run(
+    code, records, err = run(
         monkeypatch, capsys, ["--model", model, "--gesture", "G3"], lines
     )
-    assert code == 0 and records
+    assert code == 0 and records and "reads no gesture" not in err
+
+
+def test_a_gesture_the_model_does_not_read_is_said_once(
+    monkeypatch, capsys, fitted, model_file, trial
+):
+    # Labelling the events is a use, so not an error; but it changes nothing.
+    lines = text_lines(trial)
+    code, labelled, err = run(
+        monkeypatch, capsys, ["--model", model_file, "--gesture", "G3"], lines
+    )
+    assert code == 0
+    warning = (
+        f"sksiam monitor: warning: --model {model_file} reads no gesture (it reads "
+        "no routing or context column): --gesture 'G3' only labels the events."
+    )
+    assert err.splitlines() == [warning]
+    assert {r["gesture"] for r in labelled} == {"G3"}
+    code, plain, err = run(monkeypatch, capsys, ["--model", model_file], lines)
+    assert code == 0 and err == ""
+    assert [r["probability"] for r in labelled] == [r["probability"] for r in plain]
 
 
 def test_csv_columns_that_are_not_read_are_named(
@@ -352,6 +372,54 @@ def test_bad_lines_are_skipped_with_their_line_number(
             {**r, "latency_ms": g["latency_ms"]}
             for r, g in zip(records, got, strict=True)
         ]
+
+
+def test_values_only_python_reads_are_bad_lines(
+    monkeypatch, capsys, fitted, model_file, trial
+):
+    """float() reads '1_000.5' as 1000.5, other scripts' digits as digits, and
+    str.split() splits at a no-break space: the loader refuses all three, and
+    so does the command (they were read as frames, without a word)."""
+    x = COLUMNS.index("PSML_pos_x") + 1  # a column EulerFeatures reads
+    lines = text_lines(trial).splitlines(keepends=True)
+
+    def edit(line, value):
+        fields = line.split()
+        fields[x - 1] = value(fields[x - 1])
+        return " ".join(fields) + "\n"
+
+    damaged = list(lines)
+    damaged[9] = edit(lines[9], lambda v: "1_000.5")
+    damaged[19] = lines[19].replace(" ", "\u00a0", 1)
+    damaged[29] = edit(lines[29], lambda v: "\u0661.5")
+    code, records, err = run(
+        monkeypatch, capsys, ["--model", model_file], "".join(damaged)
+    )
+    assert code == 0
+    first = lines[19].split(" ", 2)
+    expected = [
+        f"line 10: column {x}: '1_000.5' is not a number: it holds an underscore",
+        f"line 20: column 1: {first[0] + chr(0xA0) + first[1]!r} is not a number: "
+        "it holds U+00A0 (NO-BREAK SPACE)",
+        f"line 30: column {x}: '\u0661.5' is not a number: it holds U+0661 "
+        "(ARABIC-INDIC DIGIT ONE)",
+    ]
+    for message in expected:
+        assert message in err
+    assert "skipped 3 bad line(s)" in err
+    kept = np.delete(trial, [9, 19, 29], axis=0)
+    assert_same_events(records, list(RuntimeMonitor(fitted).replay(kept)))
+    # In CSV cells too; ASCII spaces around a value are fine.
+    cells = [[f" {v:.17g}" for v in row] for row in trial]
+    cells[9][x - 1] = "1_000.5"
+    text = "".join(",".join(row) + "\n" for row in [COLUMNS, *cells])
+    code, records, err = run(
+        monkeypatch, capsys, ["--model", model_file, "--format", "csv"], text
+    )
+    assert code == 0
+    assert f"line 11: {COLUMNS[x - 1]}: '1_000.5' is not a number" in err
+    kept = np.delete(trial, [9], axis=0)
+    assert_same_events(records, list(RuntimeMonitor(fitted).replay(kept)))
 
 
 def test_frames_the_monitor_refuses_are_bad_lines(
