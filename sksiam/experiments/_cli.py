@@ -244,6 +244,7 @@ def run_end_to_end(args):
     from ..model_selection import LeaveOneSupertrialOut, LeaveOneUserOut
     from ._end_to_end import evaluate_end_to_end, format_end_to_end
     from ._profiles import make_detector
+    from ._runner import run_lock
 
     if args.resume and args.out is None:
         raise ValueError(
@@ -269,48 +270,57 @@ def run_end_to_end(args):
     gesture_classifier = _make_gesture_classifier(
         args.gesture_network, epochs=args.gesture_epochs, **options
     )
-    if args.synthetic:
-        data = make_surgical_kinematics(
-            tasks=args.tasks, random_state=args.random_state
-        )
-    else:
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", MissingKinematicsWarning)
-            data = load_jigsaws(args.data_home, tasks=args.tasks)
-        for w in caught:
-            print(f"sksiam end-to-end: note: {w.message}", file=sys.stderr)
-    if args.out is not None and args.resume:
-        # The tables of the run resumed are rewritten at the end: an
-        # interrupted resume with other settings must not leave them behind.
-        _clear_tables(args.out)
-    try:
-        result = evaluate_end_to_end(
-            data,
-            detector=detector,
-            gesture_classifier=gesture_classifier,
-            setup=args.setup,
-            cv=cvs[args.cv](),
-            threshold=args.threshold,
-            # The function's default unless given (the CLI only checks its use).
-            **(
-                {} if args.alarm_recall is None else {"alarm_recall": args.alarm_recall}
-            ),
-            gestures=args.gestures,
-            verbose=1,
-            n_jobs=args.n_jobs,
-            out_dir=args.out,
-            resume=args.resume,
-        )
-    except KeyboardInterrupt:
-        folds = "" if args.out is None else f" the finished folds are in {args.out}:"
-        print(
-            f"sksiam end-to-end: interrupted;{folds} run the same command"
-            + (" with --resume to continue." if args.out is not None else " again."),
-            file=sys.stderr,
-        )
-        return 130
-    print(format_end_to_end(result))
-    if args.out is not None:
-        _write_tables(result, args.out)
-        print(f"Tables written to {args.out}.", file=sys.stderr)
-    return 0
+    # Held from before loading to the last table: a folder in use is refused
+    # at once, and --resume's clearing of the tables waits for no other run.
+    with run_lock(args.out, "end-to-end"):
+        if args.synthetic:
+            data = make_surgical_kinematics(
+                tasks=args.tasks, random_state=args.random_state
+            )
+        else:
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", MissingKinematicsWarning)
+                data = load_jigsaws(args.data_home, tasks=args.tasks)
+            for w in caught:
+                print(f"sksiam end-to-end: note: {w.message}", file=sys.stderr)
+        if args.out is not None and args.resume:
+            # The tables of the run resumed are rewritten at the end: an
+            # interrupted resume with other settings must not leave them behind.
+            _clear_tables(args.out)
+        try:
+            result = evaluate_end_to_end(
+                data,
+                detector=detector,
+                gesture_classifier=gesture_classifier,
+                setup=args.setup,
+                cv=cvs[args.cv](),
+                threshold=args.threshold,
+                # The function's default unless given (the CLI only checks its use).
+                **(
+                    {}
+                    if args.alarm_recall is None
+                    else {"alarm_recall": args.alarm_recall}
+                ),
+                gestures=args.gestures,
+                verbose=1,
+                n_jobs=args.n_jobs,
+                out_dir=args.out,
+                resume=args.resume,
+            )
+        except KeyboardInterrupt:
+            folds = (
+                "" if args.out is None else f" the finished folds are in {args.out}:"
+            )
+            print(
+                f"sksiam end-to-end: interrupted;{folds} run the same command"
+                + (
+                    " with --resume to continue." if args.out is not None else " again."
+                ),
+                file=sys.stderr,
+            )
+            return 130
+        print(format_end_to_end(result))
+        if args.out is not None:
+            _write_tables(result, args.out)
+            print(f"Tables written to {args.out}.", file=sys.stderr)
+        return 0

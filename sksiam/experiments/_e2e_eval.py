@@ -54,7 +54,7 @@ from ._e2e_threshold import (
     _recall_threshold,
 )
 from ._profiles import reads_gesture
-from ._runner import _parallel_results
+from ._runner import _parallel_results, run_lock
 from ._streams import _TRIAL_COLUMNS, _check_preprocessing, stream_windows
 
 __all__ = ["evaluate_end_to_end"]
@@ -216,7 +216,8 @@ def evaluate_end_to_end(
         gestures and threshold) in ``<out_dir>/folds/foldK.json`` as soon as
         it is done, with the configuration that produced it, so that a
         stopped run continues with `resume`. A folder that already holds
-        fold files is an error unless `resume`.
+        fold files is an error unless `resume`, and so is a folder another
+        run is using (its lock, ``sksiam-run.lock``, held while the folds run).
     resume : bool, default=False
         With `out_dir`: read back the folds stored there with the same
         configuration (detector, gesture classifier, setup, preprocessing,
@@ -395,74 +396,81 @@ def evaluate_end_to_end(
                 "needs whole trials on one side (LeaveOneSupertrialOut, "
                 "LeaveOneUserOut)."
             )
-    store = _fold_store(
-        out_dir,
-        resume,
-        return_models,
-        detector=detector,
-        gesture_classifier=run.gesture_classifier,
-        setup=setup,
-        preprocessing=repr(run.preprocessing),
-        cv=repr(cv),
-        threshold="recall" if recall_mode else float(threshold),
-        alarm_recall=float(alarm_recall) if recall_mode else None,
-        gestures=None if gestures is None else sorted(kept),
-        other=other,
-        frame_rate=float(frame_rate),
-        data=lambda: data_fingerprint(windows, frame),
-    )
-    done, todo = [], []
-    for fold, (train, test) in enumerate(splits, start=1):
-        stored = None if store is None else store.load(fold, test)
-        if stored is None:
-            todo.append((fold, train, test))
-        else:
-            done.append(stored)
-    tasks = (
-        delayed(_fold_job)(
-            run,
-            fold,
-            train,
-            test,
-            return_models=return_models,
-            alarm_recall=alarm_recall if recall_mode else None,
+    # The folder is held while fold files are read and written.
+    with run_lock(out_dir, "end-to-end"):
+        store = _fold_store(
+            out_dir,
+            resume,
+            return_models,
+            detector=detector,
+            gesture_classifier=run.gesture_classifier,
+            setup=setup,
+            preprocessing=repr(run.preprocessing),
+            cv=repr(cv),
+            threshold="recall" if recall_mode else float(threshold),
+            alarm_recall=float(alarm_recall) if recall_mode else None,
+            gestures=None if gestures is None else sorted(kept),
+            other=other,
+            frame_rate=float(frame_rate),
+            data=lambda: data_fingerprint(windows, frame),
         )
-        for fold, train, test in todo
-    )
-    finished = _parallel_results(tasks, n_jobs, None, None) if todo else ()
-    # Lazily: each fold is stored (and reported) as soon as it finishes.
-    every = chain(((r, True) for r in done), ((r, False) for r in finished))
-    for result, loaded in every:
-        fold, test = result["fold"], result["test"]
-        if store is not None and not loaded:
-            store.save(result)
-        fold_of[test] = fold
-        proba_oracle[test], proba_predicted[test] = result["oracle"], result["routed"]
-        if predicts_gesture:
-            predicted[test] = result["gestures"]
-        models[fold] = result["model"]
-        if recall_mode:
-            fold_threshold[fold] = result["threshold"]
-            inner_folds[fold] = result["inner_folds"]
-            inner_instances[fold] = result["inner_instances"]
-        held_out = ""
-        if group_col is not None and group_col in windows.columns:
-            held_out = ", ".join(
-                str(v) for v in sorted(windows[group_col].iloc[test].unique())
+        done, todo = [], []
+        for fold, (train, test) in enumerate(splits, start=1):
+            stored = None if store is None else store.load(fold, test)
+            if stored is None:
+                todo.append((fold, train, test))
+            else:
+                done.append(stored)
+        tasks = (
+            delayed(_fold_job)(
+                run,
+                fold,
+                train,
+                test,
+                return_models=return_models,
+                alarm_recall=alarm_recall if recall_mode else None,
             )
-        fold_rows.append((fold, held_out, test))
-        if verbose:
-            chosen = f"; threshold {fold_threshold[fold]:.4f}" if recall_mode else ""
-            how = (
-                f"read from {store.dir}"
-                if loaded
-                else f"done in {result['seconds']:.1f} s"
+            for fold, train, test in todo
+        )
+        finished = _parallel_results(tasks, n_jobs, None, None) if todo else ()
+        # Lazily: each fold is stored (and reported) as soon as it finishes.
+        every = chain(((r, True) for r in done), ((r, False) for r in finished))
+        for result, loaded in every:
+            fold, test = result["fold"], result["test"]
+            if store is not None and not loaded:
+                store.save(result)
+            fold_of[test] = fold
+            proba_oracle[test], proba_predicted[test] = (
+                result["oracle"],
+                result["routed"],
             )
-            print(
-                f"end-to-end {setup}: fold {fold}/{len(splits)} (held out: "
-                f"{group_col} {held_out}) {how}" + chosen,
-                file=sys.stderr,
-            )
+            if predicts_gesture:
+                predicted[test] = result["gestures"]
+            models[fold] = result["model"]
+            if recall_mode:
+                fold_threshold[fold] = result["threshold"]
+                inner_folds[fold] = result["inner_folds"]
+                inner_instances[fold] = result["inner_instances"]
+            held_out = ""
+            if group_col is not None and group_col in windows.columns:
+                held_out = ", ".join(
+                    str(v) for v in sorted(windows[group_col].iloc[test].unique())
+                )
+            fold_rows.append((fold, held_out, test))
+            if verbose:
+                chosen = (
+                    f"; threshold {fold_threshold[fold]:.4f}" if recall_mode else ""
+                )
+                how = (
+                    f"read from {store.dir}"
+                    if loaded
+                    else f"done in {result['seconds']:.1f} s"
+                )
+                print(
+                    f"end-to-end {setup}: fold {fold}/{len(splits)} (held out: "
+                    f"{group_col} {held_out}) {how}" + chosen,
+                    file=sys.stderr,
+                )
     fold_rows.sort(key=lambda row: row[0])
     models = [models[fold] for fold, _, _ in fold_rows]
     inner_folds = [inner_folds[fold] for fold in sorted(inner_folds)]

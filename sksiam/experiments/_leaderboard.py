@@ -69,6 +69,7 @@ from ._runner import (
     _unit_paths,
     _units_to_run,
     read_units,
+    run_lock,
     unit_seed,
 )
 
@@ -452,7 +453,9 @@ def run_leaderboard(
     y : array-like of shape (n_rows,)
         0 (normal) or 1 (erroneous) per row.
     out_dir : str or path-like
-        Where results go.
+        Where results go. While the run goes on it holds the folder's lock
+        (``sksiam-run.lock``): a second run into a folder in use is an error at
+        once, naming that run.
     setups : sequence of str, default=("GST*", "G*T*")
         Setups (keys of :data:`sksiam.compose.SETUPS`).
     detectors : sequence of str or dict, default=None
@@ -590,69 +593,72 @@ def run_leaderboard(
                     "none) or use more data."
                 )
     configs = {u: plans[u][2] for u in units}
-    hashes, todo = _units_to_run(
-        units, configs, units_dir, out_dir, resume, "benchmark"
-    )
-    # Long units first (better load balance); tuned ones fit several models.
-    fits = 1 + (profile.inner_folds or 5)
-    cost = _LEADERBOARD_COST
-    todo.sort(key=lambda u: -cost.get(u.detector, 1.0) * (fits if plans[u][1] else 1))
-    bar = _Progress(len(units), len(units) - len(todo), progress, name="benchmark")
-    tasks = (
-        delayed(_run_unit)(u, datas[u.cv], *plans[u][:2], profile.inner_folds)
-        for u in todo
-    )
-    _run_and_write(
-        tasks,
-        units_dir,
-        configs,
-        hashes,
-        bar,
-        lambda frame, info: info["seconds"],
-        n_jobs=n_jobs,
-        backend=backend,
-        scheduler=scheduler,
-        shared=list({id(d): d for d in datas.values()}.values()),
-    )
+    with run_lock(out_dir, "benchmark"):
+        hashes, todo = _units_to_run(
+            units, configs, units_dir, out_dir, resume, "benchmark"
+        )
+        # Long units first (better load balance); tuned ones fit several models.
+        fits = 1 + (profile.inner_folds or 5)
+        cost = _LEADERBOARD_COST
+        todo.sort(
+            key=lambda u: -cost.get(u.detector, 1.0) * (fits if plans[u][1] else 1)
+        )
+        bar = _Progress(len(units), len(units) - len(todo), progress, name="benchmark")
+        tasks = (
+            delayed(_run_unit)(u, datas[u.cv], *plans[u][:2], profile.inner_folds)
+            for u in todo
+        )
+        _run_and_write(
+            tasks,
+            units_dir,
+            configs,
+            hashes,
+            bar,
+            lambda frame, info: info["seconds"],
+            n_jobs=n_jobs,
+            backend=backend,
+            scheduler=scheduler,
+            shared=list({id(d): d for d in datas.values()}.values()),
+        )
 
-    predictions = pd.concat(
-        read_units(units_dir, units, hashes, dtype={"fold": str}), ignore_index=True
-    )
-    board, paired = summarize_leaderboard(
-        predictions, n_bootstraps=n_bootstraps, random_state=random_state
-    )
-    _atomic_write(out_dir / "predictions.csv", predictions.to_csv(index=False))
-    _atomic_write(out_dir / "leaderboard.csv", board.to_csv(index=False))
-    _atomic_write(out_dir / "paired.csv", paired.to_csv(index=False))
-    infos = [
-        json.loads(_unit_paths(units_dir, u)[1].read_text(encoding="utf-8"))
-        for u in units
-    ]
-    seconds = sum(i["seconds"] for i in infos)
-    cpu = [i["cpu_seconds"] for i in infos if "cpu_seconds" in i]
-    cpu_text = f", {sum(cpu):.0f} s of processor time in {len(cpu)}" if cpu else ""
-    note = ""
-    if figures:
-        try:
-            write_leaderboard_figures(predictions, out_dir)
-        except ImportError as exc:
-            note = f" Figures not drawn: {exc}."
-    wall = time.perf_counter() - started
-    _atomic_write(
-        out_dir / "leaderboard.md",
-        format_leaderboard(
-            board,
-            paired,
-            command=command,
-            footer=(
-                f"{len(units)} units ({len(todo)} run now; {seconds:.0f} s of unit "
-                f"time{cpu_text}; this call {wall:.0f} s wall); "
-                f"{len(data.y)} rows, {int(data.counts.sum())} windows; "
-                f"profile {profile.name}; {n_bootstraps} bootstrap resamples of "
-                f"the trials.{note}"
+        predictions = pd.concat(
+            read_units(units_dir, units, hashes, dtype={"fold": str}), ignore_index=True
+        )
+        board, paired = summarize_leaderboard(
+            predictions, n_bootstraps=n_bootstraps, random_state=random_state
+        )
+        _atomic_write(out_dir / "predictions.csv", predictions.to_csv(index=False))
+        _atomic_write(out_dir / "leaderboard.csv", board.to_csv(index=False))
+        _atomic_write(out_dir / "paired.csv", paired.to_csv(index=False))
+        infos = [
+            json.loads(_unit_paths(units_dir, u)[1].read_text(encoding="utf-8"))
+            for u in units
+        ]
+        seconds = sum(i["seconds"] for i in infos)
+        cpu = [i["cpu_seconds"] for i in infos if "cpu_seconds" in i]
+        cpu_text = f", {sum(cpu):.0f} s of processor time in {len(cpu)}" if cpu else ""
+        note = ""
+        if figures:
+            try:
+                write_leaderboard_figures(predictions, out_dir)
+            except ImportError as exc:
+                note = f" Figures not drawn: {exc}."
+        wall = time.perf_counter() - started
+        _atomic_write(
+            out_dir / "leaderboard.md",
+            format_leaderboard(
+                board,
+                paired,
+                command=command,
+                footer=(
+                    f"{len(units)} units ({len(todo)} run now; {seconds:.0f} s of unit "
+                    f"time{cpu_text}; this call {wall:.0f} s wall); "
+                    f"{len(data.y)} rows, {int(data.counts.sum())} windows; "
+                    f"profile {profile.name}; {n_bootstraps} bootstrap resamples of "
+                    f"the trials.{note}"
+                ),
             ),
-        ),
-    )
+        )
     board.attrs.update(
         paired=paired,
         wall_seconds=wall,
@@ -696,10 +702,12 @@ def benchmark(data_home, out_dir, **kwargs):
 
     check_device(kwargs.get("device", "cpu"))  # before loading, not after
     gestures = list(kwargs.get("gestures", TABLE1_GESTURES))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", MissingKinematicsWarning)
-        bunch = load_jigsaws(data_home, gestures=gestures)
-    return run_leaderboard(bunch.data, bunch.target, out_dir, **kwargs)
+    # Held from before loading, so that a folder in use is refused at once.
+    with run_lock(out_dir, "benchmark"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", MissingKinematicsWarning)
+            bunch = load_jigsaws(data_home, gestures=gestures)
+        return run_leaderboard(bunch.data, bunch.target, out_dir, **kwargs)
 
 
 # ------------------------------------------------------------------- summary

@@ -30,6 +30,7 @@ from ._runner import (
     _atomic_write,
     read_unit_info,
     run_experiments,
+    run_lock,
 )
 from ._table import (
     TABLE1_BLOCKS,
@@ -478,62 +479,64 @@ def reproduce(
     from ..classification._torch_utils import check_device
 
     check_device(device)  # before minutes of loading, not after
-    with warnings.catch_warnings():
-        # Said in the report: the instances without kinematics are counted there.
-        warnings.simplefilter("ignore", MissingKinematicsWarning)
-        bunch = load_jigsaws(data_home, gestures=list(TABLE1_GESTURES))
-    frame = bunch.frame
-    n_missing = len(bunch.missing)
-    description = (
-        f"{len(frame)} gesture instances with kinematics "
-        f"({', '.join(sorted(pd.unique(frame['task'])))}; gestures "
-        f"{', '.join(TABLE1_GESTURES)}) from {frame['trial'].nunique()} trials"
-    )
-    if n_missing:
-        trials = sorted(pd.unique(bunch.missing["trial"]))
-        description += (
-            f"; {n_missing} labelled instances without kinematics left out "
-            f"({', '.join(trials)})"
+    # Held from before loading, so that a folder in use is refused at once.
+    with run_lock(out_dir, "reproduce"):
+        with warnings.catch_warnings():
+            # Said in the report: the instances without kinematics are counted there.
+            warnings.simplefilter("ignore", MissingKinematicsWarning)
+            bunch = load_jigsaws(data_home, gestures=list(TABLE1_GESTURES))
+        frame = bunch.frame
+        n_missing = len(bunch.missing)
+        description = (
+            f"{len(frame)} gesture instances with kinematics "
+            f"({', '.join(sorted(pd.unique(frame['task'])))}; gestures "
+            f"{', '.join(TABLE1_GESTURES)}) from {frame['trial'].nunique()} trials"
         )
-    detectors = [*networks, *(baselines or ())]
-    results = run_experiments(
-        bunch.data,
-        bunch.target,
-        out_dir,
-        setups=setups,
-        networks=detectors,
-        profile=profile,
-        tune=tune,
-        protocols=protocols,
-        folds=folds,
-        random_state=random_state,
-        device=device,
-        n_jobs=n_jobs,
-        backend=backend,
-        scheduler=scheduler,
-        resume=resume,
-        progress=progress,
-    )
-    description += (
-        f"; {results.attrs['n_windows']} windows"
-        if "n_windows" in results.attrs
-        else ""
-    )
-    note = _write_figures(results, out_dir, frame) if figures else ""
-    write_report(
-        results,
-        out_dir,
-        profile=profile,
-        networks=detectors,
-        tune=tune,
-        protocols=protocols,
-        device=device,
-        data_description=description + ".",
-        command=command,
-        wall_seconds=time.perf_counter() - started,
-        figures_note=note,
-    )
-    return results
+        if n_missing:
+            trials = sorted(pd.unique(bunch.missing["trial"]))
+            description += (
+                f"; {n_missing} labelled instances without kinematics left out "
+                f"({', '.join(trials)})"
+            )
+        detectors = [*networks, *(baselines or ())]
+        results = run_experiments(
+            bunch.data,
+            bunch.target,
+            out_dir,
+            setups=setups,
+            networks=detectors,
+            profile=profile,
+            tune=tune,
+            protocols=protocols,
+            folds=folds,
+            random_state=random_state,
+            device=device,
+            n_jobs=n_jobs,
+            backend=backend,
+            scheduler=scheduler,
+            resume=resume,
+            progress=progress,
+        )
+        description += (
+            f"; {results.attrs['n_windows']} windows"
+            if "n_windows" in results.attrs
+            else ""
+        )
+        note = _write_figures(results, out_dir, frame) if figures else ""
+        write_report(
+            results,
+            out_dir,
+            profile=profile,
+            networks=detectors,
+            tune=tune,
+            protocols=protocols,
+            device=device,
+            data_description=description + ".",
+            command=command,
+            wall_seconds=time.perf_counter() - started,
+            figures_note=note,
+        )
+        return results
 
 
 @validate_params(
@@ -602,26 +605,27 @@ def run_demo(
     detectors = [*networks, *(baselines or ())]
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp if out_dir is None else out_dir)
-        results = run_experiments(
-            X,
-            y,
-            out,
-            setups=setups,
-            networks=detectors,
-            profile="demo",
-            random_state=random_state,
-            n_jobs=n_jobs,
-            progress="demo" if progress else False,
-        )
-        if out_dir is not None:
-            write_report(
-                results,
+        with run_lock(out, "demo"):
+            results = run_experiments(
+                X,
+                y,
                 out,
-                profile="demo",
+                setups=setups,
                 networks=detectors,
-                data_description="synthetic (make_surgical_kinematics)",
-                paper=False,
+                profile="demo",
+                random_state=random_state,
+                n_jobs=n_jobs,
+                progress="demo" if progress else False,
             )
+            if out_dir is not None:
+                write_report(
+                    results,
+                    out,
+                    profile="demo",
+                    networks=detectors,
+                    data_description="synthetic (make_surgical_kinematics)",
+                    paper=False,
+                )
     pooled = results[
         (results["task"] == ALL_TASKS) & (results["gesture"] == ALL_GESTURES)
     ]

@@ -11,11 +11,17 @@ import hashlib
 import io
 import json
 import os
+import shlex
+import socket
 import sys
+import threading
 import time
+import uuid
 import warnings
 from collections import Counter
+from contextlib import contextmanager
 from dataclasses import dataclass
+from datetime import datetime
 from numbers import Integral
 from pathlib import Path
 
@@ -508,6 +514,193 @@ def check_resume(out_dir, n_stored, what, resume, kind):
         _atomic_write(marker, json.dumps({"run": kind}))
 
 
+#: The file that marks an output folder as in use by a run.
+RUN_LOCK = "sksiam-run.lock"
+
+# The folders this process holds: resolved path -> ((pid, thread), record);
+# changed under the guard, so that its threads never take each other's lock for
+# a stale one of their own pid.
+_HELD = {}
+_HELD_GUARD = threading.Lock()
+
+
+@contextmanager
+def run_lock(out_dir, kind):
+    """Hold `out_dir` for one run of sksiam `kind`, or refuse it at once.
+
+    Every command that writes into an output folder (``reproduce``,
+    ``benchmark``, ``demo``, ``end-to-end``) holds it from its first look at
+    the folder to its last file: the lock file :data:`RUN_LOCK` is created
+    there atomically (``O_CREAT | O_EXCL``), holding the process id, host
+    name, command line and start time as JSON, and removed when the block
+    ends, by an exception or Ctrl-C too. A folder whose lock another live
+    run holds is a ``ValueError`` naming that run, raised before anything in
+    the folder is touched. A lock left by a run that no longer runs (same
+    host, no such process) or an unreadable one is taken over with a
+    warning; one from another host is never taken over, as sksiam cannot
+    tell there whether its run still goes on.
+
+    The same thread taking the lock again (``reproduce`` calling
+    :func:`run_experiments`) holds it on; joblib or dask workers never take
+    it. ``out_dir=None`` holds nothing. Folders the lock had to create are
+    removed again if the run leaves them empty.
+    """
+    if out_dir is None:
+        yield
+        return
+    out_dir = Path(out_dir)
+    key = os.path.realpath(out_dir)
+    owner = (os.getpid(), threading.get_ident())
+    held = _HELD.get(key)
+    if held is not None and held[0] == owner:
+        yield  # the outer block releases it
+        return
+    lock = out_dir / RUN_LOCK
+    record = {
+        "run": kind,
+        "pid": os.getpid(),
+        "host": socket.gethostname(),
+        "command": shlex.join(sys.argv),
+        "started": datetime.now().astimezone().isoformat(timespec="seconds"),
+        "token": uuid.uuid4().hex,
+    }
+    with _HELD_GUARD:
+        held = _HELD.get(key)
+        if held is not None:  # another thread of this process, or a forked parent
+            raise ValueError(_in_use_message(str(out_dir), lock, held[1]))
+        created = [p for p in (out_dir, *out_dir.parents) if not p.exists()]
+        out_dir.mkdir(parents=True, exist_ok=True)
+        try:
+            _take_lock(lock, record)
+        except BaseException:
+            _remove_empty(created)
+            raise
+        _HELD[key] = (owner, record)
+    try:
+        yield
+    finally:
+        with _HELD_GUARD:
+            try:
+                still_ours = json.loads(lock.read_text(encoding="utf-8")) == record
+            except (OSError, ValueError):
+                still_ours = False
+            if still_ours:  # never another run's lock that replaced a removed one
+                lock.unlink(missing_ok=True)
+            del _HELD[key]
+            _remove_empty(created)
+
+
+def _remove_empty(folders):
+    for folder in folders:  # the deepest first
+        try:
+            folder.rmdir()
+        except OSError:
+            return
+
+
+def _take_lock(lock, record):
+    """Create `lock` holding `record`; refuse a live holder, take over a stale one."""
+    text = json.dumps(record, indent=1)
+    for _ in range(5):
+        try:
+            fd = os.open(lock, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        except FileExistsError:
+            pass
+        else:
+            with os.fdopen(fd, "w", encoding="utf-8") as f:
+                f.write(text)
+            return
+        try:
+            seen = lock.read_bytes()
+        except FileNotFoundError:
+            continue  # released meanwhile: try again
+        except OSError as exc:
+            seen, held, stale = None, None, f"which cannot be read ({exc})"
+        else:
+            held, stale = _lock_holder(seen)
+        folder = str(lock.parent)
+        if stale is None:
+            raise ValueError(_in_use_message(folder, lock, held))
+        warnings.warn(
+            f"{folder!r}: took over its lock {lock}, {stale}.",
+            UserWarning,
+            stacklevel=4,
+        )
+        aside = lock.with_name(f".{lock.name}.{os.getpid()}.stale")
+        try:
+            os.replace(lock, aside)
+        except FileNotFoundError:
+            continue
+        if seen is not None and aside.read_bytes() != seen:
+            # Another run took the lock over between the read and the move.
+            os.replace(aside, lock)
+            continue
+        aside.unlink(missing_ok=True)
+    raise ValueError(
+        f"{str(lock.parent)!r}: could not take its lock {lock}: other runs keep "
+        "taking it. Run one command per output folder at a time."
+    )
+
+
+def _lock_holder(text):
+    """The record of a lock file's `text`, and why it is stale (None: it is not)."""
+    try:
+        held = json.loads(text)
+        pid, host = held["pid"], held["host"]
+        if type(pid) is not int or pid <= 0 or not isinstance(host, str):
+            raise TypeError
+    except (ValueError, KeyError, TypeError):
+        return None, (
+            "which is unreadable or not a lock sksiam writes (a run stopped while "
+            "writing it, or another program's file)"
+        )
+    if host != socket.gethostname():
+        return held, None
+    if pid == os.getpid() or not _pid_alive(pid):
+        # Our own pid without holding it: an earlier process's, reused.
+        return held, (
+            f"left by a run that no longer runs (sksiam {held.get('run', '?')}, "
+            f"pid {pid} on host {host}, started {held.get('started', '?')}): it "
+            "was stopped without releasing it"
+        )
+    return held, None
+
+
+def _pid_alive(pid):
+    if os.name == "nt":
+        # os.kill would end the process there; take it to be running.
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    except OverflowError:
+        return False
+    return True
+
+
+def _in_use_message(folder, lock, held):
+    who = (
+        f"sksiam {held.get('run', '?')} (pid {held['pid']} on host "
+        f"{held['host']}, started {held.get('started', '?')}, command: "
+        f"{held.get('command', '?')})"
+    )
+    if held["host"] != socket.gethostname():
+        return (
+            f"{folder!r} is in use by a run on another host: {who}. sksiam "
+            "cannot tell from here whether it still runs; wait for it to end or "
+            "choose another output folder. If you are sure no run uses the "
+            f"folder any more, delete {lock} and run the command again."
+        )
+    return (
+        f"{folder!r} is in use by another run: {who}. Wait for it to end or "
+        "choose another output folder (if you are sure that process is no "
+        f"sksiam run, its pid reused, delete {lock})."
+    )
+
+
 def _units_to_run(units, configs, units_dir, out_dir, resume, kind):
     """The config hash of every unit, and the units not yet finished with it.
 
@@ -824,7 +1017,9 @@ def run_experiments(
         0 (normal) or 1 (erroneous) per row.
     out_dir : str or path-like
         Where results go: ``units/`` (one CSV and JSON per finished unit) and
-        ``results.csv``.
+        ``results.csv``. While the run goes on it holds the folder's lock
+        (``sksiam-run.lock``): a second run into a folder in use is an error at
+        once, naming that run.
     setups : sequence of str, default=("GSTS", "GST*", "G*TS", "G*T*")
         Setups to run (keys of :data:`sksiam.compose.SETUPS`).
     networks : sequence of str, default=NETWORKS + BASELINES
@@ -967,34 +1162,35 @@ def run_experiments(
 
     plans = {u: build(u) for u in units}
     configs = {u: plans[u][2] for u in units}
-    hashes, todo = _units_to_run(
-        units, configs, units_dir, out_dir, resume, "reproduce"
-    )
-    todo.sort(
-        key=lambda u: (
-            -_COST.get(u.network, 0.1)
-            * (len(data.folds) if u.protocol == "carry-over" else 1)
+    with run_lock(out_dir, "reproduce"):
+        hashes, todo = _units_to_run(
+            units, configs, units_dir, out_dir, resume, "reproduce"
         )
-    )
-    label = progress if isinstance(progress, str) else "reproduce"
-    bar = _Progress(len(units), len(units) - len(todo), bool(progress), name=label)
-    tasks = (delayed(_run_unit)(u, data, plans[u][0], plans[u][1]) for u in todo)
-    _run_and_write(
-        tasks,
-        units_dir,
-        configs,
-        hashes,
-        bar,
-        lambda frame, info: _unit_seconds(frame),
-        n_jobs=n_jobs,
-        backend=backend,
-        scheduler=scheduler,
-        shared=[data],
-    )
+        todo.sort(
+            key=lambda u: (
+                -_COST.get(u.network, 0.1)
+                * (len(data.folds) if u.protocol == "carry-over" else 1)
+            )
+        )
+        label = progress if isinstance(progress, str) else "reproduce"
+        bar = _Progress(len(units), len(units) - len(todo), bool(progress), name=label)
+        tasks = (delayed(_run_unit)(u, data, plans[u][0], plans[u][1]) for u in todo)
+        _run_and_write(
+            tasks,
+            units_dir,
+            configs,
+            hashes,
+            bar,
+            lambda frame, info: _unit_seconds(frame),
+            n_jobs=n_jobs,
+            backend=backend,
+            scheduler=scheduler,
+            shared=[data],
+        )
 
-    frames = read_units(units_dir, units, hashes)
-    results = _results_in_order(pd.concat(frames, ignore_index=True))
-    _atomic_write(out_dir / "results.csv", results.to_csv(index=False))
+        frames = read_units(units_dir, units, hashes)
+        results = _results_in_order(pd.concat(frames, ignore_index=True))
+        _atomic_write(out_dir / "results.csv", results.to_csv(index=False))
     results.attrs.update(
         wall_seconds=time.perf_counter() - started,
         unit_names=[u.name for u in units],
