@@ -531,7 +531,7 @@ def run_lock(out_dir, kind):
     Every command that writes into an output folder (``reproduce``,
     ``benchmark``, ``demo``, ``end-to-end``) holds it from its first look at
     the folder to its last file: the lock file :data:`RUN_LOCK` is created
-    there atomically (``O_CREAT | O_EXCL``), holding the process id, host
+    there atomically, with its content, holding the process id, host
     name, command line and start time as JSON, and removed when the block
     ends, by an exception or Ctrl-C too. A folder whose lock another live
     run holds is a ``ValueError`` naming that run, raised before anything in
@@ -602,13 +602,7 @@ def _take_lock(lock, record):
     """Create `lock` holding `record`; refuse a live holder, take over a stale one."""
     text = json.dumps(record, indent=1)
     for _ in range(5):
-        try:
-            fd = os.open(lock, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-        except FileExistsError:
-            pass
-        else:
-            with os.fdopen(fd, "w", encoding="utf-8") as f:
-                f.write(text)
+        if _create_exclusive(lock, text, record["token"]):
             return
         try:
             seen = lock.read_bytes()
@@ -640,6 +634,34 @@ def _take_lock(lock, record):
         f"{str(lock.parent)!r}: could not take its lock {lock}: other runs keep "
         "taking it. Run one command per output folder at a time."
     )
+
+
+def _create_exclusive(path, text, token):
+    """Create `path` holding `text` unless it exists (then False).
+
+    The file appears with its content at once (a hard link of a finished
+    temporary file), so another run never reads a half-written lock and
+    takes it for a corrupt one; where the file system has no hard links,
+    ``O_EXCL`` creation, then the write.
+    """
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{token[:8]}.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    try:
+        os.link(tmp, path)
+        return True
+    except FileExistsError:
+        return False
+    except OSError:
+        pass
+    finally:
+        tmp.unlink(missing_ok=True)
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+    except FileExistsError:
+        return False
+    with os.fdopen(fd, "w", encoding="utf-8") as f:
+        f.write(text)
+    return True
 
 
 def _lock_holder(text):

@@ -294,3 +294,44 @@ def test_a_refused_run_leaves_no_folder_or_lock_behind(Xy, tmp_path, capsys):
     assert cli.main(argv) == 2
     assert "nowhere" in capsys.readouterr().err
     assert not (tmp_path / "new").exists()
+
+
+def _second_run(lock, monkeypatch, link):
+    # Another process of this host, as _take_lock sees it.
+    with monkeypatch.context() as m:
+        m.setattr(os, "getpid", lambda: 1)
+        m.setattr(os, "link", link)
+        record = {"run": "benchmark", "pid": 1, "token": "0" * 32}
+        with pytest.raises(ValueError, match="is in use by another run"):
+            _runner._take_lock(lock, record)
+
+
+def test_a_lock_never_appears_without_its_content(tmp_path, monkeypatch):
+    # A second run that looked at the folder while the first was between
+    # creating its lock and writing it read an empty file, took it for a
+    # corrupt one and took the folder over.
+    lock = tmp_path / RUN_LOCK
+    seen = []
+    real_link = os.link
+
+    def link_then_look(src, dst):
+        real_link(src, dst)
+        seen.append(json.loads(lock.read_text()))
+        _second_run(lock, monkeypatch, real_link)
+
+    monkeypatch.setattr(os, "link", link_then_look)
+    with run_lock(tmp_path, "reproduce"):
+        pass
+    assert [record["run"] for record in seen] == ["reproduce"]
+    assert sorted(tmp_path.iterdir()) == []  # no temporary file left
+
+
+def test_the_lock_is_taken_without_hard_links(tmp_path, monkeypatch):
+    def no_link(src, dst):
+        raise OSError("hard links not supported")
+
+    monkeypatch.setattr(os, "link", no_link)
+    with run_lock(tmp_path, "reproduce"):
+        assert json.loads((tmp_path / RUN_LOCK).read_text())["pid"] == os.getpid()
+        _second_run(tmp_path / RUN_LOCK, monkeypatch, no_link)
+    assert sorted(tmp_path.iterdir()) == []
