@@ -225,7 +225,11 @@ def _expected_failed_checks(estimator):
     return {}
 
 
-@parametrize_with_checks(ESTIMATORS, expected_failed_checks=_expected_failed_checks)
+# Strict: an expected failure that starts to pass fails the run, so that its
+# entry above is removed rather than left to hide a regression.
+@parametrize_with_checks(
+    ESTIMATORS, expected_failed_checks=_expected_failed_checks, xfail_strict=True
+)
 def test_sklearn_compatible(estimator, check):
     check(estimator)
 

@@ -181,6 +181,20 @@ def test_prefit(data):
     assert 0 < model.best_threshold_ < 1
 
 
+def test_a_number_of_thresholds_spans_the_window_probabilities(data):
+    # Prefit: the validation rows are the rows given to fit, scored by `fitted`.
+    X, y = data
+    train = (X["supertrial"] != 3).to_numpy()
+    fitted = summary_pipe().fit(X[train], y[train])
+    model = WindowThresholdClassifierCV(
+        fitted, cv="prefit", refit=False, thresholds=7, store_cv_results=True
+    ).fit(X[~train], y[~train])
+    p = predict_proba_windows(fitted, X[~train])[0][:, 1]
+    np.testing.assert_allclose(
+        model.cv_results_["thresholds"], np.linspace(p.min(), p.max(), 7)
+    )
+
+
 def test_save_load_round_trip(tuned, data, tmp_path):
     X, y = data
     path = tmp_path / "tuned.zip"

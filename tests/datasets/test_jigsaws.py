@@ -345,6 +345,15 @@ def test_label_overlapping_instances(tree):
         _load(root)
 
 
+def test_label_instances_sharing_a_frame_overlap(tree):
+    # Frames are 1-based inclusive: 50..50 shares frame 50 with 15..50.
+    root, _ = tree
+    _append_row(root, S_G1, [9, "/x/Suturing_B002_50_50.avi", 0])
+    match = r"Overlapping .*Suturing_B002: frames 15\.\.50 .* and 50\.\.50"
+    with pytest.raises(ValueError, match=match):
+        _load(root)
+
+
 def test_label_task_mismatch(tree):
     root, _ = tree
     _append_row(root, S_G2, [9, "/x/Needle_Passing_B001_50_55.avi", 0])

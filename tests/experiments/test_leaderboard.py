@@ -178,6 +178,10 @@ def test_summary_equals_a_hand_computation():
     assert line["instance_f1_tuned"] == pytest.approx(
         f1_score(inst["label"], inst["proba"] >= inst_thr)
     )
+    # Row 4's windows (0.2, 0.55) average below 0.5, though one is above it.
+    assert line["instance_f1"] == pytest.approx(
+        f1_score(inst["label"], inst["proba"] > 0.5)
+    )
     assert line["n_windows"] == 8 and line["n_instances"] == 6 and line["n_trials"] == 4
     # Per task: only that task's windows.
     sut = board[(board.detector == "d") & (board.task == "Suturing")].iloc[0]
@@ -259,6 +263,41 @@ def test_bootstrap_interval_is_seeded_and_holds_the_estimate():
         ok = a[name].notna() & a[col].notna()
         assert (a.loc[ok, col] <= a.loc[ok, name] + 1e-12).all(), name
         assert (a.loc[ok, name] <= a.loc[ok, f"{name}_ci_high"] + 1e-12).all(), name
+
+
+def test_bootstrap_interval_is_the_percentile_interval_of_the_resamples():
+    rng = np.random.default_rng(1)
+    n, n_boot, confidence = 240, 300, 0.8
+    y = rng.random(n) < 0.4
+    pred = pd.DataFrame(
+        {
+            "cv": "loso",
+            "setup": "G*T*",
+            "detector": "d",
+            "fold": "1",
+            "row": np.arange(n),
+            "trial": [f"t{i % 24:02d}" for i in range(n)],
+            "task": "Suturing",
+            "label": y.astype(int),
+            "proba": np.clip(0.3 * y + rng.random(n), 0, 1),
+            "threshold": np.nan,
+        }
+    )
+    board, _ = summarize_leaderboard(
+        pred, n_bootstraps=n_boot, confidence=confidence, random_state=0
+    )
+    line = board[board.task == "both"].iloc[0]
+    # The same resamples of the trials, scored by sklearn with the trials' counts.
+    trials = np.array(sorted(pred["trial"].unique()))
+    seed = lb.unit_seed(0, "loso|G*T*", "bootstrap", "both")
+    weights = lb._resamples(len(trials), n_boot, seed)[
+        :, np.searchsorted(trials, pred["trial"])
+    ]
+    aucs = [roc_auc_score(y, pred["proba"], sample_weight=w) for w in weights]
+    # confidence 0.8: from the 10th to the 90th percentile.
+    low, high = np.quantile(aucs, [0.1, 0.9])
+    assert line["window_roc_auc_ci_low"] == pytest.approx(low)
+    assert line["window_roc_auc_ci_high"] == pytest.approx(high)
 
 
 def test_paired_comparison_sign():

@@ -29,6 +29,7 @@ from sksiam.transformations import (
     Downsample,
     EulerFeatures,
     SlidingWindows,
+    WindowContext,
 )
 from sksiam.utils import KINEMATICS_FEATURE_NAMES
 
@@ -262,6 +263,16 @@ def test_nan_frames_are_held_with_a_warning(synthetic):
     assert [e.probability for e in again] == [e.probability for e in events]
 
 
+def test_a_held_frame_that_completes_a_window_counts_in_it(synthetic):
+    pipe = recorder_pipeline(synthetic, EulerFeatures(), Downsample(2))
+    bad = spinning_trial(synthetic, n_frames=200)
+    # Frame 58 is the last of window 0 (frames 0-58) and inside window 1 (40-98).
+    bad[58, COLUMNS.index("PSMR_pos_x")] = np.nan
+    with pytest.warns(NonFiniteFrameWarning, match="frame 58 "):
+        events = stream(RuntimeMonitor(pipe), bad)
+    assert [e.held_frames for e in events] == [1, 1, 0, 0]
+
+
 def test_nan_in_columns_the_pipeline_does_not_read_is_ignored(synthetic):
     pipe = recorder_pipeline(synthetic, EulerFeatures(), Downsample(2))
     trial = spinning_trial(synthetic, n_frames=100)
@@ -350,9 +361,39 @@ def test_caller_gestures_route_windows(synthetic):
     assert {e.gesture for e in monitor.update(trial[:100], gesture="G6")} == {"G6"}
 
 
-def test_gesture_is_required_where_a_context_step_encodes_it(synthetic):
-    from sksiam.transformations import WindowContext
+class PositionDetector(BaseWindowClassifier):
+    """Detector whose positive probability is its window's first side feature
+    over 100: a WindowContext's position, read back from the events."""
 
+    _supports_side = True
+
+    def __init__(self, aggregate="mean"):
+        self.aggregate = aggregate
+
+    def _fit_windows(self, windows, y, rows, side=None):
+        self.fitted_ = True
+
+    def _predict_proba_windows(self, windows, side=None):
+        p = np.asarray(side, dtype=float)[:, 0] / 100
+        return np.column_stack([1 - p, p])
+
+
+def test_a_gesture_change_starts_a_new_instance():
+    rng = np.random.RandomState(0)
+    rows = [rng.normal(size=(40, 3)) for _ in range(4)]
+    pipe = make_pipeline(SlidingWindows(10, 5), WindowContext(), PositionDetector())
+    pipe.fit(rows, np.arange(4) % 2)
+    # Window k (frames 5k .. 5k + 9) takes the gesture of frame 5k + 9: windows
+    # 0-4 are G1, 5-8 G2, 9-10 G1 again.
+    gestures = ["G1"] * 30 + ["G2"] * 20 + ["G1"] * 10
+    frames = rng.normal(size=(60, 3))
+    events = list(RuntimeMonitor(pipe).replay(frames, gestures=gestures))
+    assert [e.gesture for e in events] == ["G1"] * 5 + ["G2"] * 4 + ["G1"] * 2
+    positions = [round(100 * e.probability) for e in events]
+    assert positions == [0, 1, 2, 3, 4, 0, 1, 2, 3, 0, 1]
+
+
+def test_gesture_is_required_where_a_context_step_encodes_it(synthetic):
     head = [EulerFeatures(), Downsample(2), SlidingWindows(30, 20)]
     X, y = synthetic.frame, synthetic.frame["error"]
     encoded = make_pipeline(

@@ -212,7 +212,9 @@ def test_monitor_with_side_steps_equals_batch(synthetic):
     monitor = RuntimeMonitor(pipe, context={"task": X["task"].iloc[2]})
     for i in (2, 3):  # whole instances streamed on their own
         assert_row_streams_as_batch(monitor, pipe, X.iloc[[i]])
-    # Two instances back to back: position and history restart at the change.
+    # Two instances back to back: the first one's windows are its batch windows
+    # (the restart at the change: test_a_gesture_change_starts_a_new_instance in
+    # tests/runtime/test_monitor.py).
     a, b = X.iloc[2]["kinematics"], X.iloc[3]["kinematics"]
     n_a = (len(a) // 2 - 30) // 20 + 1  # windows wholly inside the first
     gestures = [X.iloc[2]["gesture"]] * len(a) + [X.iloc[3]["gesture"]] * len(b)
