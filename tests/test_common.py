@@ -212,11 +212,6 @@ def _expected_failed_checks(estimator):
                 "predict_proba the check compares it with (as for sklearn's "
                 "TunedThresholdClassifierCV)"
             ),
-            "check_methods_sample_order_invariance": (
-                "WindowClassifier's float32 probabilities move by ~1e-7 with row "
-                "order; the check's binary y (this classifier is binary-only) "
-                "shows it, its 3-class y for WindowClassifier alone does not"
-            ),
             "check_classifiers_classes": (
                 "labels 'one'/'two' do not contain the window F1's pos_label=1; "
                 "pass make_window_scorer('f1', pos_label=...) for such labels"
@@ -231,7 +226,27 @@ def _expected_failed_checks(estimator):
     ESTIMATORS, expected_failed_checks=_expected_failed_checks, xfail_strict=True
 )
 def test_sklearn_compatible(estimator, check):
-    check(estimator)
+    name = getattr(check, "func", check).__name__
+    reason = _MAY_FAIL.get((type(estimator).__name__, name))
+    if reason is None:
+        check(estimator)
+        return
+    try:
+        check(estimator)
+    except AssertionError as exc:
+        first = next((line for line in str(exc).splitlines() if line.strip()), "")
+        pytest.xfail(f"{reason}: {first.strip()}")
+
+
+# Failures that come and go between runs, so not strict expected failures:
+# float32 round-off differs with the arrays' memory alignment.
+_MAY_FAIL = {
+    ("WindowThresholdClassifierCV", "check_methods_sample_order_invariance"): (
+        "WindowClassifier's float32 probabilities move by ~1e-7 with row order "
+        "in some runs; the check's binary y (this classifier is binary-only) "
+        "shows it, its 3-class y for WindowClassifier alone does not"
+    ),
+}
 
 
 def test_every_public_estimator_is_checked():

@@ -1,6 +1,7 @@
 """make_detector: the one detector factory, by name and profile."""
 
 import pytest
+from sklearn.linear_model import LogisticRegression
 from sklearn.utils._param_validation import InvalidParameterError
 
 from sksiam.experiments import (
@@ -15,11 +16,23 @@ from sksiam.experiments import (
 @pytest.mark.parametrize("name", NETWORKS + BASELINES + DETECTORS)
 def test_every_name_builds_seeded_and_placed(name):
     est = make_detector(name, "demo", random_state=3, device="cpu")
-    params = est.get_params()
+    params = est.get_params(deep=True)
+    # Every seed and device inside the detector (members of a vote, steps of
+    # a pipeline), not only the outermost: an unseeded member would make the
+    # unit irreproducible without a word.
+    seeds = {k: v for k, v in params.items() if k.split("__")[-1] == "random_state"}
+    devices = {k: v for k, v in params.items() if k.split("__")[-1] == "device"}
+    unseeded = [k for k, v in seeds.items() if not isinstance(v, int)]
+    # A seed a deterministic solver never reads may stay None.
+    owners = [params[k.rpartition("__")[0]] for k in unseeded]
+    assert all(
+        isinstance(owner, LogisticRegression)
+        and owner.solver in ("lbfgs", "newton-cg", "newton-cholesky")
+        for owner in owners
+    ), unseeded
+    assert all(v == "cpu" for v in devices.values()), devices
     if "random_state" in params:
         assert params["random_state"] == 3
-    if "device" in params:
-        assert params["device"] == "cpu"
 
 
 def test_max_epochs_overrides_the_profile_of_networks_only():
