@@ -32,6 +32,7 @@ with exit code 2, without a traceback.
 """
 
 import argparse
+import os
 import sys
 import warnings
 from collections.abc import Callable
@@ -317,10 +318,17 @@ def _out_dir(text):
     """A folder to write in: refused early when a file is in its place or above it.
 
     Under a file (``--out notes.txt/run``) the folder cannot be made, and the
-    operating system would only say "Not a directory" once the run starts.
+    operating system would only say "Not a directory" once the run starts; nor
+    at or under a symbolic link to nothing (a traceback, "File exists").
     """
     path = Path(text)
     for folder in (path, *path.parents):
+        if folder.is_symlink() and not folder.exists():
+            where = "is" if folder == path else f"lies under {folder}, which is"
+            raise argparse.ArgumentTypeError(
+                f"{text} {where} a symbolic link to {os.readlink(folder)}, "
+                "which does not exist"
+            )
         if folder.exists():  # the nearest one that exists
             if folder.is_dir():
                 break

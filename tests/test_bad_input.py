@@ -146,6 +146,28 @@ def test_load_value_only_python_reads_names_file_line_and_column(tree, case):
         _load(tree)
 
 
+def test_load_bad_value_after_a_byte_order_mark_is_named_on_its_line(tree):
+    # A file that starts with a UTF-8 byte-order mark loads; a bad value
+    # further down was blamed on the mark: "line 1, column 1: '\ufeff' ...".
+    path = tree / "Suturing/kinematics/AllGestures/Suturing_B001.txt.gz"
+    lines = gzip.decompress(path.read_bytes()).decode().splitlines()
+    plain = _load(tree).frame
+
+    def write(lines):
+        text = "\ufeff" + "\n".join(lines) + "\n"
+        path.write_bytes(gzip.compress(text.encode()))
+
+    write(lines)
+    pd.testing.assert_frame_equal(_load(tree).frame, plain)
+    fields = lines[3].split()
+    fields[4] = "abc"
+    lines[3] = " ".join(fields)
+    write(lines)
+    message = "Suturing_B001.txt.gz, line 4, column 5: 'abc' is not a number."
+    with pytest.raises(ValueError, match=re.escape(message)):
+        _load(tree)
+
+
 def test_load_empty_kinematics_file(tree):
     (tree / KINEMATICS_FILE).write_text("")
     with pytest.raises(ValueError, match=r"Suturing_B002.txt: .*holds no data line"):

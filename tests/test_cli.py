@@ -281,3 +281,23 @@ def test_demo_progress_bar_is_labelled_demo(monkeypatch):
     monkeypatch.setattr(_runner, "_Progress", progress)
     with pytest.raises(Stop, match="^demo$"):
         _report.run_demo(setups=["G*T*"], networks=[], baselines=["all-erroneous"])
+
+
+def test_an_out_folder_at_or_under_a_broken_link_is_refused(tmp_path, capsys):
+    # It was a traceback once the run started: mkdir's "[Errno 17] File exists".
+    link = tmp_path / "link"
+    link.symlink_to(tmp_path / "gone")
+    for command in _commands_with_out():
+        assert cli.main([command, "--out", str(link)]) == 2
+        assert (
+            f"argument --out: {link} is a symbolic link to {tmp_path / 'gone'}, "
+            "which does not exist" in capsys.readouterr().err
+        )
+        under = link / "run"
+        assert cli.main([command, "--out", str(under)]) == 2
+        assert (
+            f"argument --out: {under} lies under {link}, which is a symbolic "
+            f"link to {tmp_path / 'gone'}, which does not exist"
+            in capsys.readouterr().err
+        )
+    assert not (tmp_path / "gone").exists()

@@ -1,5 +1,6 @@
 """Loader for the JIGSAWS kinematics and the consensus executional-error labels."""
 
+import codecs
 import csv
 import gzip
 import hashlib
@@ -238,6 +239,9 @@ def _diagnose(path, raw):
     ``float()`` would take, is named, not passed over).
     """
     n_lines, blank = 0, None
+    # The parsers read a file that starts with a byte-order mark (pandas drops
+    # it): it is not the bad value of line 1.
+    raw = raw.removeprefix(codecs.BOM_UTF8)
     # Bytes' splitlines: the parsers' line ends only (str's also splits at
     # \x0b, \x85, U+2028, ..., which would shift the line numbers).
     for lineno, line in enumerate(raw.splitlines(), 1):

@@ -628,6 +628,11 @@ def run_monitor(args):
     rows, fmt = None, None if args.format == "auto" else args.format
     try:
         for lineno, line in enumerate(stream, 1):
+            if lineno == 1:
+                # A byte-order mark (a spreadsheet's "CSV UTF-8", a Windows
+                # editor's UTF-8) is no part of the first value or column
+                # name, as the JIGSAWS loader reads such a file.
+                line = line.removeprefix("\ufeff")
             if rows is None:
                 if not line.strip():
                     continue

@@ -517,6 +517,30 @@ def test_a_csv_header_that_does_not_name_every_column_stops_the_run(
     assert code == 2 and records == [] and "PSMR_gripper" in err
 
 
+@pytest.mark.parametrize("form", ["csv", "jigsaws"])
+def test_a_byte_order_mark_at_the_start_is_read_past(
+    monkeypatch, capsys, fitted, model_file, trial, tmp_path, form
+):
+    # A CSV header was refused ("lacks ... ['MTML_pos_x']", its first name
+    # read as '\ufeffMTML_pos_x') and a JIGSAWS first line skipped as bad.
+    text = csv_text(COLUMNS, trial, range(76)) if form == "csv" else text_lines(trial)
+    path = tmp_path / f"trial.{'csv' if form == 'csv' else 'txt'}"
+    path.write_text(text, encoding="utf-8-sig")
+    events = list(RuntimeMonitor(fitted).replay(trial))
+    for source, stdin in [(path, ""), ("-", "\ufeff" + text)]:
+        argv = ["--model", model_file, "--format", form, source]
+        code, records, err = run(monkeypatch, capsys, argv, stdin)
+        assert code == 0 and err == ""
+        assert_same_events(records, events)
+    # Only at the start: on another line it is a character of a value.
+    first, second, rest = text.split("\n", 2)
+    later = "\n".join([first, "\ufeff" + second, rest])
+    argv = ["--model", model_file, "--format", form, "-"]
+    code, records, err = run(monkeypatch, capsys, argv, later)
+    assert code == 0 and records
+    assert "line 2: " in err and "U+FEFF (ZERO WIDTH NO-BREAK SPACE)" in err
+
+
 # ---------------------------------------------------------------- real data
 
 
