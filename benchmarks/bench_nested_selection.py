@@ -85,6 +85,47 @@ def _choices(out, candidates):
     return pd.DataFrame(rows)
 
 
+def report(board, cvs, detector, wall):
+    """Print, per scheme, every detector's window and instance AUC (fold means,
+    pooled window AUC with its interval), `detector`'s figures against the
+    floors and its paired differences with the baselines."""
+    both = board[board["task"] == "both"].set_index(["cv", "detector"])
+    paired = board.attrs["paired"]
+    print(
+        f"\nG*T*, both tasks; {wall:.0f} s wall, {board.attrs['n_run']} units run now"
+    )
+    for cv in cvs:
+        print(
+            f"\n{cv.upper()}  (floors, fold means: window AUC >= .82, "
+            "instance AUC >= .87)"
+        )
+        print(f"{'detector':<18}{'window':>8}{'pooled [95% CI]':>24}{'instance':>10}")
+        table = both.loc[cv].sort_values("window_roc_auc_fold_mean", ascending=False)
+        for det, r in table.iterrows():
+            print(
+                f"{det:<18}{r['window_roc_auc_fold_mean']:>8.3f}"
+                f"{r['window_roc_auc']:>10.3f} [{r['window_roc_auc_ci_low']:.3f}, "
+                f"{r['window_roc_auc_ci_high']:.3f}]"
+                f"{r['instance_roc_auc_fold_mean']:>10.3f}"
+            )
+        row = table.loc[detector]
+        for col, floor in FLOORS.items():
+            met = "met" if row[col] >= floor else "missed"
+            print(f"{detector} {col}: {row[col]:.3f} against {floor:.2f}: {met}")
+        line = paired[
+            (paired["cv"] == cv)
+            & (paired["detector"] == detector)
+            & (paired["task"] == "both")
+            & (paired["metric"] == "window_roc_auc")
+        ]
+        for _, r in line.iterrows():
+            print(
+                f"pooled window AUC, {detector} - {r['reference']}: "
+                f"{r['difference']:+.3f} [{r['ci_low']:+.3f}, {r['ci_high']:+.3f}] "
+                f"({100 * r['fraction_better']:.1f} % of resamples higher)"
+            )
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--data-home", required=True)
@@ -115,41 +156,7 @@ def main(argv=None):
         figures=False,
     )
     wall = time.perf_counter() - start
-    both = board[board["task"] == "both"].set_index(["cv", "detector"])
-    paired = board.attrs["paired"]
-    print(
-        f"\nG*T*, both tasks; {wall:.0f} s wall, {board.attrs['n_run']} units run now"
-    )
-    for cv in args.cv:
-        print(
-            f"\n{cv.upper()}  (floors, fold means: window AUC >= .82, "
-            "instance AUC >= .87)"
-        )
-        print(f"{'detector':<16}{'window':>8}{'pooled [95% CI]':>24}{'instance':>10}")
-        table = both.loc[cv].sort_values("window_roc_auc_fold_mean", ascending=False)
-        for det, r in table.iterrows():
-            print(
-                f"{det:<16}{r['window_roc_auc_fold_mean']:>8.3f}"
-                f"{r['window_roc_auc']:>10.3f} [{r['window_roc_auc_ci_low']:.3f}, "
-                f"{r['window_roc_auc_ci_high']:.3f}]"
-                f"{r['instance_roc_auc_fold_mean']:>10.3f}"
-            )
-        sel = table.loc["select"]
-        for col, floor in FLOORS.items():
-            met = "met" if sel[col] >= floor else "missed"
-            print(f"select {col}: {sel[col]:.3f} against {floor:.2f}: {met}")
-        line = paired[
-            (paired["cv"] == cv)
-            & (paired["detector"] == "select")
-            & (paired["task"] == "both")
-            & (paired["metric"] == "window_roc_auc")
-        ]
-        for _, r in line.iterrows():
-            print(
-                f"pooled window AUC, select - {r['reference']}: "
-                f"{r['difference']:+.3f} [{r['ci_low']:+.3f}, {r['ci_high']:+.3f}] "
-                f"({100 * r['fraction_better']:.1f} % of resamples higher)"
-            )
+    report(board, args.cv, "select", wall)
     print("\nchosen in each outer fold (by inner LOSO window ROC AUC):")
     print(_choices(args.out, CANDIDATES).to_string(index=False))
 
