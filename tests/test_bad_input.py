@@ -127,6 +127,12 @@ NOT_PLAIN = {
         1,
         "it holds U+0661 (ARABIC-INDIC DIGIT ONE)",
     ),
+    # Not a number to float() either, but a locale's habit worth naming.
+    "decimal comma": (
+        lambda a, b: a.replace(".", ","),
+        1,
+        "it holds a decimal comma (numbers are read with a decimal point, as 1.5)",
+    ),
 }
 
 

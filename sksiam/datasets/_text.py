@@ -128,6 +128,8 @@ _PLAIN_NUMBER = re.compile(
     re.ASCII | re.IGNORECASE,
 )
 _SEPARATORS = re.compile(r"[ \t\r\n]+")
+# A number written with a decimal comma, as some locales write it: 1,5.
+_DECIMAL_COMMA = re.compile(r"\s*[+-]?\d*,\d+\s*", re.ASCII)
 
 
 class NumberError(ValueError):
@@ -229,5 +231,10 @@ def _not_a_number(field):
         return (
             f"{field!r} is not a number: it holds an underscore (numbers are read "
             "without digit separators)"
+        )
+    if _DECIMAL_COMMA.fullmatch(field):
+        return (
+            f"{field!r} is not a number: it holds a decimal comma (numbers are "
+            "read with a decimal point, as 1.5)"
         )
     return f"{field!r} is not a number"

@@ -85,12 +85,14 @@ def test_wrong_column_count_declines():
         ("\u0661.5", "U+0661 (ARABIC-INDIC DIGIT ONE)"),
         ("\uff11.5", "U+FF11 (FULLWIDTH DIGIT ONE)"),
         ("1.5\u2009", "U+2009 (THIN SPACE)"),
+        ("-0,25", "a decimal comma"),
         ("0x10", None),
-        ("1,5", None),
+        ("1,2,3", None),
     ],
 )
 def test_plain_floats_refuse_what_only_python_reads(field, why):
-    # Each but the last two is a number to float(), and none to the parsers.
+    # None is a number to the parsers; those with a reason but the decimal
+    # comma are numbers to float().
     with pytest.raises(NumberError) as info:
         plain_floats(["2.5", field])
     assert info.value.index == 1
