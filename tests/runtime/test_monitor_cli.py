@@ -392,6 +392,7 @@ def test_values_only_python_reads_are_bad_lines(
     damaged[9] = edit(lines[9], lambda v: "1_000.5")
     damaged[19] = lines[19].replace(" ", "\u00a0", 1)
     damaged[29] = edit(lines[29], lambda v: "\u0661.5")
+    damaged[39] = edit(lines[39], lambda v: v.replace(".", ","))
     code, records, err = run(
         monkeypatch, capsys, ["--model", model_file], "".join(damaged)
     )
@@ -403,11 +404,14 @@ def test_values_only_python_reads_are_bad_lines(
         "it holds U+00A0 (NO-BREAK SPACE)",
         f"line 30: column {x}: '\u0661.5' is not a number: it holds U+0661 "
         "(ARABIC-INDIC DIGIT ONE)",
+        f"line 40: column {x}: "
+        f"{lines[39].split()[x - 1].replace('.', ',')!r} is not a number: it "
+        "holds a decimal comma",
     ]
     for message in expected:
         assert message in err
-    assert "skipped 3 bad line(s)" in err
-    kept = np.delete(trial, [9, 19, 29], axis=0)
+    assert "skipped 4 bad line(s)" in err
+    kept = np.delete(trial, [9, 19, 29, 39], axis=0)
     assert_same_events(records, list(RuntimeMonitor(fitted).replay(kept)))
     # In CSV cells too; ASCII spaces around a value are fine.
     cells = [[f" {v:.17g}" for v in row] for row in trial]
