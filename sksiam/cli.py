@@ -220,12 +220,29 @@ def main(argv=None):
     if args.command is None:
         parser.print_help(sys.stderr)
         return 2
+    # Warnings shown while the command runs read like its errors; recording
+    # (pytest.warns, catch_warnings(record=True)) is left as it is.
+    shown = warnings.formatwarning
+    warnings.formatwarning = _warning_line(args.command)
     try:
         return args.run(args)
     except USER_ERRORS as exc:
         message = " ".join(str(exc).split())
         print(f"sksiam {args.command}: error: {message}", file=sys.stderr)
         return 2
+    finally:
+        warnings.formatwarning = shown
+
+
+def _warning_line(command):
+    """``warnings.formatwarning`` for `command`: one line, without source."""
+
+    def format_warning(message, category, filename, lineno, line=None):
+        kind = "" if category is UserWarning else f" ({category.__name__})"
+        text = " ".join(str(message).split())
+        return f"sksiam {command}: warning{kind}: {text}\n"
+
+    return format_warning
 
 
 # ------------------------------------------------------------ shared options

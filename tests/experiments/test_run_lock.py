@@ -6,6 +6,7 @@ import socket
 import subprocess
 import sys
 import threading
+import warnings
 
 import pytest
 
@@ -246,6 +247,32 @@ def test_a_stale_lock_is_taken_over_with_a_warning(Xy, tmp_path, dead_pid):
     assert "stopped without releasing it" in message
     assert (tmp_path / "results.csv").exists()
     assert not (tmp_path / RUN_LOCK).exists()
+
+
+def test_a_command_shows_the_takeover_warning_as_one_line(tmp_path, dead_pid):
+    # It was Python's "<file>:<line>: UserWarning: ..." with a line of source.
+    out = tmp_path / "out"
+    _hold(out, dead_pid, run="benchmark")
+    argv = ["benchmark", "--data-home", str(tmp_path / "nowhere"), "--out", str(out)]
+    proc = subprocess.run(
+        [sys.executable, "-m", "sksiam", *argv],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 2  # the data folder is missing
+    first = proc.stderr.splitlines()[0]
+    assert first.startswith(
+        f"sksiam benchmark: warning: {str(out)!r}: took over its lock"
+    )
+    assert "no longer runs" in first
+    assert "UserWarning" not in proc.stderr and ".py:" not in proc.stderr
+    # Other categories are named; the format is restored after the command.
+    line = cli._warning_line("demo")("a\n  b", DeprecationWarning, "x.py", 3)
+    assert line == "sksiam demo: warning (DeprecationWarning): a b\n"
+    original = warnings.formatwarning
+    assert cli.main(["info", "--data-home", str(tmp_path / "nowhere")]) == 2
+    assert warnings.formatwarning is original
 
 
 @pytest.mark.parametrize(
