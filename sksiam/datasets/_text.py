@@ -128,6 +128,8 @@ _PLAIN_NUMBER = re.compile(
     re.ASCII | re.IGNORECASE,
 )
 _SEPARATORS = re.compile(r"[ \t\r\n]+")
+# ASCII controls that str.split() takes for whitespace and the file parsers do not.
+_ASCII_CONTROL_SPACE = re.compile(r"[\x0b\x0c\x1c-\x1f]")
 # A number written with a decimal comma, as some locales write it: 1,5.
 _DECIMAL_COMMA = re.compile(r"\s*[+-]?\d*,\d+\s*", re.ASCII)
 
@@ -151,10 +153,11 @@ def split_fields(line):
     Returns
     -------
     fields : list of str
-        Empty for a blank line. A no-break space (U+00A0) or another Unicode
-        space stays inside its field, as the file parsers leave it, where
-        :func:`plain_floats` refuses it; ``str.split`` would take it for a
-        separator.
+        Empty for a blank line. A no-break space (U+00A0), another Unicode
+        space or an ASCII control that ``str.split`` takes for whitespace (a
+        form feed, a vertical tab, U+001C-U+001F) stays inside its field, as
+        the file parsers leave it, where :func:`plain_floats` refuses it;
+        ``str.split`` would take it for a separator.
 
     Examples
     --------
@@ -164,7 +167,7 @@ def split_fields(line):
     >>> split_fields("1.5\u00a02.5 3")
     ['1.5\xa02.5', '3']
     """
-    if line.isascii():
+    if line.isascii() and not _ASCII_CONTROL_SPACE.search(line):
         return line.split()  # the fast case
     line = line.strip(" \t\r\n")
     return _SEPARATORS.split(line) if line else []

@@ -115,3 +115,9 @@ def test_split_fields_splits_at_ascii_whitespace_only():
     assert split_fields(" 1.5\t-2 \r\n") == ["1.5", "-2"]
     assert split_fields("1.5\u00a02.5 3\n") == ["1.5\u00a02.5", "3"]
     assert split_fields(" \t\r\n") == []
+    # str.split() also splits at these ASCII controls, where the file parsers
+    # do not: the monitor read such a line as a frame that load_jigsaws refuses.
+    for control in "\x0b\x0c\x1c\x1d\x1e\x1f":
+        assert split_fields(f"1.5{control}2.5 3\n") == [f"1.5{control}2.5", "3"]
+    with pytest.raises(NumberError, match=r"it holds U\+000C \(a control character\)"):
+        plain_floats(split_fields("1.5\x0c2.5 3"))
