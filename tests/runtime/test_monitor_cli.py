@@ -393,6 +393,7 @@ def test_values_only_python_reads_are_bad_lines(
     damaged[19] = lines[19].replace(" ", "\u00a0", 1)
     damaged[29] = edit(lines[29], lambda v: "\u0661.5")
     damaged[39] = edit(lines[39], lambda v: v.replace(".", ","))
+    damaged[49] = " ".join(lines[49].split()).replace(" ", "\x0c", 1) + "\n"
     code, records, err = run(
         monkeypatch, capsys, ["--model", model_file], "".join(damaged)
     )
@@ -407,11 +408,13 @@ def test_values_only_python_reads_are_bad_lines(
         f"line 40: column {x}: "
         f"{lines[39].split()[x - 1].replace('.', ',')!r} is not a number: it "
         "holds a decimal comma",
+        f"line 50: column 1: {damaged[49].split(' ')[0]!r} is not a number: it "
+        "holds U+000C (a control character)",
     ]
     for message in expected:
         assert message in err
-    assert "skipped 4 bad line(s)" in err
-    kept = np.delete(trial, [9, 19, 29, 39], axis=0)
+    assert "skipped 5 bad line(s)" in err
+    kept = np.delete(trial, [9, 19, 29, 39, 49], axis=0)
     assert_same_events(records, list(RuntimeMonitor(fitted).replay(kept)))
     # In CSV cells too; ASCII spaces around a value are fine.
     cells = [[f" {v:.17g}" for v in row] for row in trial]
