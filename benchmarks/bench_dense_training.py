@@ -15,14 +15,16 @@ windows, and so every score, are the protocol's own (window 30, stride 20).
   elapsed time in the same unit as at runtime.
 * Nothing else changes: the same statistics, context and soft vote of two
   gradient-boosting models with their default hyper-parameters, fitted on
-  the training supertrials (LOSO) or surgeons (LOUO) only.
+  the training supertrials (LOSO) or surgeons (LOUO) only. Early stopping
+  stays off, as it is for ``recommended``'s windows (the default turns it
+  on past 10000 training windows, which the dense ones pass).
 
 ``recommended`` itself is refitted beside it in the same folds, by the same
 code (the full pipeline on the rows of ``load_jigsaws``), so both are scored
 alike: per outer fold the window ROC AUC of the test windows of both tasks,
 and the instance ROC AUC of the rows' ``predict_proba`` (the mean of their
 windows), averaged over the folds, as the leaderboard's fold means. Example
-(about 4 minutes with ``--n-jobs 2`` on a 2-core machine)::
+(about 1.5 minutes with ``--n-jobs 2`` on a 2-core machine)::
 
     OMP_NUM_THREADS=1 python benchmarks/bench_dense_training.py \\
         --data-home ../shared/jigsaws --n-jobs 2
@@ -34,6 +36,7 @@ import time
 import numpy as np
 import pandas as pd
 from joblib import Parallel, delayed
+from sklearn.ensemble import HistGradientBoostingClassifier
 from sklearn.metrics import roc_auc_score
 
 import sksiam
@@ -99,6 +102,16 @@ def dense(fit_stride, random_state=0):
         fit_scale=fit_stride / win.stride,
     )
     pipe.steps = list(steps.items())
+    # Gradient boosting's early_stopping="auto" turns on past 10000 samples:
+    # never for ``recommended``'s windows here, for the dense ones in half of
+    # the LOUO folds. Off, the model is the one ``recommended`` fits.
+    pipe.set_params(
+        **{
+            f"{name}__early_stopping": False
+            for name, step in pipe.get_params().items()
+            if isinstance(step, HistGradientBoostingClassifier)
+        }
+    )
     return pipe
 
 

@@ -21,9 +21,9 @@ and everything fitted (side-feature steps, both gradient-boosting models) sees
 only its rows; the leaderboard's channel scaler before the detector still
 sees all training rows (the gradient-boosting models are invariant to the
 per-channel scale of nearly all their features). ``k`` equal to all of them
-is the leaderboard's own unit and reproduces its figures. Example (about 6
-minutes for LOSO with ``--n-jobs 2`` on a 2-core machine; ``--resume``
-continues a stopped run)::
+is the leaderboard's own unit and reproduces its figures. Example (about 2
+minutes for LOSO, 6 for LOUO, with ``--n-jobs 2`` on a 2-core machine;
+``--resume`` continues a stopped run)::
 
     OMP_NUM_THREADS=1 python benchmarks/bench_learning_curve.py \\
         --data-home ../shared/jigsaws --out /tmp/learning_curve --n-jobs 2

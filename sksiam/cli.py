@@ -32,8 +32,10 @@ with exit code 2, without a traceback.
 """
 
 import argparse
+import contextlib
 import os
 import sys
+import threading
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -222,16 +224,13 @@ def main(argv=None):
         return 2
     # Warnings shown while the command runs read like its errors; recording
     # (pytest.warns, catch_warnings(record=True)) is left as it is.
-    shown = warnings.formatwarning
-    warnings.formatwarning = _warning_line(args.command)
-    try:
-        return args.run(args)
-    except USER_ERRORS as exc:
-        message = " ".join(str(exc).split())
-        print(f"sksiam {args.command}: error: {message}", file=sys.stderr)
-        return 2
-    finally:
-        warnings.formatwarning = shown
+    with _warnings_as_lines(args.command):
+        try:
+            return args.run(args)
+        except USER_ERRORS as exc:
+            message = " ".join(str(exc).split())
+            print(f"sksiam {args.command}: error: {message}", file=sys.stderr)
+            return 2
 
 
 def _warning_line(command):
@@ -243,6 +242,43 @@ def _warning_line(command):
         return f"sksiam {command}: warning{kind}: {text}\n"
 
     return format_warning
+
+
+# warnings.formatwarning is one per process, and main() may run in several
+# threads at once, or nested: one formatter is in place while any command
+# runs, and the one it replaced is put back when the last ends (a save and
+# restore per call left a finished command's formatter in place).
+_RUNNING_LOCK = threading.Lock()
+_running = []  # (thread id, command) of the commands running, oldest first
+_replaced = [warnings.formatwarning]  # what the first of them replaced
+
+
+def _format_running(message, category, filename, lineno, line=None):
+    running = list(_running)
+    if not running:  # called through a reference kept after the commands ended
+        return _replaced[0](message, category, filename, lineno, line)
+    mine = [c for t, c in running if t == threading.get_ident()]
+    # A thread that runs no command (a command's worker) names the latest.
+    command = (mine or [c for _, c in running])[-1]
+    return _warning_line(command)(message, category, filename, lineno, line)
+
+
+@contextlib.contextmanager
+def _warnings_as_lines(command):
+    entry = (threading.get_ident(), command)
+    with _RUNNING_LOCK:
+        if not _running:
+            _replaced[0] = warnings.formatwarning
+            warnings.formatwarning = _format_running
+        _running.append(entry)
+    try:
+        yield
+    finally:
+        with _RUNNING_LOCK:
+            _running.remove(entry)
+            # Left as it is if something else has replaced it since.
+            if not _running and warnings.formatwarning is _format_running:
+                warnings.formatwarning = _replaced[0]
 
 
 # ------------------------------------------------------------ shared options

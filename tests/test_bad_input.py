@@ -122,6 +122,11 @@ NOT_PLAIN = {
         2,
         "it holds U+00A0 (NO-BREAK SPACE)",
     ),
+    "form feed as the separator": (
+        lambda a, b: f"{a}\x0c{b}",
+        2,
+        "it holds U+000C (a control character)",
+    ),
     "other digits": (
         lambda a, b: "\u0661.5",
         1,

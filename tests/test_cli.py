@@ -1,5 +1,8 @@
 """Tests of the ``sksiam`` console command."""
 
+import threading
+import warnings
+
 import pytest
 
 import sksiam
@@ -77,6 +80,44 @@ def test_info_formats_counts(monkeypatch, capsys):
 def test_register_command_refuses_duplicates():
     with pytest.raises(ValueError, match="already registered"):
         cli.register_command("info", help="again")(lambda args: 0)
+
+
+def test_commands_overlapping_in_threads_show_their_warnings_and_restore(
+    monkeypatch,
+):
+    # Each main() saved and restored warnings.formatwarning: the second of two
+    # overlapping commands lost its format when the first ended, and put the
+    # first's back when it ended itself, in place after both had returned.
+    first_in, second_in, first_out = (threading.Event() for _ in range(3))
+    shown = {}
+
+    def run(args):
+        if args.command == "first":
+            first_in.set()
+            assert second_in.wait(10)
+        else:
+            second_in.set()
+            assert first_out.wait(10)
+        shown[args.command] = warnings.formatwarning("m", UserWarning, "f.py", 1)
+        return 0
+
+    for name in ("first", "second"):
+        command = cli._Command(name, "", run, None, None)
+        monkeypatch.setitem(cli._COMMANDS, name, command)
+    original = warnings.formatwarning
+    first = threading.Thread(target=cli.main, args=(["first"],))
+    second = threading.Thread(target=cli.main, args=(["second"],))
+    first.start()
+    assert first_in.wait(10)
+    second.start()
+    first.join(10)
+    first_out.set()
+    second.join(10)
+    assert shown == {
+        "first": "sksiam first: warning: m\n",
+        "second": "sksiam second: warning: m\n",
+    }
+    assert warnings.formatwarning is original
 
 
 def test_info_on_the_real_copy(data_home, capsys):

@@ -221,7 +221,9 @@ def plain_floats(fields):
 
 def _not_a_number(field):
     """Why `field` is not a plain number, for an error message."""
-    if not field.strip():
+    # ASCII padding only: str.strip() would also take a lone form feed or
+    # no-break space for nothing, where the parsers refuse the character.
+    if not field.strip(" \t\r\n"):
         return "is empty"
     odd = next(
         (c for c in field if c not in " \t" and not (c.isascii() and c.isprintable())),

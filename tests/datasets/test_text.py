@@ -102,6 +102,22 @@ def test_plain_floats_refuse_what_only_python_reads(field, why):
         plain_floats(["1", " "])
 
 
+@pytest.mark.parametrize(
+    "line, why",
+    [
+        ("1.5 \x0c 2.5", "U+000C (a control character)"),
+        ("1.5 \x0b 2.5", "U+000B (a control character)"),
+        ("1.5 \u00a0 2.5", "U+00A0 (NO-BREAK SPACE)"),
+    ],
+)
+def test_a_field_of_one_odd_space_is_named_not_empty(line, why):
+    # str.strip() took such a field for an empty one: "column 2: is empty".
+    with pytest.raises(NumberError) as info:
+        plain_floats(split_fields(line))
+    assert info.value.index == 1
+    assert str(info.value) == f"{line.split(' ')[1]!r} is not a number: it holds {why}"
+
+
 def test_plain_floats_read_what_the_parsers_read():
     fields = ["1", "-2.5", "+.5", "5.", "1e3", "-1.5E-2", " 7 ", "nan", "-inf"]
     expected = [float(f) for f in fields]
