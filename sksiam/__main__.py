@@ -1,8 +1,6 @@
 """``python -m sksiam``: the ``sksiam`` console command."""
 
 if __name__ == "__main__":
-    import sys
+    from .cli import console
 
-    from .cli import main
-
-    sys.exit(main())
+    console()

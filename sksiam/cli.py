@@ -32,10 +32,8 @@ with exit code 2, without a traceback.
 """
 
 import argparse
-import contextlib
 import os
 import sys
-import threading
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -190,13 +188,17 @@ def _build_parser():
     return parser, sub
 
 
-def main(argv=None):
+def main(argv=None, *, console=False):
     """Run the ``sksiam`` command.
 
     Parameters
     ----------
     argv : list of str, default=None
         Arguments without the program name; None reads ``sys.argv[1:]``.
+    console : bool, default=False
+        Whether the command owns the process (see :func:`console`): its
+        warnings are then shown as one line each, and
+        ``warnings.formatwarning`` is not restored.
 
     Returns
     -------
@@ -222,15 +224,28 @@ def main(argv=None):
     if args.command is None:
         parser.print_help(sys.stderr)
         return 2
-    # Warnings shown while the command runs read like its errors; recording
-    # (pytest.warns, catch_warnings(record=True)) is left as it is.
-    with _warnings_as_lines(args.command):
-        try:
-            return args.run(args)
-        except USER_ERRORS as exc:
-            message = " ".join(str(exc).split())
-            print(f"sksiam {args.command}: error: {message}", file=sys.stderr)
-            return 2
+    if console:
+        # The command owns this process: its warnings read like its errors.
+        # Recording them (catch_warnings(record=True)) formats nothing.
+        warnings.formatwarning = _warning_line(args.command)
+    try:
+        return args.run(args)
+    except USER_ERRORS as exc:
+        message = " ".join(str(exc).split())
+        print(f"sksiam {args.command}: error: {message}", file=sys.stderr)
+        return 2
+
+
+def console():
+    """Run the ``sksiam`` console command (and ``python -m sksiam``) and exit.
+
+    :func:`main` in a process of its own: the warnings shown while the
+    command runs are one line each, ``sksiam <command>: warning: ...``, like
+    its errors, instead of Python's ``<file>:<line>: UserWarning: ...`` with
+    a line of source. :func:`main` called from Python leaves
+    ``warnings.formatwarning`` alone.
+    """
+    sys.exit(main(console=True))
 
 
 def _warning_line(command):
@@ -242,43 +257,6 @@ def _warning_line(command):
         return f"sksiam {command}: warning{kind}: {text}\n"
 
     return format_warning
-
-
-# warnings.formatwarning is one per process, and main() may run in several
-# threads at once, or nested: one formatter is in place while any command
-# runs, and the one it replaced is put back when the last ends (a save and
-# restore per call left a finished command's formatter in place).
-_RUNNING_LOCK = threading.Lock()
-_running = []  # (thread id, command) of the commands running, oldest first
-_replaced = [warnings.formatwarning]  # what the first of them replaced
-
-
-def _format_running(message, category, filename, lineno, line=None):
-    running = list(_running)
-    if not running:  # called through a reference kept after the commands ended
-        return _replaced[0](message, category, filename, lineno, line)
-    mine = [c for t, c in running if t == threading.get_ident()]
-    # A thread that runs no command (a command's worker) names the latest.
-    command = (mine or [c for _, c in running])[-1]
-    return _warning_line(command)(message, category, filename, lineno, line)
-
-
-@contextlib.contextmanager
-def _warnings_as_lines(command):
-    entry = (threading.get_ident(), command)
-    with _RUNNING_LOCK:
-        if not _running:
-            _replaced[0] = warnings.formatwarning
-            warnings.formatwarning = _format_running
-        _running.append(entry)
-    try:
-        yield
-    finally:
-        with _RUNNING_LOCK:
-            _running.remove(entry)
-            # Left as it is if something else has replaced it since.
-            if not _running and warnings.formatwarning is _format_running:
-                warnings.formatwarning = _replaced[0]
 
 
 # ------------------------------------------------------------ shared options

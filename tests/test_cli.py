@@ -1,6 +1,5 @@
 """Tests of the ``sksiam`` console command."""
 
-import threading
 import warnings
 
 import pytest
@@ -82,42 +81,33 @@ def test_register_command_refuses_duplicates():
         cli.register_command("info", help="again")(lambda args: 0)
 
 
-def test_commands_overlapping_in_threads_show_their_warnings_and_restore(
-    monkeypatch,
-):
-    # Each main() saved and restored warnings.formatwarning: the second of two
-    # overlapping commands lost its format when the first ended, and put the
-    # first's back when it ended itself, in place after both had returned.
-    first_in, second_in, first_out = (threading.Event() for _ in range(3))
-    shown = {}
+def test_console_shows_warnings_as_lines_and_main_leaves_them(monkeypatch):
+    # The console command's warnings were Python's "<file>:<line>: UserWarning:
+    # ..." with a line of source; main() from Python keeps that format.
+    monkeypatch.setattr(warnings, "formatwarning", warnings.formatwarning)
+    original = warnings.formatwarning
+    shown = []
 
     def run(args):
-        if args.command == "first":
-            first_in.set()
-            assert second_in.wait(10)
-        else:
-            second_in.set()
-            assert first_out.wait(10)
-        shown[args.command] = warnings.formatwarning("m", UserWarning, "f.py", 1)
+        shown.append(warnings.formatwarning("a\n  b", UserWarning, "f.py", 1))
+        shown.append(warnings.formatwarning("c", DeprecationWarning, "f.py", 2))
         return 0
 
-    for name in ("first", "second"):
-        command = cli._Command(name, "", run, None, None)
-        monkeypatch.setitem(cli._COMMANDS, name, command)
-    original = warnings.formatwarning
-    first = threading.Thread(target=cli.main, args=(["first"],))
-    second = threading.Thread(target=cli.main, args=(["second"],))
-    first.start()
-    assert first_in.wait(10)
-    second.start()
-    first.join(10)
-    first_out.set()
-    second.join(10)
-    assert shown == {
-        "first": "sksiam first: warning: m\n",
-        "second": "sksiam second: warning: m\n",
-    }
+    monkeypatch.setitem(
+        cli._COMMANDS, "warn", cli._Command("warn", "", run, None, None)
+    )
+    assert cli.main(["warn"]) == 0
+    assert "f.py:1: UserWarning: a" in shown[0]
     assert warnings.formatwarning is original
+    assert cli.main(["warn"], console=True) == 0
+    assert shown[2:] == [
+        "sksiam warn: warning: a b\n",
+        "sksiam warn: warning (DeprecationWarning): c\n",
+    ]
+    with pytest.raises(SystemExit) as info:
+        monkeypatch.setattr("sys.argv", ["sksiam", "warn"])
+        cli.console()
+    assert info.value.code == 0 and shown[4] == "sksiam warn: warning: a b\n"
 
 
 def test_info_on_the_real_copy(data_home, capsys):

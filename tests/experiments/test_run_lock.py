@@ -6,7 +6,6 @@ import socket
 import subprocess
 import sys
 import threading
-import warnings
 
 import pytest
 
@@ -267,12 +266,6 @@ def test_a_command_shows_the_takeover_warning_as_one_line(tmp_path, dead_pid):
     )
     assert "no longer runs" in first
     assert "UserWarning" not in proc.stderr and ".py:" not in proc.stderr
-    # Other categories are named; the format is restored after the command.
-    line = cli._warning_line("demo")("a\n  b", DeprecationWarning, "x.py", 3)
-    assert line == "sksiam demo: warning (DeprecationWarning): a b\n"
-    original = warnings.formatwarning
-    assert cli.main(["info", "--data-home", str(tmp_path / "nowhere")]) == 2
-    assert warnings.formatwarning is original
 
 
 @pytest.mark.parametrize(
