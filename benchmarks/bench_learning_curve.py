@@ -175,11 +175,14 @@ def reading(table, cv):
         f"{at_double:.3f} at {2 * n} {per_group}s (floor {FLOOR:.2f})."
     )
     if cv == "loso":
-        plausible = gain >= 0.005 and at_double >= FLOOR
+        why = [
+            *(["the last gain is under .005"] if gain < 0.005 else []),
+            *([f"the line stays under {FLOOR:.2f}"] if at_double < FLOOR else []),
+        ]
         print(
             "reading: more labelled trials are "
-            + ("a plausible route to the floor." if plausible else "not enough: ")
-            + ("" if plausible else "the curve does not reach the floor by 2x data.")
+            + (f"not a plausible route to the floor ({'; '.join(why)})." if why else "")
+            + ("" if why else "a plausible route to the floor.")
         )
 
 
