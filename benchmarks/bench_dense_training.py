@@ -19,8 +19,9 @@ windows, and so every score, are the protocol's own (window 30, stride 20).
   stays off, as it is for ``recommended``'s windows (the default turns it
   on past 10000 training windows, which the dense ones pass).
 
-``recommended`` itself is refitted beside it in the same folds, by the same
-code (the full pipeline on the rows of ``load_jigsaws``), so both are scored
+``recommended`` itself, and the ``context-skill``, ``context`` and
+``all-erroneous`` baselines, are refitted beside it in the same folds, by the same
+code (the full pipeline on the rows of ``load_jigsaws``), so all are scored
 alike: per outer fold the window ROC AUC of the test windows of both tasks,
 and the instance ROC AUC of the rows' ``predict_proba`` (the mean of their
 windows), averaged over the folds, as the leaderboard's fold means. Example
@@ -32,6 +33,7 @@ windows), averaged over the folds, as the leaderboard's fold means. Example
 
 import argparse
 import time
+from functools import partial
 
 import numpy as np
 import pandas as pd
@@ -46,6 +48,7 @@ from sksiam.model_selection import LeaveOneSupertrialOut, LeaveOneUserOut
 from sksiam.transformations import SlidingWindows, WindowContext
 
 GESTURES = ("G1", "G2", "G3", "G4", "G6")
+BASELINES = ("context-skill", "context", "all-erroneous")
 
 
 class DenseFitWindows(SlidingWindows):
@@ -136,8 +139,10 @@ def main(argv=None):
     X, y = load_jigsaws(args.data_home, gestures=GESTURES, return_X_y=True)
     y = np.asarray(y)
     variants = {
-        "recommended": lambda: sksiam.make_detector("recommended"),
-        f"dense-{args.fit_stride}": lambda: dense(args.fit_stride),
+        "recommended": partial(sksiam.make_detector, "recommended"),
+        f"dense-{args.fit_stride}": partial(dense, args.fit_stride),
+        # The yardsticks, fitted and scored alike.
+        **{n: partial(sksiam.make_detector, n) for n in BASELINES},
     }
     start = time.perf_counter()
     rows = []

@@ -32,13 +32,13 @@ import time
 
 import numpy as np
 import torch
-from bench_nested_selection import BASELINES, report
+from bench_nested_selection import BASELINES, report, run_board
 from sklearn.base import BaseEstimator, TransformerMixin, clone
 from sklearn.pipeline import Pipeline
 
 from sksiam.classification import GestureClassifier
 from sksiam.classification._torch_utils import eval_mode, run_batched
-from sksiam.experiments import benchmark, make_detector
+from sksiam.experiments import make_detector
 from sksiam.model_selection import LeaveOneSupertrialOut
 from sksiam.utils import add_side_features, check_windows
 
@@ -122,20 +122,7 @@ def main(argv=None):
     for name in (*BASELINES, "recommended"):
         detectors[name] = name
     start = time.perf_counter()
-    board = benchmark(
-        args.data_home,
-        args.out,
-        detectors=detectors,
-        setups=["G*T*"],
-        cv=args.cv,
-        profile=args.profile,
-        tune_threshold="none",
-        n_bootstraps=args.n_bootstraps,
-        n_jobs=args.n_jobs,
-        resume=args.resume,
-        progress=True,
-        figures=False,
-    )
+    board = run_board(args, detectors)
     report(board, args.cv, "gesture-embedding", time.perf_counter() - start)
 
 

@@ -36,10 +36,11 @@ import time
 
 import numpy as np
 import pandas as pd
+from bench_nested_selection import run_board
 from sklearn.base import BaseEstimator, ClassifierMixin, MetaEstimatorMixin, clone
 from sklearn.utils.validation import check_is_fitted
 
-from sksiam.experiments import benchmark, make_detector
+from sksiam.experiments import make_detector
 from sksiam.utils._predict import _resolve_window_estimator
 
 #: The detectors whose curves are drawn: the recommended one and its context.
@@ -201,20 +202,8 @@ def main(argv=None):
     start = time.perf_counter()
     tables = []
     for cv in args.cv:
-        board = benchmark(
-            args.data_home,
-            f"{args.out}/{cv}",
-            detectors=detectors_for(cv, args.profile, args.louo_subsets),
-            setups=["G*T*"],
-            cv=[cv],
-            profile=args.profile,
-            tune_threshold="none",
-            n_bootstraps=args.n_bootstraps,
-            n_jobs=args.n_jobs,
-            resume=args.resume,
-            progress=True,
-            figures=False,
-        )
+        detectors = detectors_for(cv, args.profile, args.louo_subsets)
+        board = run_board(args, detectors, out=f"{args.out}/{cv}", cv=[cv])
         tables.append(curve(board, cv, args.louo_subsets))
     table = pd.concat(tables, ignore_index=True)
     print(f"\nG*T*, both tasks; {time.perf_counter() - start:.0f} s wall")

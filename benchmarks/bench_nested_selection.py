@@ -85,6 +85,25 @@ def _choices(out, candidates):
     return pd.DataFrame(rows)
 
 
+def run_board(args, detectors, *, out=None, cv=None):
+    """The leaderboard run of the issue-10 scripts: G*T*, no tuned thresholds,
+    no figures; `out` and `cv` default to ``args.out`` and ``args.cv``."""
+    return benchmark(
+        args.data_home,
+        args.out if out is None else out,
+        detectors=detectors,
+        setups=["G*T*"],
+        cv=args.cv if cv is None else cv,
+        profile=args.profile,
+        tune_threshold="none",
+        n_bootstraps=args.n_bootstraps,
+        n_jobs=args.n_jobs,
+        resume=args.resume,
+        progress=True,
+        figures=False,
+    )
+
+
 def report(board, cvs, detector, wall):
     """Print, per scheme, every detector's window and instance AUC (fold means,
     pooled window AUC with its interval), `detector`'s figures against the
@@ -141,20 +160,7 @@ def main(argv=None):
     for name in BASELINES + CANDIDATES:
         detectors[name] = name
     start = time.perf_counter()
-    board = benchmark(
-        args.data_home,
-        args.out,
-        detectors=detectors,
-        setups=["G*T*"],
-        cv=args.cv,
-        profile=args.profile,
-        tune_threshold="none",
-        n_bootstraps=args.n_bootstraps,
-        n_jobs=args.n_jobs,
-        resume=args.resume,
-        progress=True,
-        figures=False,
-    )
+    board = run_board(args, detectors)
     wall = time.perf_counter() - start
     report(board, args.cv, "select", wall)
     print("\nchosen in each outer fold (by inner LOSO window ROC AUC):")
