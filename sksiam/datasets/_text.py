@@ -128,8 +128,9 @@ _PLAIN_NUMBER = re.compile(
     re.ASCII | re.IGNORECASE,
 )
 _SEPARATORS = re.compile(r"[ \t\r\n]+")
-# ASCII controls that str.split() takes for whitespace and the file parsers do not.
-_ASCII_CONTROL_SPACE = re.compile(r"[\x0b\x0c\x1c-\x1f]")
+# ASCII controls that str.split() takes for whitespace and the file parsers do
+# not; looked for with `in`, as a regular expression costs more than the split.
+_ASCII_CONTROL_SPACES = ("\x0b", "\x0c", "\x1c", "\x1d", "\x1e", "\x1f")
 # A number written with a decimal comma, as some locales write it: 1,5.
 _DECIMAL_COMMA = re.compile(r"\s*[+-]?\d*,\d+\s*", re.ASCII)
 
@@ -167,7 +168,7 @@ def split_fields(line):
     >>> split_fields("1.5\u00a02.5 3")
     ['1.5\xa02.5', '3']
     """
-    if line.isascii() and not _ASCII_CONTROL_SPACE.search(line):
+    if line.isascii() and not any(c in line for c in _ASCII_CONTROL_SPACES):
         return line.split()  # the fast case
     line = line.strip(" \t\r\n")
     return _SEPARATORS.split(line) if line else []
